@@ -1,0 +1,1 @@
+"""Hydra/YAML parameter files (data only); see pakt_env.config.load_config."""

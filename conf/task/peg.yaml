@@ -1,0 +1,13 @@
+# Paper appendix tables "Task-specific configuration" and "Task-specific reference-generator limits".
+name: peg
+episode_length: 150            # [steps at 10 Hz]
+action_scale: [0.01, 0.02]     # [m, rad] per unit action (translation, rotation)
+reset_xy_range: 0.02           # [m], uniform +-
+reset_yaw_range: 0.05          # [rad], uniform +-
+reference_limits:              # signed [min, max] per axis group, base axes
+  translation_velocity: [-0.09, 0.10]       # [m/s]
+  translation_acceleration: [-0.90, 1.00]   # [m/s^2]
+  rotation_velocity: [-0.18, 0.20]          # [rad/s]
+  rotation_acceleration: [-1.8, 2.0]        # [rad/s^2]
+  translation_jerk: 10000.0                 # [m/s^3], symmetric
+  rotation_jerk: 10000.0                    # [rad/s^3], symmetric

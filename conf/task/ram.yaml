@@ -1,0 +1,13 @@
+# Paper appendix tables "Task-specific configuration" and "Task-specific reference-generator limits".
+name: ram
+episode_length: 200            # [steps at 10 Hz]
+action_scale: [0.005, 0.02]     # [m, rad] per unit action (translation, rotation)
+reset_xy_range: 0.02           # [m], uniform +-
+reset_yaw_range: 0.05          # [rad], uniform +-
+reference_limits:              # signed [min, max] per axis group, base axes
+  translation_velocity: [-0.045, 0.05]       # [m/s]
+  translation_acceleration: [-0.45, 0.50]   # [m/s^2]
+  rotation_velocity: [-0.18, 0.20]          # [rad/s]
+  rotation_acceleration: [-1.8, 2.0]        # [rad/s^2]
+  translation_jerk: 10000.0                 # [m/s^3], symmetric
+  rotation_jerk: 10000.0                    # [rad/s^3], symmetric

@@ -1,0 +1,207 @@
+"""MuJoCo plant of the Panda, compiled from the same URDF as the Pinocchio model.
+
+Torque motors on the 7 joints (Franka effort limits as actuator force ranges), the hand rigid,
+the controller ticking at exactly ``1 / dt`` with ``substeps`` physics steps per tick. Robot
+geoms collide with the environment but not with each other. With ``gravity_by_robot`` the plant
+compensates gravity itself through its actuators (MuJoCo ``gravcomp`` routed through the
+actuators), as the real Franka does, so the controller must not add it again.
+
+Plant/model mismatch for robustness studies: ``mass_scale`` scales every link's mass and
+inertia, ``joint_damping`` [Nm s/rad] and ``joint_friction`` [Nm] (Coulomb) act in the plant
+only. The controller's model never sees them.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from pakt_env.backends.base import RobotBackend, RobotState
+from pakt_env.robot.assets import panda_urdf
+from pakt_env.robot.model import PandaModel
+from pakt_env.robot.params import RobotParams
+
+ROBOT_CONTYPE, ROBOT_CONAFFINITY = 2, 1  # robot geoms touch environment geoms only
+ENV_CONTYPE, ENV_CONAFFINITY = 1, 2
+JOINT_NAMES = tuple(f"panda_joint{i}" for i in range(1, 8))
+TCP_SITE = "tcp"
+_MUJOCO_URDF_EXTENSION = (
+    '<mujoco><compiler discardvisual="true" fusestatic="false" balanceinertia="false"/></mujoco>'
+)
+
+
+def build_panda_spec(
+    robot: RobotParams,
+    *,
+    timestep: float,
+    gravity_by_robot: bool,
+    mass_scale: float = 1.0,
+    joint_damping: float = 0.0,
+    joint_friction: float = 0.0,
+) -> mujoco.MjSpec:
+    """MjSpec of the Panda on a fixed base at the world origin, with motors and a TCP site."""
+    # MuJoCo's URDF extension block: keep the fixed-joint bodies (hand, TCP) as bodies.
+    urdf = re.sub(r"(<robot [^>]*>)", r"\1" + _MUJOCO_URDF_EXTENSION, panda_urdf(robot.urdf), count=1)
+    spec = mujoco.MjSpec.from_string(urdf)
+    spec.option.timestep = timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    for body in spec.bodies:
+        if body.name == "world":
+            continue
+        body.mass *= mass_scale
+        body.inertia = np.asarray(body.inertia) * mass_scale
+        body.gravcomp = 1.0 if gravity_by_robot else 0.0
+    for geom in spec.geoms:
+        geom.contype, geom.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
+    limits = dict(zip(JOINT_NAMES, robot.joint_torque_limit))
+    for joint in spec.joints:
+        joint.damping = [joint_damping, 0.0, 0.0]  # linear viscous term only
+        joint.frictionloss = joint_friction
+        joint.actgravcomp = gravity_by_robot
+        act = spec.add_actuator(name=f"motor_{joint.name}", target=joint.name)
+        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        act.set_to_motor()
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.ctrlrange = [-limits[joint.name], limits[joint.name]]
+    tcp_body = spec.body(robot.tcp_frame)
+    if tcp_body is None:
+        raise ValueError(f"TCP frame {robot.tcp_frame!r} is not a body of the plant")
+    tcp_body.add_site(name=TCP_SITE, pos=robot.tcp_offset)
+    return spec
+
+
+class MujocoPanda(RobotBackend):
+    """Simulated Panda. ``scene`` (optional) adds environment geometry to the spec before
+    compiling; environment geoms should use ``ENV_CONTYPE`` / ``ENV_CONAFFINITY``."""
+
+    def __init__(
+        self,
+        robot: RobotParams | None = None,
+        *,
+        timestep: float = 1e-3,
+        gravity_by_robot: bool = False,
+        mass_scale: float = 1.0,
+        joint_damping: float = 0.0,
+        joint_friction: float = 0.0,
+        scene: Callable[[mujoco.MjSpec], None] | None = None,
+    ):
+        self.robot = robot or RobotParams.load()
+        self.gravity_by_robot = gravity_by_robot
+        ratio = self.robot.control_dt / timestep
+        self.substeps = int(round(ratio))
+        if self.substeps < 1 or abs(ratio - self.substeps) > 1e-9:
+            raise ValueError(
+                f"physics timestep {timestep} must divide the controller tick {self.robot.control_dt}"
+            )
+        self.spec = build_panda_spec(
+            self.robot, timestep=timestep, gravity_by_robot=gravity_by_robot,
+            mass_scale=mass_scale, joint_damping=joint_damping, joint_friction=joint_friction,
+        )
+        if scene is not None:
+            scene(self.spec)
+        self.model = self.spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.joint_qpos = np.array([self.model.joint(n).qposadr[0] for n in JOINT_NAMES])
+        self.joint_dof = np.array([self.model.joint(n).dofadr[0] for n in JOINT_NAMES])
+        self.actuators = np.array([self.model.actuator(f"motor_{n}").id for n in JOINT_NAMES])
+        self.tcp_site = self.model.site(TCP_SITE).id
+        self.tcp_body = self.model.site_bodyid[self.tcp_site]
+        self._robot_bodies = self._subtree(self.model.body("panda_link0").id)
+        self._wrench = np.zeros(6)
+        self._wrench_fn: Callable[[MujocoPanda], np.ndarray] | None = None
+        self._qfrc = np.zeros(self.model.nv)
+        self.reset(self.robot.home_q)
+
+    # -- RobotBackend -------------------------------------------------------------------
+    @property
+    def dt(self) -> float:
+        return self.robot.control_dt
+
+    def read_state(self) -> RobotState:
+        d = self.data
+        return RobotState(
+            q=d.qpos[self.joint_qpos].copy(),
+            dq=d.qvel[self.joint_dof].copy(),
+            tau_motor=d.qfrc_actuator[self.joint_dof].copy(),
+            time=float(d.time),
+        )
+
+    def write_torque(self, tau: np.ndarray) -> None:
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (7,) or not np.all(np.isfinite(tau)):
+            raise ValueError(f"joint torque must be 7 finite values, got {tau}")
+        self.data.ctrl[self.actuators] = tau
+
+    def tick(self) -> None:
+        wrench = self._wrench_fn(self) if self._wrench_fn is not None else self._wrench
+        self._apply_tcp_wrench(wrench)
+        for _ in range(self.substeps):
+            mujoco.mj_step(self.model, self.data)
+
+    # -- simulation-only ----------------------------------------------------------------
+    def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
+        """Set the joint state, zero the controls and the applied wrench, recompute."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self.joint_qpos] = q
+        self.data.qvel[self.joint_dof] = 0.0 if dq is None else dq
+        self._wrench[:] = 0.0
+        self._wrench_fn = None
+        mujoco.mj_forward(self.model, self.data)
+
+    def set_tcp_wrench(self, wrench: np.ndarray | Callable[[MujocoPanda], np.ndarray]) -> None:
+        """Apply a wrench ``[f; m]`` [N, Nm] to the robot at the TCP, base axes, from the next
+        tick on: a constant (6,) array, or a callable evaluated every tick (e.g. a hand)."""
+        if callable(wrench):
+            self._wrench_fn = wrench
+            return
+        wrench = np.asarray(wrench, dtype=float)
+        if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
+            raise ValueError(f"TCP wrench must be 6 finite values, got {wrench}")
+        self._wrench_fn = None
+        self._wrench[:] = wrench
+
+    def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Simulated TCP ``(p, R)`` in the world frame."""
+        return self.data.site_xpos[self.tcp_site].copy(), self.data.site_xmat[self.tcp_site].reshape(3, 3).copy()
+
+    def contact_wrench(self) -> np.ndarray:
+        """Ground-truth wrench [N, Nm] that environment contacts exert on the robot, world
+        axes, moments about the TCP."""
+        m, d = self.model, self.data
+        total = np.zeros(6)
+        local = np.zeros(6)
+        p_tcp = d.site_xpos[self.tcp_site]
+        for i in range(d.ncon):
+            con = d.contact[i]
+            b1 = m.geom_bodyid[con.geom1] in self._robot_bodies
+            b2 = m.geom_bodyid[con.geom2] in self._robot_bodies
+            if b1 == b2:
+                continue
+            mujoco.mj_contactForce(m, d, i, local)
+            frame = con.frame.reshape(3, 3)  # rows: normal, tangent1, tangent2 (world)
+            force = frame.T @ local[:3]  # force of geom1 on geom2, world axes
+            if b1:  # the robot is geom1: it receives the opposite force
+                force = -force
+            total[:3] += force
+            total[3:] += np.cross(con.pos - p_tcp, force)
+        return total
+
+    def _apply_tcp_wrench(self, wrench: np.ndarray) -> None:
+        self._qfrc[:] = 0.0
+        if np.any(wrench):
+            mujoco.mj_applyFT(self.model, self.data, wrench[:3], wrench[3:],
+                              self.data.site_xpos[self.tcp_site], self.tcp_body, self._qfrc)
+        self.data.qfrc_applied[:] = self._qfrc
+
+    def _subtree(self, root: int) -> frozenset[int]:
+        bodies = {root}
+        for b in range(self.model.nbody):
+            parent = b
+            while parent not in (0, root):
+                parent = self.model.body_parentid[parent]
+            if parent == root:
+                bodies.add(b)
+        return frozenset(bodies)

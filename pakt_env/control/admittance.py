@@ -1,0 +1,59 @@
+"""Admittance controller: maps the estimated external wrench to a desired motion.
+
+``a_ad = M_a^-1 (f_ext - D_a v_ad - K_a e_ad)`` with ``e_ad = Log(T_ad T_EE^-1)`` (pose error at
+the TCP, see :mod:`pakt_env.control.lie`), twist integrated per tick and the pose moved with the
+exponential map. The admittance twist is bounded by the reference generator's velocity limits,
+so the virtual pose cannot run away from the limited reference while the operator pushes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from pakt_env.control.lie import exp3, pose_error
+from pakt_env.control.limits import MotionLimits
+from pakt_env.robot.params import as_vector
+
+
+@njit(cache=True)
+def _admittance_step(p, R, v, a, wrench, p_ee, R_ee, m_inv, d, k, dt, vmin, vmax):
+    e = pose_error(p, R, p_ee, R_ee)
+    a[:] = m_inv * (wrench - d * v - k * e)
+    for i in range(6):
+        v[i] = min(max(v[i] + a[i] * dt, vmin[i]), vmax[i])
+    p += v[:3] * dt
+    R[:, :] = exp3(v[3:] * dt) @ R
+
+
+class Admittance:
+    """Diagonal admittance ``(M_a, D_a, K_a)``, each (6,) in [kg | kg m^2], [N s/m | Nm s/rad],
+    [N/m | Nm/rad]; state ``(p, R, v, a)`` in base axes at the TCP."""
+
+    def __init__(self, mass, damping, stiffness, limits: MotionLimits, dt: float):
+        self.mass = as_vector("admittance mass", mass, 6, positive=True)
+        self.damping = as_vector("admittance damping", damping, 6)
+        self.stiffness = as_vector("admittance stiffness", stiffness, 6)
+        if np.any(self.damping < 0) or np.any(self.stiffness < 0):
+            raise ValueError("admittance damping and stiffness must be non-negative")
+        self.limits = limits
+        self.dt = float(dt)
+        self._m_inv = 1.0 / self.mass
+        self.p = np.zeros(3)
+        self.R = np.eye(3)
+        self.v = np.zeros(6)
+        self.a = np.zeros(6)
+
+    def reset(self, p: np.ndarray, R: np.ndarray) -> None:
+        """Start at pose ``(p, R)`` with zero twist and acceleration (bumpless entry)."""
+        self.p[:] = p
+        self.R[:, :] = R
+        self.v[:] = 0.0
+        self.a[:] = 0.0
+
+    def step(self, wrench: np.ndarray, p_ee: np.ndarray, R_ee: np.ndarray) -> None:
+        """Advance one tick under the external ``wrench`` [N, Nm] acting on the robot at the TCP."""
+        _admittance_step(
+            self.p, self.R, self.v, self.a, wrench, p_ee, R_ee, self._m_inv, self.damping,
+            self.stiffness, self.dt, self.limits.vel_min, self.limits.vel_max,
+        )

@@ -1,0 +1,60 @@
+"""Cartesian impedance laws C1 (PAKT) and C2 (its ablation), pure functions of robot state.
+
+C1 (paper Eq. "impedance_controller")::
+
+    tau = J^T [Lam a_ref + D(Lam, K, zeta) e_dot + K e - Lam Jdot dq + 0.5 Lamdot e_dot]
+          + N^T (K_n (q_n - q) - D_n dq) + C dq
+
+with ``e = [p_ref - p; log3(R_ref R^T)]``, ``e_dot = v_ref - J dq``,
+``Lamdot = -Lam (Jdot M^-1 J^T + J M^-1 Jdot^T - J M^-1 Mdot M^-1 J^T) Lam``, ``Mdot = C + C^T``
+and the dynamically consistent nullspace ``N = I - M^-1 J^T Lam J``.
+C2: ``f = -D(Lam, K, zeta) J dq + K e`` on the raw target, same nullspace and Coriolis terms.
+Gravity is added by the control stack (or by the robot itself).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from pakt_env.control.damping import damping_matrix
+from pakt_env.control.lie import pose_error
+
+
+@njit(cache=True)
+def lambda_dot(Lam, J, Jdot, M_inv, JM_inv, C):
+    """Time derivative of the Cartesian inertia ``Lam`` (6, 6) along the current motion."""
+    Mdot = C + C.T
+    X = Jdot @ M_inv @ J.T
+    inner = X + X.T - JM_inv @ Mdot @ JM_inv.T
+    return -Lam @ inner @ Lam
+
+
+@njit(cache=True)
+def dynamically_consistent_nullspace_torque(q, dq, J, Lam, JM_inv, q_null, k_null, d_null):
+    """``N^T (K_n (q_n - q) - D_n dq)`` with ``N^T = I - J^T Lam J M^-1``."""
+    tau0 = k_null * (q_null - q) - d_null * dq
+    return tau0 - J.T @ (Lam @ (JM_inv @ tau0))
+
+
+@njit(cache=True)
+def c1_torque(q, dq, p, R, J, Jdot, M_inv, C, Lam, JM_inv, twist,
+              p_ref, R_ref, v_ref, a_ref, K, zeta, q_null, k_null, d_null):
+    """C1 joint torque (7,) without gravity."""
+    e = pose_error(p_ref, R_ref, p, R)
+    e_dot = v_ref - twist
+    D = damping_matrix(Lam, K, zeta)
+    Lam_dot = lambda_dot(Lam, J, Jdot, M_inv, JM_inv, C)
+    f = Lam @ (a_ref - Jdot @ dq) + D @ e_dot + K * e + 0.5 * (Lam_dot @ e_dot)
+    tau = J.T @ f + C @ dq
+    return tau + dynamically_consistent_nullspace_torque(q, dq, J, Lam, JM_inv, q_null, k_null, d_null)
+
+
+@njit(cache=True)
+def c2_torque(q, dq, p, R, J, C, Lam, JM_inv, twist, p_t, R_t, K, zeta, q_null, k_null, d_null):
+    """C2 joint torque (7,) without gravity."""
+    e = pose_error(p_t, R_t, p, R)
+    D = damping_matrix(Lam, K, zeta)
+    f = K * e - D @ twist
+    tau = J.T @ f + C @ dq
+    return tau + dynamically_consistent_nullspace_torque(q, dq, J, Lam, JM_inv, q_null, k_null, d_null)

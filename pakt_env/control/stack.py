@@ -1,0 +1,174 @@
+"""The PAKT control stack (paper Fig. 1): one command per 10 Hz step, one torque per 1 ms tick.
+
+Policy mode (``sigma = 0``): an action is a body-frame delta ``T_a``; the target is
+``T_pi = T_EE T_a`` with the TCP pose measured when the action arrives. The desired twist
+``xdot_pi = Log(T_pi T_EE^-1) / dt_policy`` (the twist that covers the remaining delta in one
+policy period; desired acceleration zero, as in the paper) is re-evaluated every tick with the
+measured pose. Formed once per action instead, the constant twist would carry the third-order
+filter ``3 xdot_pi / w`` past the target (one action followed by zero actions then moves the TCP
+about a third too far); per tick it vanishes at the target and the delta is reproduced
+(``tests/control/test_stack.py::test_one_action_moves_by_its_delta``).
+Guide mode (``sigma = 1``): the observer's wrench estimate drives the admittance, whose pose,
+twist and acceleration replace the policy's. Entering or leaving guide mode resets reference and
+admittance to the measured pose with zero derivatives (bumpless transfer).
+C1 tracks the reference generator's output; C2-C5 track the raw desired pose. Every torque
+passes the safety layer. Gravity is added here unless the robot adds it itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pakt_env.backends.base import RobotBackend, RobotState
+from pakt_env.control.admittance import Admittance
+from pakt_env.control.controllers import make_controller
+from pakt_env.control.lie import body_delta, compose_body_delta, pose_error
+from pakt_env.control.limits import MotionLimits
+from pakt_env.control.observer import MomentumObserver
+from pakt_env.control.params import ControllerParams
+from pakt_env.control.reference import ReferenceGenerator
+from pakt_env.control.safety import TorqueSafetyLayer
+from pakt_env.robot.model import PandaModel, RobotDynamics
+from pakt_env.robot.params import RobotParams
+
+POLICY, GUIDE = 0, 1  # sigma
+
+
+def _finite_vector(name: str, value, size: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+class ControlStack:
+    """Reference generator, admittance, impedance controller, observer and safety layer."""
+
+    def __init__(
+        self,
+        controller: ControllerParams | str = "pakt",
+        limits: MotionLimits | str = "peg",
+        *,
+        robot: RobotParams | None = None,
+        model: PandaModel | None = None,
+        gravity_by_robot: bool = False,
+    ):
+        self.robot = robot or (model.params if model is not None else RobotParams.load())
+        self.model = model or PandaModel(self.robot)
+        self.params = ControllerParams.load(controller) if isinstance(controller, str) else controller
+        self.limits = MotionLimits.for_task(limits) if isinstance(limits, str) else limits
+        self.gravity_by_robot = gravity_by_robot
+        dt = self.robot.control_dt
+        self.controller = make_controller(self.params, self.robot)
+        self.reference = (
+            ReferenceGenerator(self.params.reference_bandwidth, self.limits, dt)
+            if self.params.uses_reference_generator
+            else None
+        )
+        adm = self.params.admittance
+        self.admittance = Admittance(adm.mass, adm.damping, adm.stiffness, self.limits, dt)
+        self.observer = MomentumObserver(self.robot.observer_gain, dt)
+        self.safety = TorqueSafetyLayer(self.robot)
+        self.dyn = RobotDynamics()
+        self.mode = POLICY
+        self.p_target = np.zeros(3)
+        self.R_target = np.eye(3)
+        self.v_target = np.zeros(6)
+        self._zero6 = np.zeros(6)
+        self.wrench_estimate = np.zeros(6)
+        self.last_torque = np.zeros(7)
+
+    # -- lifecycle ----------------------------------------------------------------------
+    def reset(self, state: RobotState) -> None:
+        """Hold the measured pose in policy mode; reset every block's state."""
+        dyn = self.model.update(state.q, state.dq, self.dyn)
+        self.mode = POLICY
+        self.controller.reset(dyn)
+        self.observer.reset(dyn)
+        self._hold_measured()
+        self.safety.reset(np.zeros(7) if self.gravity_by_robot else dyn.g)
+        self.wrench_estimate[:] = 0.0
+
+    def _hold_measured(self) -> None:
+        dyn = self.dyn
+        self.p_target[:] = dyn.p
+        self.R_target[:, :] = dyn.R
+        self.v_target[:] = 0.0
+        if self.reference is not None:
+            self.reference.reset(dyn.p, dyn.R)
+        self.admittance.reset(dyn.p, dyn.R)
+
+    # -- 10 Hz commands -------------------------------------------------------------------
+    def command_action(self, delta_body) -> None:
+        """Policy action: body-frame delta ``[dp (m); dtheta (rad, rotation vector)]`` of the
+        TCP, composed with the measured TCP pose."""
+        delta = _finite_vector("action delta", delta_body, 6)
+        p_pi, R_pi = compose_body_delta(self.dyn.p, self.dyn.R, delta)
+        self.command_pose(p_pi, R_pi)
+
+    def command_pose(self, p, R) -> None:
+        """Policy target pose ``T_pi`` (base frame)."""
+        p = _finite_vector("target position", p, 3)
+        R = np.asarray(R, dtype=float)
+        if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+            raise ValueError(f"target rotation must be a finite (3, 3) matrix, got {R}")
+        if np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+            raise ValueError("target rotation is not a rotation matrix")
+        self.p_target[:] = p
+        self.R_target[:, :] = R
+
+    def engage_guide(self) -> None:
+        """Dead-man pressed: guide mode, reference and admittance restart at the measured pose."""
+        self.mode = GUIDE
+        self._hold_measured()
+
+    def release_guide(self) -> None:
+        """Dead-man released: policy mode, holding the measured pose."""
+        self.mode = POLICY
+        self._hold_measured()
+
+    def guide_delta(self) -> np.ndarray:
+        """Body-frame delta ``T_EE^-1 T_ad`` (6,) [m, rad] of the admittance pose."""
+        adm = self.admittance
+        return body_delta(self.dyn.p, self.dyn.R, adm.p, adm.R)
+
+    # -- 1 kHz tick -----------------------------------------------------------------------
+    def tick(self, state: RobotState) -> np.ndarray:
+        """Joint torque (7,) [Nm] for this tick (gravity included unless the robot adds it)."""
+        dyn = self.model.update(state.q, state.dq, self.dyn)
+        self.observer.update(dyn, state.tau_motor)
+        self.wrench_estimate = self.observer.wrench(dyn)
+        if self.mode == GUIDE:
+            adm = self.admittance
+            adm.step(self.wrench_estimate, dyn.p, dyn.R)
+            desired = (adm.p, adm.R, adm.v, adm.a)
+        else:
+            self.v_target[:] = pose_error(self.p_target, self.R_target, dyn.p, dyn.R)
+            self.v_target *= 1.0 / self.robot.policy_dt
+            desired = (self.p_target, self.R_target, self.v_target, self._zero6)
+        if self.reference is not None:
+            ref = self.reference
+            ref.step(*desired)
+            desired = (ref.p, ref.R, ref.v, ref.a)
+        tau = self.controller.torque(dyn, *desired)
+        hold = -self.robot.hold_damping * dyn.dq
+        if not self.gravity_by_robot:
+            tau = tau + dyn.g
+            hold = hold + dyn.g
+        self.last_torque = self.safety.apply(tau, hold)
+        return self.last_torque
+
+    def take_saturation(self) -> np.ndarray:
+        """Ticks since the last call that hit the velocity, acceleration, jerk limit (3,)."""
+        if self.reference is None:
+            return np.zeros(3, dtype=np.int64)
+        return self.reference.take_saturation()
+
+
+def run_ticks(stack: ControlStack, backend: RobotBackend, n_ticks: int) -> None:
+    """Close the loop for ``n_ticks`` controller ticks: read, compute, write, advance."""
+    for _ in range(n_ticks):
+        backend.write_torque(stack.tick(backend.read_state()))
+        backend.tick()

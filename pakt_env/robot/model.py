@@ -1,0 +1,95 @@
+"""Rigid-body model of the Panda arm (Pinocchio). No simulator import.
+
+All task-space quantities are at the TCP point in base-aligned axes (``LOCAL_WORLD_ALIGNED``),
+twists ``[v; w]``. ``M`` is the joint-space inertia, ``C`` Pinocchio's Coriolis matrix (so that
+``Mdot = C + C^T``), ``g`` the gravity torque, ``J`` the (6, 7) TCP Jacobian and ``Jdot`` its
+time derivative along ``dq``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from pakt_env.robot.assets import panda_urdf
+from pakt_env.robot.params import RobotParams
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+TCP_FRAME = "pakt_tcp"
+
+
+@njit(cache=True)
+def _task_space(M_upper, J, dq):
+    """``(M, M^-1, Lam, J M^-1, J dq)`` from the upper triangle of ``M`` (7, 7), ``J`` (6, 7)
+    and ``dq`` (7,); ``Lam = (J M^-1 J^T)^-1`` is the Cartesian inertia at the TCP."""
+    M = np.triu(M_upper)
+    M = M + np.triu(M, 1).T
+    M_inv = np.linalg.inv(M)
+    JM_inv = J @ M_inv
+    Lam = np.linalg.inv(JM_inv @ J.T)
+    return M, M_inv, 0.5 * (Lam + Lam.T), JM_inv, J @ dq
+
+
+class RobotDynamics:
+    """Kinematics and dynamics at one ``(q, dq)``; filled by :meth:`PandaModel.update`."""
+
+    __slots__ = ("q", "dq", "p", "R", "J", "Jdot", "M", "M_inv", "C", "g", "Lam", "JM_inv", "twist")
+
+    def __init__(self):
+        for name in self.__slots__:
+            setattr(self, name, None)
+
+
+class PandaModel:
+    """Pinocchio model of the 7-DoF arm with the rigid hand; TCP frame ``pakt_tcp``."""
+
+    nq = 7
+
+    def __init__(self, params: RobotParams | None = None, urdf: str | None = None):
+        self.params = params or RobotParams.load()
+        self.model = pin.buildModelFromXML(urdf or panda_urdf(self.params.urdf))
+        if self.model.nq != self.nq:
+            raise RuntimeError(f"expected a 7-DoF arm, the URDF has nq={self.model.nq}")
+        if not self.model.existFrame(self.params.tcp_frame):
+            frames = ", ".join(f.name for f in self.model.frames)
+            raise ValueError(f"unknown TCP frame {self.params.tcp_frame!r}; frames: {frames}")
+        parent = self.model.frames[self.model.getFrameId(self.params.tcp_frame)]
+        offset = pin.SE3(np.eye(3), self.params.tcp_offset)
+        self.tcp_id = self.model.addFrame(
+            pin.Frame(
+                TCP_FRAME,
+                parent.parentJoint,
+                self.model.getFrameId(self.params.tcp_frame),
+                parent.placement * offset,
+                pin.FrameType.OP_FRAME,
+            )
+        )
+        self.data = self.model.createData()
+        self.q_lower = self.model.lowerPositionLimit.copy()
+        self.q_upper = self.model.upperPositionLimit.copy()
+
+    def update(self, q: np.ndarray, dq: np.ndarray, out: RobotDynamics | None = None) -> RobotDynamics:
+        """Evaluate kinematics and dynamics at ``(q, dq)`` [rad, rad/s]."""
+        m, d = self.model, self.data
+        pin.computeJointJacobiansTimeVariation(m, d, q, dq)  # forward kinematics, J, dJ
+        pin.updateFramePlacement(m, d, self.tcp_id)
+        pin.crba(m, d, q)
+        pin.computeCoriolisMatrix(m, d, q, dq)
+        pin.computeGeneralizedGravity(m, d, q)
+        dyn = out if out is not None else RobotDynamics()
+        dyn.q, dyn.dq = q, dq
+        placement = d.oMf[self.tcp_id]
+        dyn.p, dyn.R = placement.translation, placement.rotation
+        dyn.J = pin.getFrameJacobian(m, d, self.tcp_id, _LWA)
+        dyn.Jdot = pin.getFrameJacobianTimeVariation(m, d, self.tcp_id, _LWA)
+        dyn.C = d.C
+        dyn.g = d.g
+        dyn.M, dyn.M_inv, dyn.Lam, dyn.JM_inv, dyn.twist = _task_space(d.M, dyn.J, dq)
+        return dyn
+
+    def tcp_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """TCP ``(p, R)`` in the base frame at ``q``."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        placement = self.data.oMf[self.tcp_id]
+        return placement.translation.copy(), placement.rotation.copy()
