@@ -1,0 +1,76 @@
+import mujoco
+import numpy as np
+import pytest
+
+from pakt_env.backends.mujoco_plant import ENV_CONAFFINITY, ENV_CONTYPE, MujocoPanda
+from pakt_env.control.stack import ControlStack, run_ticks
+
+
+def test_substeps_are_counted_exactly(robot_params):
+    assert MujocoPanda(robot_params, timestep=5e-4).substeps == 2
+    assert MujocoPanda(robot_params, timestep=1e-3).substeps == 1
+    with pytest.raises(ValueError, match="must divide the controller tick"):
+        MujocoPanda(robot_params, timestep=3e-4)
+
+
+def test_tick_advances_one_millisecond_with_any_substeps(robot_params):
+    for timestep in (1e-3, 2.5e-4):
+        plant = MujocoPanda(robot_params, timestep=timestep)
+        for _ in range(10):
+            plant.tick()
+        assert plant.read_state().time == pytest.approx(0.01, abs=1e-12)
+
+
+def test_write_torque_rejects_bad_commands(robot_params):
+    plant = MujocoPanda(robot_params)
+    for bad in (np.zeros(6), np.full(7, np.nan)):
+        with pytest.raises(ValueError, match="7 finite values"):
+            plant.write_torque(bad)
+
+
+def test_gravity_by_robot_holds_the_arm_with_zero_command(robot_params):
+    plant = MujocoPanda(robot_params, gravity_by_robot=True)
+    q0 = plant.read_state().q
+    for _ in range(500):
+        plant.write_torque(np.zeros(7))
+        plant.tick()
+    state = plant.read_state()
+    assert np.abs(state.q - q0).max() < 1e-6
+    # The motors carry the gravity torque, as the Franka's joint torque sensors would show.
+    assert np.abs(state.tau_motor[1]) > 1.0
+
+
+def test_applied_tcp_wrench_accelerates_the_tcp_by_inverse_cartesian_inertia(robot_params, model):
+    """From rest, a wrench F at the TCP gives the TCP acceleration Lam^-1 F = J M^-1 J^T F."""
+    plant = MujocoPanda(robot_params, gravity_by_robot=True)
+    wrench = np.array([3.0, -2.0, 5.0, 0.2, 0.1, -0.3])
+    plant.set_tcp_wrench(wrench)
+    plant.tick()
+    state = plant.read_state()
+    dyn = model.update(state.q, state.dq)
+    expected = dyn.JM_inv @ dyn.J.T @ wrench
+    np.testing.assert_allclose(dyn.twist / plant.dt, expected, rtol=0.02, atol=1e-3 * np.abs(expected).max())
+
+
+def _plate(z_top):
+    def scene(spec):
+        spec.worldbody.add_geom(
+            name="plate", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.2, 0.2, 0.01],
+            pos=[0.3, 0.0, z_top - 0.01], contype=ENV_CONTYPE, conaffinity=ENV_CONAFFINITY,
+        )
+    return scene
+
+
+def test_contact_wrench_points_from_the_plate_into_the_robot(robot_params):
+    """Pressing down on a plate: the ground-truth contact force on the robot points up (+z) and
+    the observer's estimate agrees in sign and size."""
+    plant = MujocoPanda(robot_params, scene=_plate(0.47))
+    stack = ControlStack("pakt", "peg", robot=robot_params)
+    stack.reset(plant.read_state())
+    p, R = plant.tcp_pose()
+    stack.command_pose(p - np.array([0.0, 0.0, 0.03]), R)
+    run_ticks(stack, plant, 2000)
+    contact = plant.contact_wrench()
+    assert contact[2] > 10.0
+    assert np.abs(contact[:2]).max() < 0.1 * contact[2]
+    assert stack.wrench_estimate[2] == pytest.approx(contact[2], rel=0.05)

@@ -1,0 +1,188 @@
+"""Closed-loop behaviour of the control stack on the MuJoCo plant."""
+
+import numpy as np
+import pytest
+
+from pakt_env.backends.mujoco_plant import MujocoPanda
+from pakt_env.control.lie import exp3, log3
+from pakt_env.control.stack import ControlStack, run_ticks
+from pakt_env.robot import RobotParams
+
+TICKS = 100
+
+
+def make(controller="pakt", task="peg", gravity_by_robot=False, **robot_overrides):
+    robot = RobotParams.load(**robot_overrides)
+    backend = MujocoPanda(robot, gravity_by_robot=gravity_by_robot)
+    stack = ControlStack(controller, task, robot=robot, gravity_by_robot=gravity_by_robot)
+    stack.reset(backend.read_state())
+    return backend, stack
+
+
+def step(stack, backend, action=None, n=1):
+    for _ in range(n):
+        stack.command_action(np.zeros(6) if action is None else action)
+        run_ticks(stack, backend, TICKS)
+
+
+@pytest.mark.parametrize(
+    "delta",
+    [
+        [0.002, 0, 0, 0, 0, 0],
+        [0, -0.002, 0, 0, 0, 0],
+        [0, 0, 0.002, 0, 0, 0],
+        [0, 0, 0, 0, 0, 0.004],
+        [0, 0, 0, 0.004, 0, 0],
+        [0.002, -0.001, 0.001, 0.002, -0.002, 0.003],
+    ],
+)
+def test_one_action_moves_by_its_delta(delta):
+    """One action, then zero actions: the TCP moves by the body-frame delta (not 2x, not 1/2x)."""
+    delta = np.asarray(delta, dtype=float)
+    backend, stack = make()
+    p0, R0 = backend.tcp_pose()
+    step(stack, backend, delta)
+    step(stack, backend, n=15)
+    p, R = backend.tcp_pose()
+    moved = np.r_[R0.T @ (p - p0), log3(R0.T @ R)]
+    scale = np.linalg.norm(delta[:3]) + 0.05 * np.linalg.norm(delta[3:])
+    err_t = np.linalg.norm(moved[:3] - delta[:3])
+    err_r = np.linalg.norm(moved[3:] - delta[3:])
+    assert err_t < 0.1 * max(np.linalg.norm(delta[:3]), 1e-3), (moved, delta)
+    assert err_r < 0.1 * max(np.linalg.norm(delta[3:]), 2e-3), (moved, delta)
+    assert scale > 0
+
+
+@pytest.mark.parametrize("controller", ["pakt", "c2", "c3", "c5"])
+@pytest.mark.parametrize("gravity_by_robot", [False, True])
+def test_zero_actions_hold_pose_under_gravity(controller, gravity_by_robot):
+    backend, stack = make(controller, gravity_by_robot=gravity_by_robot)
+    p0, R0 = backend.tcp_pose()
+    step(stack, backend, n=20)
+    p, R = backend.tcp_pose()
+    assert np.linalg.norm(p - p0) < 1e-5  # 0.01 mm
+    assert np.linalg.norm(log3(R0.T @ R)) < 1e-4
+
+
+def test_gravity_is_not_added_twice():
+    """A stack that adds gravity on a robot that also adds it lifts the arm: the switch matters."""
+    robot = RobotParams.load()
+    backend = MujocoPanda(robot, gravity_by_robot=True)
+    stack = ControlStack("pakt", "peg", robot=robot, gravity_by_robot=False)
+    stack.reset(backend.read_state())
+    p0, _ = backend.tcp_pose()
+    step(stack, backend, n=10)
+    assert np.linalg.norm(backend.tcp_pose()[0] - p0) > 5e-3
+
+
+def test_torque_rate_and_magnitude_limits_hold_under_a_large_command(robot_params):
+    backend, stack = make()
+    sent = []
+    stack.command_pose(backend.tcp_pose()[0] + np.array([0.3, -0.3, -0.2]), backend.tcp_pose()[1])
+    for _ in range(500):
+        tau = stack.tick(backend.read_state())
+        backend.write_torque(tau)
+        backend.tick()
+        sent.append(tau)
+    sent = np.array(sent)
+    assert np.all(np.abs(sent) <= robot_params.joint_torque_limit + 1e-12)
+    assert np.abs(np.diff(sent, axis=0)).max() <= robot_params.torque_rate_limit * 1e-3 + 1e-12
+
+
+@pytest.mark.parametrize("bad", [np.full(6, np.nan), np.r_[0, 0, np.inf, 0, 0, 0], np.zeros(5), np.zeros((6, 1))])
+def test_bad_action_raises_and_keeps_the_target(bad):
+    backend, stack = make()
+    target = stack.p_target.copy()
+    with pytest.raises(ValueError, match="action delta"):
+        stack.command_action(bad)
+    np.testing.assert_array_equal(stack.p_target, target)
+
+
+def test_nan_torque_never_reaches_the_backend(monkeypatch, robot_params):
+    backend, stack = make()
+    received = []
+    write = backend.write_torque
+    monkeypatch.setattr(backend, "write_torque", lambda tau: (received.append(np.array(tau)), write(tau)))
+    step(stack, backend, n=2)
+    monkeypatch.setattr(stack.controller, "torque", lambda *a: np.full(7, np.nan))
+    p0, _ = backend.tcp_pose()
+    step(stack, backend, n=5)
+    received = np.array(received)
+    assert np.all(np.isfinite(received))
+    assert np.all(np.abs(received) <= robot_params.joint_torque_limit)
+    assert stack.safety.faults == 5 * TICKS and "non-finite" in stack.safety.last_fault
+    assert np.linalg.norm(backend.tcp_pose()[0] - p0) < 1e-3  # held by gravity + damping
+
+
+def test_c5_spring_wrench_never_exceeds_k_times_clip():
+    backend, stack = make("c5")
+    prm = stack.params
+    springs = []
+    p0, R0 = backend.tcp_pose()
+    for axis in range(6):
+        for sign in (1.0, -1.0):
+            offset = np.zeros(6)
+            offset[axis] = sign * (0.05 if axis < 3 else 0.4)
+            stack.command_pose(p0 + offset[:3], exp3(offset[3:]) @ R0)
+            for _ in range(600):
+                backend.write_torque(stack.tick(backend.read_state()))
+                backend.tick()
+                springs.append(stack.controller.spring_wrench.copy())
+            stack.command_pose(p0, R0)
+            run_ticks(stack, backend, 1500)
+    springs = np.array(springs)
+    upper, lower = prm.stiffness * prm.clip_positive, -prm.stiffness * prm.clip_negative
+    assert np.all(springs <= upper + 1e-9) and np.all(springs >= lower - 1e-9)
+    np.testing.assert_allclose(springs.max(axis=0), upper, rtol=1e-6)  # the clip binds
+    np.testing.assert_allclose(springs.min(axis=0), lower, rtol=1e-6)
+
+
+def test_momentum_observer_recovers_an_applied_wrench():
+    backend, stack = make()
+    applied = np.array([6.0, -4.0, 8.0, 0.4, -0.3, 0.2])
+    step(stack, backend, n=2)
+    backend.set_tcp_wrench(applied)
+    step(stack, backend, n=5)
+    np.testing.assert_allclose(stack.wrench_estimate, applied, atol=0.02 * np.abs(applied).max())
+
+
+@pytest.mark.parametrize("force, expected", [(5.0, 0.05), (20.0, 0.10)])
+def test_guide_mode_constant_push_gives_admittance_velocity(force, expected):
+    """f = 5 N -> v = f / D_a = 0.05 m/s; f = 20 N -> the 0.1 m/s velocity limit."""
+    backend, stack = make()
+    stack.engage_guide()
+    backend.set_tcp_wrench(np.array([force, 0, 0, 0, 0, 0]))
+    velocities = []
+    for _ in range(15):
+        p_before = backend.tcp_pose()[0]
+        run_ticks(stack, backend, TICKS)
+        velocities.append((backend.tcp_pose()[0] - p_before) / 0.1)
+    v = np.mean(velocities[-5:], axis=0)
+    assert v[0] == pytest.approx(expected, rel=0.05)
+    assert np.abs(v[1:]).max() < 0.05 * expected
+
+
+def _switch_jump(stack, backend, switch):
+    before = [stack.tick(backend.read_state()) for _ in range(1)]
+    backend.write_torque(before[-1])
+    backend.tick()
+    prev = stack.tick(backend.read_state())
+    backend.write_torque(prev)
+    backend.tick()
+    switch()
+    after = stack.tick(backend.read_state())
+    return np.abs(after - prev).max()
+
+
+@pytest.mark.parametrize("gravity_by_robot", [False, True])
+def test_guide_entry_and_exit_are_bumpless(gravity_by_robot):
+    # A huge rate limit so that the safety layer cannot hide a jump.
+    backend, stack = make(gravity_by_robot=gravity_by_robot, torque_rate_limit=1e9)
+    step(stack, backend, np.array([0.003, 0, -0.002, 0, 0, 0.005]))
+    step(stack, backend, n=10)
+    assert _switch_jump(stack, backend, stack.engage_guide) < 0.05
+    backend.set_tcp_wrench(np.array([3.0, 0, 0, 0, 0, 0]))
+    run_ticks(stack, backend, 500)
+    backend.set_tcp_wrench(np.zeros(6))
+    run_ticks(stack, backend, 300)
+    assert _switch_jump(stack, backend, stack.release_guide) < 0.05
