@@ -112,6 +112,7 @@ class MujocoPanda(RobotBackend):
         self._robot_bodies = self._subtree(self.model.body("panda_link0").id)
         self._wrench = np.zeros(6)
         self._wrench_fn: Callable[[MujocoPanda], np.ndarray] | None = None
+        self._wrench_active = False
         self._qfrc = np.zeros(self.model.nv)
         self.reset(self.robot.home_q)
 
@@ -122,22 +123,26 @@ class MujocoPanda(RobotBackend):
 
     def read_state(self) -> RobotState:
         d = self.data
+        # Fancy indexing returns copies: the state does not alias the simulator's buffers.
         return RobotState(
-            q=d.qpos[self.joint_qpos].copy(),
-            dq=d.qvel[self.joint_dof].copy(),
-            tau_motor=d.qfrc_actuator[self.joint_dof].copy(),
+            q=d.qpos[self.joint_qpos],
+            dq=d.qvel[self.joint_dof],
+            tau_motor=d.qfrc_actuator[self.joint_dof],
             time=float(d.time),
         )
 
     def write_torque(self, tau: np.ndarray) -> None:
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != (7,) or not np.all(np.isfinite(tau)):
+        # A sum is non-finite iff an entry is (or it overflows): a cheap per-tick guard.
+        if tau.shape != (7,) or not np.isfinite(tau.sum()):
             raise ValueError(f"joint torque must be 7 finite values, got {tau}")
         self.data.ctrl[self.actuators] = tau
 
     def tick(self) -> None:
-        wrench = self._wrench_fn(self) if self._wrench_fn is not None else self._wrench
-        self._apply_tcp_wrench(wrench)
+        if self._wrench_fn is not None:
+            self._apply_tcp_wrench(self._wrench_fn(self))
+        elif self._wrench_active:
+            self._apply_tcp_wrench(self._wrench)
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, self.data)
 
@@ -149,6 +154,7 @@ class MujocoPanda(RobotBackend):
         self.data.qvel[self.joint_dof] = 0.0 if dq is None else dq
         self._wrench[:] = 0.0
         self._wrench_fn = None
+        self._wrench_active = False
         mujoco.mj_forward(self.model, self.data)
 
     def set_tcp_wrench(self, wrench: np.ndarray | Callable[[MujocoPanda], np.ndarray]) -> None:
@@ -162,6 +168,7 @@ class MujocoPanda(RobotBackend):
             raise ValueError(f"TCP wrench must be 6 finite values, got {wrench}")
         self._wrench_fn = None
         self._wrench[:] = wrench
+        self._wrench_active = True  # stays on for one more tick after a zero wrench clears it
 
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Simulated TCP ``(p, R)`` in the world frame."""
@@ -194,6 +201,8 @@ class MujocoPanda(RobotBackend):
         if np.any(wrench):
             mujoco.mj_applyFT(self.model, self.data, wrench[:3], wrench[3:],
                               self.data.site_xpos[self.tcp_site], self.tcp_body, self._qfrc)
+        else:
+            self._wrench_active = False
         self.data.qfrc_applied[:] = self._qfrc
 
     def _subtree(self, root: int) -> frozenset[int]:

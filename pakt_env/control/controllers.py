@@ -34,24 +34,37 @@ class CartesianController:
         raise NotImplementedError
 
 
-class PaktImpedance(CartesianController):
+class _DesignedDamping(CartesianController):
+    """Laws with double-diagonalization damping; carry the modal basis between ticks."""
+
+    def __init__(self, params: ControllerParams, robot: RobotParams):
+        super().__init__(params, robot)
+        self.modal_basis = np.eye(6)
+
+    def reset(self, dyn):
+        super().reset(dyn)
+        self.modal_basis[:, :] = np.eye(6)
+
+
+class PaktImpedance(_DesignedDamping):
     """C1: fully compensated impedance tracking the reference generator's output."""
 
     def torque(self, dyn, p, R, v, a):
         return c1_torque(
-            dyn.q, dyn.dq, dyn.p, dyn.R, dyn.J, dyn.Jdot, dyn.M_inv, dyn.C, dyn.Lam, dyn.JM_inv,
-            dyn.twist, p, R, v, a, self.stiffness, self.params.damping_factors, self.q_null,
-            self.k_null, self.d_null,
+            dyn.q, dyn.dq, dyn.p, dyn.R, dyn.J, dyn.Jdot, dyn.C, dyn.Lam, dyn.JM_inv,
+            dyn.twist, p, R, v, a, self.stiffness, self.params.damping_factors, self.modal_basis,
+            self.q_null, self.k_null, self.d_null,
         )
 
 
-class DesignedDampingImpedance(CartesianController):
+class DesignedDampingImpedance(_DesignedDamping):
     """C2: ``f = -D(Lam, K, zeta) xdot + K e`` on the raw target."""
 
     def torque(self, dyn, p, R, v, a):
         return c2_torque(
             dyn.q, dyn.dq, dyn.p, dyn.R, dyn.J, dyn.C, dyn.Lam, dyn.JM_inv, dyn.twist, p, R,
-            self.stiffness, self.params.damping_factors, self.q_null, self.k_null, self.d_null,
+            self.stiffness, self.params.damping_factors, self.modal_basis, self.q_null,
+            self.k_null, self.d_null,
         )
 
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from pakt_env.control.damping import damping_matrix
+from pakt_env.control.damping import apply_damping
 from pakt_env.control.lie import pose_error
 
 
@@ -31,6 +31,16 @@ def lambda_dot(Lam, J, Jdot, M_inv, JM_inv, C):
 
 
 @njit(cache=True)
+def lambda_dot_times(Lam, Jdot, JM_inv, C, x):
+    """``Lamdot x`` from matrix-vector products (same formula as :func:`lambda_dot`, using
+    ``M^-1 J^T = (J M^-1)^T``)."""
+    y = Lam @ x
+    u = JM_inv.T @ y
+    inner = Jdot @ u + JM_inv @ (Jdot.T @ y) - JM_inv @ (C @ u + C.T @ u)
+    return -(Lam @ inner)
+
+
+@njit(cache=True)
 def dynamically_consistent_nullspace_torque(q, dq, J, Lam, JM_inv, q_null, k_null, d_null):
     """``N^T (K_n (q_n - q) - D_n dq)`` with ``N^T = I - J^T Lam J M^-1``."""
     tau0 = k_null * (q_null - q) - d_null * dq
@@ -38,23 +48,25 @@ def dynamically_consistent_nullspace_torque(q, dq, J, Lam, JM_inv, q_null, k_nul
 
 
 @njit(cache=True)
-def c1_torque(q, dq, p, R, J, Jdot, M_inv, C, Lam, JM_inv, twist,
-              p_ref, R_ref, v_ref, a_ref, K, zeta, q_null, k_null, d_null):
-    """C1 joint torque (7,) without gravity."""
+def c1_torque(q, dq, p, R, J, Jdot, C, Lam, JM_inv, twist,
+              p_ref, R_ref, v_ref, a_ref, K, zeta, Y, q_null, k_null, d_null):
+    """C1 joint torque (7,) without gravity; ``Y`` is the damping design's warm start."""
     e = pose_error(p_ref, R_ref, p, R)
     e_dot = v_ref - twist
-    D = damping_matrix(Lam, K, zeta)
-    Lam_dot = lambda_dot(Lam, J, Jdot, M_inv, JM_inv, C)
-    f = Lam @ (a_ref - Jdot @ dq) + D @ e_dot + K * e + 0.5 * (Lam_dot @ e_dot)
+    f = (
+        Lam @ (a_ref - Jdot @ dq)
+        + apply_damping(Lam, K, zeta, Y, e_dot)
+        + K * e
+        + 0.5 * lambda_dot_times(Lam, Jdot, JM_inv, C, e_dot)
+    )
     tau = J.T @ f + C @ dq
     return tau + dynamically_consistent_nullspace_torque(q, dq, J, Lam, JM_inv, q_null, k_null, d_null)
 
 
 @njit(cache=True)
-def c2_torque(q, dq, p, R, J, C, Lam, JM_inv, twist, p_t, R_t, K, zeta, q_null, k_null, d_null):
-    """C2 joint torque (7,) without gravity."""
+def c2_torque(q, dq, p, R, J, C, Lam, JM_inv, twist, p_t, R_t, K, zeta, Y, q_null, k_null, d_null):
+    """C2 joint torque (7,) without gravity; ``Y`` is the damping design's warm start."""
     e = pose_error(p_t, R_t, p, R)
-    D = damping_matrix(Lam, K, zeta)
-    f = K * e - D @ twist
+    f = K * e - apply_damping(Lam, K, zeta, Y, twist)
     tau = J.T @ f + C @ dq
     return tau + dynamically_consistent_nullspace_torque(q, dq, J, Lam, JM_inv, q_null, k_null, d_null)

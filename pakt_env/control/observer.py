@@ -17,9 +17,10 @@ from pakt_env.robot.model import RobotDynamics
 
 
 @njit(cache=True)
-def _observer_step(M, C, g, dq, tau_m, p0, integral, r, gain, dt):
+def _observer_step(M, C, g, dq, tau_m, p0, integral, r, gain, dt, Lam, JM_inv):
     integral += (tau_m + C.T @ dq - g + r) * dt
     r[:] = gain * (M @ dq - p0 - integral)
+    return Lam @ (JM_inv @ r)
 
 
 class MomentumObserver:
@@ -33,18 +34,18 @@ class MomentumObserver:
         self.p0 = np.zeros(7)
         self.integral = np.zeros(7)
         self.tau_ext = np.zeros(7)
+        self.wrench = np.zeros(6)
 
     def reset(self, dyn: RobotDynamics) -> None:
         """Start with zero estimate at the current momentum."""
         self.p0[:] = dyn.M @ dyn.dq
         self.integral[:] = 0.0
         self.tau_ext[:] = 0.0
+        self.wrench = np.zeros(6)
 
-    def update(self, dyn: RobotDynamics, tau_motor: np.ndarray) -> None:
-        """Advance with the motor torque applied over the last tick."""
-        _observer_step(dyn.M, dyn.C, dyn.g, dyn.dq, tau_motor, self.p0, self.integral,
-                       self.tau_ext, self.gain, self.dt)
-
-    def wrench(self, dyn: RobotDynamics) -> np.ndarray:
-        """Estimated external wrench at the TCP, ``Lam J M^-1 tau_ext``."""
-        return dyn.Lam @ (dyn.JM_inv @ self.tau_ext)
+    def update(self, dyn: RobotDynamics, tau_motor: np.ndarray) -> np.ndarray:
+        """Advance with the motor torque applied over the last tick; return the TCP wrench
+        estimate ``Lam J M^-1 tau_ext`` (also kept in :attr:`wrench`)."""
+        self.wrench = _observer_step(dyn.M, dyn.C, dyn.g, dyn.dq, tau_motor, self.p0, self.integral,
+                                     self.tau_ext, self.gain, self.dt, dyn.Lam, dyn.JM_inv)
+        return self.wrench

@@ -1,7 +1,9 @@
 """Torque safety layer: the last check before a torque reaches the robot.
 
+* The command is the controller torque plus the gravity torque the controller must add (zero
+  when the robot compensates gravity itself).
 * A non-finite command is refused: the layer sends the hold torque instead (joint damping plus
-  gravity where the controller owns gravity), counts the fault and keeps its message.
+  that gravity torque), counts the fault and keeps its message.
 * Per-joint torque-rate limit (Franka: 1000 Nm/s, i.e. 1 Nm per 1 ms tick) relative to the torque
   sent at the previous tick, then the joint torque limits (87, 87, 87, 87, 12, 12, 12 Nm).
 The output is always finite and within the limits.
@@ -16,14 +18,17 @@ from pakt_env.robot.params import RobotParams
 
 
 @njit(cache=True)
-def _filter(tau, tau_hold, last, max_step, limit):
-    """Hold-on-non-finite, rate limit around ``last``, clip to ``limit``; updates ``last``.
-    Returns whether ``tau`` was refused."""
-    refused = not np.all(np.isfinite(tau))
+def _filter(tau, dq, gravity, hold_damping, last, max_step, limit):
+    """``tau + gravity``, or the hold torque ``gravity - D dq`` if that is not finite; rate
+    limit around ``last``, clip to ``limit``; updates ``last``. Returns whether it refused."""
+    cmd = tau + gravity
+    refused = not np.all(np.isfinite(cmd))
     if refused:
-        tau = tau_hold if np.all(np.isfinite(tau_hold)) else np.zeros(7)
+        cmd = gravity - hold_damping * dq
+        if not np.all(np.isfinite(cmd)):
+            cmd = np.zeros(7)
     for i in range(7):
-        last[i] = min(max(tau[i], last[i] - max_step, -limit[i]), last[i] + max_step, limit[i])
+        last[i] = min(max(cmd[i], last[i] - max_step, -limit[i]), last[i] + max_step, limit[i])
     return refused
 
 
@@ -32,6 +37,7 @@ class TorqueSafetyLayer:
 
     def __init__(self, robot: RobotParams):
         self.limit = robot.joint_torque_limit.copy()
+        self.hold_damping = float(robot.hold_damping)
         self.max_step = robot.torque_rate_limit * robot.control_dt
         self.last = np.zeros(7)
         self.faults = 0
@@ -43,11 +49,12 @@ class TorqueSafetyLayer:
         self.faults = 0
         self.last_fault = None
 
-    def apply(self, tau: np.ndarray, tau_hold: np.ndarray) -> np.ndarray:
-        """Safe version of ``tau``; ``tau_hold`` replaces a non-finite command."""
+    def apply(self, tau: np.ndarray, dq: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+        """Safe joint torque (7,) for the controller torque ``tau``, joint velocity ``dq`` and
+        the ``gravity`` torque the command must include."""
         if tau.shape != (7,):
             raise ValueError(f"joint torque must have shape (7,), got {tau.shape}")
-        if _filter(tau, tau_hold, self.last, self.max_step, self.limit):
+        if _filter(tau, dq, gravity, self.hold_damping, self.last, self.max_step, self.limit):
             self.faults += 1
             self.last_fault = f"non-finite torque command {tau}; sent the hold torque instead"
         return self.last.copy()

@@ -18,6 +18,7 @@ passes the safety layer. Gravity is added here unless the robot adds it itself.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from pakt_env.backends.base import RobotBackend, RobotState
 from pakt_env.control.admittance import Admittance
@@ -32,6 +33,12 @@ from pakt_env.robot.model import PandaModel, RobotDynamics
 from pakt_env.robot.params import RobotParams
 
 POLICY, GUIDE = 0, 1  # sigma
+
+
+@njit(cache=True)
+def _desired_twist(p_t, R_t, p, R, inv_dt, out):
+    """``out = Log(T_t T^-1) / dt`` (pose error at the TCP, base axes)."""
+    out[:] = pose_error(p_t, R_t, p, R) * inv_dt
 
 
 def _finite_vector(name: str, value, size: int) -> np.ndarray:
@@ -77,6 +84,8 @@ class ControlStack:
         self.R_target = np.eye(3)
         self.v_target = np.zeros(6)
         self._zero6 = np.zeros(6)
+        self._no_gravity = np.zeros(7)
+        self._inv_policy_dt = 1.0 / self.robot.policy_dt
         self.wrench_estimate = np.zeros(6)
         self.last_torque = np.zeros(7)
 
@@ -138,26 +147,21 @@ class ControlStack:
     def tick(self, state: RobotState) -> np.ndarray:
         """Joint torque (7,) [Nm] for this tick (gravity included unless the robot adds it)."""
         dyn = self.model.update(state.q, state.dq, self.dyn)
-        self.observer.update(dyn, state.tau_motor)
-        self.wrench_estimate = self.observer.wrench(dyn)
+        self.wrench_estimate = self.observer.update(dyn, state.tau_motor)
         if self.mode == GUIDE:
             adm = self.admittance
             adm.step(self.wrench_estimate, dyn.p, dyn.R)
             desired = (adm.p, adm.R, adm.v, adm.a)
         else:
-            self.v_target[:] = pose_error(self.p_target, self.R_target, dyn.p, dyn.R)
-            self.v_target *= 1.0 / self.robot.policy_dt
+            _desired_twist(self.p_target, self.R_target, dyn.p, dyn.R, self._inv_policy_dt, self.v_target)
             desired = (self.p_target, self.R_target, self.v_target, self._zero6)
         if self.reference is not None:
             ref = self.reference
             ref.step(*desired)
             desired = (ref.p, ref.R, ref.v, ref.a)
         tau = self.controller.torque(dyn, *desired)
-        hold = -self.robot.hold_damping * dyn.dq
-        if not self.gravity_by_robot:
-            tau = tau + dyn.g
-            hold = hold + dyn.g
-        self.last_torque = self.safety.apply(tau, hold)
+        gravity = self._no_gravity if self.gravity_by_robot else dyn.g
+        self.last_torque = self.safety.apply(tau, dyn.dq, gravity)
         return self.last_torque
 
     def take_saturation(self) -> np.ndarray:

@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from pakt_env.control.linalg import spd_inverse
 from pakt_env.robot.assets import panda_urdf
 from pakt_env.robot.params import RobotParams
 
@@ -20,15 +21,16 @@ TCP_FRAME = "pakt_tcp"
 
 
 @njit(cache=True)
-def _task_space(M_upper, J, dq):
-    """``(M, M^-1, Lam, J M^-1, J dq)`` from the upper triangle of ``M`` (7, 7), ``J`` (6, 7)
-    and ``dq`` (7,); ``Lam = (J M^-1 J^T)^-1`` is the Cartesian inertia at the TCP."""
-    M = np.triu(M_upper)
-    M = M + np.triu(M, 1).T
-    M_inv = np.linalg.inv(M)
-    JM_inv = J @ M_inv
-    Lam = np.linalg.inv(JM_inv @ J.T)
-    return M, M_inv, 0.5 * (Lam + Lam.T), JM_inv, J @ dq
+def _task_space(M_upper, J, dq, M, M_inv, Lam, JM_inv, twist):
+    """Fill ``M``, ``M^-1``, ``Lam = (J M^-1 J^T)^-1`` (Cartesian inertia at the TCP),
+    ``J M^-1`` and ``twist = J dq`` from the upper triangle of ``M`` (7, 7), ``J`` (6, 7), ``dq``."""
+    for i in range(7):
+        for j in range(i, 7):
+            M[i, j] = M[j, i] = M_upper[i, j]
+    M_inv[:, :] = spd_inverse(M)
+    JM_inv[:, :] = J @ M_inv
+    Lam[:, :] = spd_inverse(JM_inv @ J.T)
+    twist[:] = J @ dq
 
 
 class RobotDynamics:
@@ -37,8 +39,10 @@ class RobotDynamics:
     __slots__ = ("q", "dq", "p", "R", "J", "Jdot", "M", "M_inv", "C", "g", "Lam", "JM_inv", "twist")
 
     def __init__(self):
-        for name in self.__slots__:
-            setattr(self, name, None)
+        for name in ("q", "dq", "p", "R", "J", "Jdot", "C", "g"):
+            setattr(self, name, None)  # set by PandaModel.update
+        self.M, self.M_inv = np.zeros((7, 7)), np.zeros((7, 7))
+        self.Lam, self.JM_inv, self.twist = np.zeros((6, 6)), np.zeros((6, 7)), np.zeros(6)
 
 
 class PandaModel:
@@ -83,9 +87,10 @@ class PandaModel:
         dyn.p, dyn.R = placement.translation, placement.rotation
         dyn.J = pin.getFrameJacobian(m, d, self.tcp_id, _LWA)
         dyn.Jdot = pin.getFrameJacobianTimeVariation(m, d, self.tcp_id, _LWA)
-        dyn.C = d.C
-        dyn.g = d.g
-        dyn.M, dyn.M_inv, dyn.Lam, dyn.JM_inv, dyn.twist = _task_space(d.M, dyn.J, dq)
+        # Pinocchio exposes data.C and data.g as views that its next call overwrites: copy.
+        dyn.C = d.C.copy()
+        dyn.g = d.g.copy()
+        _task_space(d.M, dyn.J, dq, dyn.M, dyn.M_inv, dyn.Lam, dyn.JM_inv, dyn.twist)
         return dyn
 
     def tcp_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from pakt_env.backends.mujoco_plant import MujocoPanda
-from pakt_env.control.impedance import lambda_dot
+from pakt_env.control.impedance import lambda_dot, lambda_dot_times
 from pakt_env.robot import PandaModel, RobotParams
 from tests.conftest import random_configuration
 
@@ -47,6 +47,9 @@ def test_lambda_dot_matches_finite_difference(model, rng):
         L_minus = model.update(q - H * dq, dq).Lam.copy()
         fd = (L_plus - L_minus) / (2 * H)
         np.testing.assert_allclose(analytic, fd, atol=1e-5 * max(1.0, np.abs(fd).max()))
+        x = rng.normal(size=6)
+        fast = lambda_dot_times(dyn.Lam, dyn.Jdot, dyn.JM_inv, dyn.C, x)
+        np.testing.assert_allclose(fast, analytic @ x, rtol=1e-9, atol=1e-9)
 
 
 def test_twist_is_derivative_of_tcp_pose(model, rng):
