@@ -52,7 +52,8 @@ def build_panda_spec(
         if body.name == "world":
             continue
         body.mass *= mass_scale
-        body.inertia = np.asarray(body.inertia) * mass_scale
+        body.inertia = np.asarray(body.inertia) * mass_scale  # URDF inertials use fullinertia
+        body.fullinertia = np.asarray(body.fullinertia) * mass_scale
         body.gravcomp = 1.0 if gravity_by_robot else 0.0
     for geom in spec.geoms:
         geom.contype, geom.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY

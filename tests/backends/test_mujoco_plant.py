@@ -74,3 +74,41 @@ def test_contact_wrench_points_from_the_plate_into_the_robot(robot_params):
     assert contact[2] > 10.0
     assert np.abs(contact[:2]).max() < 0.1 * contact[2]
     assert stack.wrench_estimate[2] == pytest.approx(contact[2], rel=0.05)
+
+
+def test_mass_scale_changes_the_plant_only(robot_params, model):
+    q = robot_params.home_q
+    nominal, heavy = MujocoPanda(robot_params), MujocoPanda(robot_params, mass_scale=1.2)
+    M0, M1 = np.zeros((7, 7)), np.zeros((7, 7))
+    mujoco.mj_fullM(nominal.model, nominal.data, M0)
+    mujoco.mj_fullM(heavy.model, heavy.data, M1)
+    np.testing.assert_allclose(M1, 1.2 * M0, rtol=1e-9)
+    np.testing.assert_allclose(heavy.data.qfrc_bias, 1.2 * model.update(q, np.zeros(7)).g, rtol=1e-9, atol=1e-12)
+
+
+def test_model_mismatch_is_seen_by_the_observer_and_rejected_by_the_impedance(robot_params):
+    """A 10 % heavier plant: the observer reads the unmodelled gravity as an external wrench
+    (as a real robot with a wrong payload would) and the stack holds a fixed target with the
+    static deflection f / (2K): the per-tick desired twist Log(T_pi T_EE^-1)/dt makes the
+    reference lead the target by the residual error (3 xdot / w = error at w = 30, dt = 0.1),
+    which doubles the static stiffness about T_pi. (Zero *actions* would instead creep: each
+    one re-targets the measured, sagged pose.)"""
+    plant = MujocoPanda(robot_params, mass_scale=1.1)
+    stack = ControlStack("pakt", "peg", robot=robot_params)
+    stack.reset(plant.read_state())
+    p0, R0 = plant.tcp_pose()
+    stack.command_pose(p0, R0)
+    run_ticks(stack, plant, 3000)
+    f_est = stack.wrench_estimate[:3]
+    assert f_est[2] < -1.0  # extra weight pulls down
+    np.testing.assert_allclose(plant.tcp_pose()[0] - p0, f_est / (2 * 3000.0), atol=5e-5)
+
+
+def test_joint_friction_resists_motion(robot_params):
+    free = MujocoPanda(robot_params, gravity_by_robot=True)
+    sticky = MujocoPanda(robot_params, gravity_by_robot=True, joint_friction=2.0)
+    for plant in (free, sticky):
+        for _ in range(50):
+            plant.write_torque(np.r_[1.0, np.zeros(6)])
+            plant.tick()
+    assert abs(sticky.read_state().dq[0]) < 0.5 * abs(free.read_state().dq[0])

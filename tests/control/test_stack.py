@@ -186,3 +186,14 @@ def test_guide_entry_and_exit_are_bumpless(gravity_by_robot):
     backend.set_tcp_wrench(np.zeros(6))
     run_ticks(stack, backend, 300)
     assert _switch_jump(stack, backend, stack.release_guide) < 0.05
+
+
+def test_bad_target_pose_raises():
+    backend, stack = make()
+    p, R = backend.tcp_pose()
+    with pytest.raises(ValueError, match="target position"):
+        stack.command_pose(np.r_[p[:2], np.nan], R)
+    with pytest.raises(ValueError, match="not a rotation"):
+        stack.command_pose(p, 2 * R)
+    with pytest.raises(ValueError, match="unknown controller 'c9'.*c5.*pakt"):
+        ControlStack("c9")
