@@ -54,7 +54,6 @@ def build_panda_spec(
         body.mass *= mass_scale
         body.inertia = np.asarray(body.inertia) * mass_scale  # URDF inertials use fullinertia
         body.fullinertia = np.asarray(body.fullinertia) * mass_scale
-        body.gravcomp = 1.0 if gravity_by_robot else 0.0
     for geom in spec.geoms:
         geom.contype, geom.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
     limits = dict(zip(JOINT_NAMES, robot.joint_torque_limit))
@@ -72,6 +71,15 @@ def build_panda_spec(
         raise ValueError(f"TCP frame {robot.tcp_frame!r} is not a body of the plant")
     tcp_body.add_site(name=TCP_SITE, pos=robot.tcp_offset)
     return spec
+
+
+def _subtree_bodies(root: mujoco.MjsBody) -> list[mujoco.MjsBody]:
+    bodies, stack = [], [root]
+    while stack:
+        body = stack.pop()
+        bodies.append(body)
+        stack.extend(body.bodies)
+    return bodies
 
 
 class MujocoPanda(RobotBackend):
@@ -103,6 +111,9 @@ class MujocoPanda(RobotBackend):
         )
         if scene is not None:
             scene(self.spec)
+        if gravity_by_robot:  # the robot compensates gravity of everything it carries
+            for body in _subtree_bodies(self.spec.body("panda_link0")):
+                body.gravcomp = 1.0
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self.joint_qpos = np.array([self.model.joint(n).qposadr[0] for n in JOINT_NAMES])

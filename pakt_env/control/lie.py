@@ -83,3 +83,12 @@ def compose_body_delta(p, R, delta):
     and rotation vector in the current TCP frame). Returns ``(p_t, R_t)``."""
     return p + R @ delta[:3], R @ exp3(delta[3:])
 
+
+
+def euler_zyx(R: np.ndarray) -> np.ndarray:
+    """ZYX Euler angles ``(yaw, pitch, roll)`` [rad] with ``R = Rz(yaw) Ry(pitch) Rx(roll)``;
+    yaw and roll in (-pi, pi], pitch in [-pi/2, pi/2]."""
+    yaw = np.arctan2(R[1, 0], R[0, 0])
+    pitch = np.arcsin(np.clip(-R[2, 0], -1.0, 1.0))
+    roll = np.arctan2(R[2, 1], R[2, 2])
+    return np.array([yaw, pitch, roll])

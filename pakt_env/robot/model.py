@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from pakt_env.control.lie import pose_error
 from pakt_env.control.linalg import spd_inverse
 from pakt_env.robot.assets import panda_urdf
 from pakt_env.robot.params import RobotParams
@@ -50,7 +51,10 @@ class PandaModel:
 
     nq = 7
 
-    def __init__(self, params: RobotParams | None = None, urdf: str | None = None):
+    def __init__(self, params: RobotParams | None = None, urdf: str | None = None,
+                 payload: tuple[float, np.ndarray] | None = None):
+        """``payload``: mass [kg] and centre of mass [m] in the TCP frame of a grasped part,
+        added to the last link (like the Franka's payload setting); a point mass."""
         self.params = params or RobotParams.load()
         self.model = pin.buildModelFromXML(urdf or panda_urdf(self.params.urdf))
         if self.model.nq != self.nq:
@@ -69,6 +73,13 @@ class PandaModel:
                 pin.FrameType.OP_FRAME,
             )
         )
+        if payload is not None:
+            mass, com = payload
+            if not mass >= 0:
+                raise ValueError(f"payload mass must be non-negative, got {mass}")
+            tcp = self.model.frames[self.tcp_id]
+            inertia = pin.Inertia(float(mass), tcp.placement.act(np.asarray(com, dtype=float)), np.zeros((3, 3)))
+            self.model.inertias[tcp.parentJoint] += inertia
         self.data = self.model.createData()
         self.q_lower = self.model.lowerPositionLimit.copy()
         self.q_upper = self.model.upperPositionLimit.copy()
@@ -92,6 +103,23 @@ class PandaModel:
         dyn.g = d.g.copy()
         _task_space(d.M, dyn.J, dq, dyn.M, dyn.M_inv, dyn.Lam, dyn.JM_inv, dyn.twist)
         return dyn
+
+    def inverse_kinematics(self, p: np.ndarray, R: np.ndarray, q0: np.ndarray,
+                           tol: float = 1e-10, max_iter: int = 200) -> np.ndarray:
+        """Joint configuration with TCP pose ``(p, R)``, by damped least squares from ``q0``
+        with a secondary pull toward ``q0`` (keeps the elbow). Raises if it does not converge."""
+        q = np.array(q0, dtype=float)
+        for _ in range(max_iter):
+            p_q, R_q = self.tcp_pose(q)
+            e = pose_error(p, R, p_q, R_q)
+            if e @ e < tol:
+                return q
+            pin.computeJointJacobians(self.model, self.data, q)
+            J = pin.getFrameJacobian(self.model, self.data, self.tcp_id, _LWA)
+            J_pinv = J.T @ np.linalg.inv(J @ J.T + 1e-6 * np.eye(6))
+            q = q + J_pinv @ e + (np.eye(7) - J_pinv @ J) @ (0.1 * (q0 - q))
+            q = np.clip(q, self.q_lower, self.q_upper)
+        raise RuntimeError(f"inverse kinematics did not converge for p={p}, residual {np.sqrt(e @ e):.2e}")
 
     def tcp_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """TCP ``(p, R)`` in the base frame at ``q``."""

@@ -1,0 +1,249 @@
+"""PaktEnv: a PAKT insertion task as a Gymnasium environment on the simulated Panda.
+
+One ``step`` = one 10 Hz policy action = exactly 100 ticks of the 1 kHz control stack
+(reference generator + impedance, or a baseline controller) on the MuJoCo plant.
+
+Action ``Box(-1, 1, (6,))``: body-frame (TCP-frame) delta pose, scaled by the task's action
+scale (paper table "Task-specific configuration"):
+
+=====  ===========================  ====================
+index  component                    unit after scaling
+=====  ===========================  ====================
+0-2    translation dx, dy, dz        m  (x ``action_scale[0]``)
+3-5    rotation vector rx, ry, rz    rad (x ``action_scale[1]``)
+=====  ===========================  ====================
+
+Observation ``Dict``:
+
+============  ===============  =============================================================
+key           shape, dtype     meaning
+============  ===============  =============================================================
+tcp_pose      (6,) float32     TCP position x, y, z [m] in the base frame, then ZYX Euler
+                               angles yaw, pitch, roll [rad] of ``R_base_tcp R_down^T``: the
+                               rotation from the nominal tool-down orientation, base axes
+tcp_vel       (6,) float32     TCP twist ``[v (m/s); w (rad/s)]``, base axes at the TCP
+wrist_1/2     (S, S, 3) uint8  RGB images of the two hand-mounted cameras (pixel mode only)
+============  ===============  =============================================================
+
+Reward: 1 on success (terminates the episode), else 0; the source is the ground-truth
+success test unless a ``reward_fn(obs) -> bool`` (e.g. a learned classifier) is given.
+``truncated`` at the task's episode length. ``info``: ``success``, ``status`` (near-miss
+label), ``intervention``, ``intervene_action``, ``ext_wrench_estimate`` (observer, TCP),
+``contact_wrench`` (ground truth, part/robot vs environment, moments about the TCP),
+``saturation`` (ticks of this step on the reference velocity / acceleration / jerk limit),
+``action_clipped`` (components of the action outside [-1, 1], clipped).
+
+Reset (``reset(seed=...)``): the robot is placed directly (no motion, a few ms) at the task's
+reset pose above the insertion site, offset uniformly by +-``reset_xy_range`` in x, y and
++-``reset_yaw_range`` in yaw from the env's seeded generator; the part is already grasped.
+``options={"offset": (dx, dy, dyaw)}`` chooses the offset instead.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from pakt_env.backends.mujoco_plant import MujocoPanda
+from pakt_env.control.lie import body_delta, euler_zyx
+from pakt_env.control.limits import MotionLimits
+from pakt_env.control.params import ControllerParams
+from pakt_env.control.stack import ControlStack
+from pakt_env.robot import PandaModel, RobotParams
+from pakt_env.tasks import get_task
+from pakt_env.tasks.base import R_TOOL_DOWN
+from pakt_env.tasks.geometry import look_at_quat
+
+OBS_MODES = ("pixels", "state")
+RENDER_MODES = (None, "rgb_array", "human")
+CAMERAS = ("wrist_1", "wrist_2")
+HAND_BODY = "panda_hand"
+
+
+class PaktEnv(gym.Env):
+    """See the module docstring for the action, observation, reward and info contract."""
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(
+        self,
+        task: str = "peg",
+        controller: str = "pakt",
+        obs_mode: str = "pixels",
+        render_mode: str | None = None,
+        image_size: int = 128,
+        reward_fn: Callable[[dict], bool] | None = None,
+        gravity_by_robot: bool = False,
+        physics_timestep: float = 5e-4,
+        robot: RobotParams | None = None,
+    ):
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"unknown obs_mode {obs_mode!r}; valid: {', '.join(OBS_MODES)}")
+        if render_mode not in RENDER_MODES:
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {RENDER_MODES}")
+        if not (isinstance(image_size, int) and 16 <= image_size <= 1024):
+            raise ValueError(f"image_size must be an int in [16, 1024], got {image_size!r}")
+        self.task = get_task(task)
+        self.obs_mode, self.render_mode, self.image_size = obs_mode, render_mode, image_size
+        self.reward_fn = reward_fn
+        self.robot = robot or RobotParams.load()
+        self.plant = MujocoPanda(self.robot, timestep=physics_timestep, gravity_by_robot=gravity_by_robot,
+                                 scene=self._build_scene)
+        self.model = PandaModel(self.robot, payload=self.task.payload)
+        limits = MotionLimits.from_groups(**self.task.config["reference_limits"])
+        self.stack = ControlStack(ControllerParams.load(controller), limits, robot=self.robot,
+                                  model=self.model, gravity_by_robot=gravity_by_robot)
+        self.action_scale = self.task.action_scale
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (6,), np.float32)
+        spaces = {
+            "tcp_pose": gym.spaces.Box(-np.inf, np.inf, (6,), np.float32),
+            "tcp_vel": gym.spaces.Box(-np.inf, np.inf, (6,), np.float32),
+        }
+        if obs_mode == "pixels":
+            for cam in CAMERAS:
+                spaces[cam] = gym.spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
+        self.observation_space = gym.spaces.Dict(spaces)
+        self._renderer: mujoco.Renderer | None = None
+        self._viewer = None
+        self.guiding = False
+        self.steps = 0
+        self.status = None
+
+    # -- scene --------------------------------------------------------------------------
+    def _build_scene(self, spec: mujoco.MjSpec) -> None:
+        self.task.build_scene(spec, self.robot.tcp_frame)
+        site = np.asarray(self.task.site)
+        spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.6, 0.6, 0.01],
+                                pos=[0.4, 0.0, -0.01], rgba=[0.6, 0.6, 0.6, 1], contype=0, conaffinity=0)
+        spec.worldbody.add_light(pos=[0.5, 0.0, 1.5], dir=[0, 0, -1])
+        hand = spec.body(HAND_BODY)
+        target = np.array([0.0, 0.0, 0.17])  # below the fingertips: part tip and insertion site
+        for cam, side in zip(CAMERAS, (1.0, -1.0)):
+            eye = np.array([side * 0.07, 0.0, 0.04])
+            hand.add_camera(name=cam, pos=eye, quat=look_at_quat(eye, target, np.array([0.0, 0.0, -1.0])),
+                            fovy=70.0)
+        eye = site + np.array([0.45, -0.45, 0.35])
+        spec.worldbody.add_camera(name="overview", pos=eye, quat=look_at_quat(eye, site, np.array([0, 0, 1.0])),
+                                  fovy=45.0)
+
+    # -- gym API --------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if options and "offset" in options:
+            dx, dy, dyaw = (float(v) for v in options["offset"])
+        else:
+            dx, dy = self.np_random.uniform(-self.task.reset_xy_range, self.task.reset_xy_range, 2)
+            dyaw = self.np_random.uniform(-self.task.reset_yaw_range, self.task.reset_yaw_range)
+        p, R = self.task.reset_tcp_pose(dx, dy, dyaw)
+        q = self.model.inverse_kinematics(p, R, self.robot.home_q)
+        self.plant.reset(q)
+        self.stack.reset(self.plant.read_state())
+        self.guiding = False
+        self.steps = 0
+        self.status = self.task.evaluate(self.plant.model, self.plant.data)
+        return self._observation(), self._info(np.zeros(3, dtype=np.int64), 0, None)
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (6,):
+            raise ValueError(f"action must have shape (6,), got {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite, got {action}")
+        clipped = int(np.count_nonzero(np.abs(action) > 1.0))
+        action = np.clip(action, -1.0, 1.0)
+        p_start, R_start = self.stack.dyn.p.copy(), self.stack.dyn.R.copy()
+        if not self.guiding:
+            self.stack.command_action(action * self.action_scale)
+        saturation = np.zeros(3, dtype=np.int64)
+        for _ in range(self.robot.ticks_per_action):
+            self.plant.write_torque(self.stack.tick(self.plant.read_state()))
+            self.plant.tick()
+        saturation += self.stack.take_saturation()
+        self.steps += 1
+        self.status = self.task.evaluate(self.plant.model, self.plant.data)
+        obs = self._observation()
+        success = self.status.success
+        reward_success = bool(self.reward_fn(obs)) if self.reward_fn is not None else success
+        guide_action = self._guide_action(p_start, R_start) if self.guiding else None
+        info = self._info(saturation, clipped, guide_action)
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward_success), reward_success, self.steps >= self.task.episode_length, info
+
+    def _guide_action(self, p_start, R_start) -> np.ndarray:
+        """The guided step as a normalized policy action: the body-frame delta from the TCP
+        pose at the step's start to the admittance pose at its end, clipped to [-1, 1]."""
+        adm = self.stack.admittance
+        delta = body_delta(p_start, R_start, adm.p, adm.R)
+        return np.clip(delta / self.action_scale, -1.0, 1.0).astype(np.float32)
+
+    def _observation(self) -> dict:
+        p, R = self.plant.tcp_pose()
+        state = self.plant.read_state()
+        twist = self.model.update(state.q, state.dq).twist
+        obs = {
+            "tcp_pose": np.concatenate([p, euler_zyx(R @ R_TOOL_DOWN.T)]).astype(np.float32),
+            "tcp_vel": twist.astype(np.float32),
+        }
+        if self.obs_mode == "pixels":
+            for cam in CAMERAS:
+                obs[cam] = self._render_camera(cam, self.image_size)
+        return obs
+
+    def _info(self, saturation, clipped, guide_action) -> dict:
+        return {
+            "success": self.status.success,
+            "status": self.status.label,
+            "intervention": guide_action is not None,
+            "intervene_action": np.zeros(6, np.float32) if guide_action is None else guide_action,
+            "ext_wrench_estimate": self.stack.wrench_estimate.copy(),
+            "contact_wrench": self.plant.contact_wrench(),
+            "saturation": {"velocity": int(saturation[0]), "acceleration": int(saturation[1]),
+                           "jerk": int(saturation[2])},
+            "action_clipped": clipped,
+        }
+
+    # -- guidance (used by pakt_env.wrappers.GuideMode) ----------------------------------
+    def set_guiding(self, engaged: bool) -> None:
+        """Dead-man: enter (True) or leave (False) guide mode, bumplessly."""
+        if engaged and not self.guiding:
+            self.stack.engage_guide()
+        elif not engaged and self.guiding:
+            self.stack.release_guide()
+        self.guiding = engaged
+
+    def set_hand_wrench(self, wrench) -> None:
+        """Physical wrench at the TCP (world axes): a (6,) array or a per-tick callable
+        ``f(plant) -> (6,)``. The controller sees it only through its estimate."""
+        self.plant.set_tcp_wrench(wrench)
+
+    # -- rendering ------------------------------------------------------------------------
+    def _render_camera(self, camera: str, size: int) -> np.ndarray:
+        if self._renderer is None or self._renderer.height != size:
+            if self._renderer is not None:
+                self._renderer.close()
+            self._renderer = mujoco.Renderer(self.plant.model, size, size)
+        self._renderer.update_scene(self.plant.data, camera)
+        return self._renderer.render().copy()
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self._render_camera("overview", max(256, self.image_size))
+        if self.render_mode == "human":
+            if self._viewer is None:
+                import mujoco.viewer
+
+                self._viewer = mujoco.viewer.launch_passive(self.plant.model, self.plant.data)
+            self._viewer.sync()
+        return None
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

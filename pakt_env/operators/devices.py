@@ -1,0 +1,87 @@
+"""6-D input devices for SpaceMouse-style interventions. No Gymnasium, no simulator.
+
+A device's ``read()`` returns a (6,) array in [-1, 1]: translation x, y, z then rotation about
+x, y, z, in the TCP (body) frame — the policy's action convention — and exactly zero when the
+operator is not touching it (the wrapper treats any non-zero reading as an intervention).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+
+
+class InputDevice(Protocol):
+    def read(self) -> np.ndarray:
+        """Current deflection (6,) in [-1, 1]; zeros when released."""
+
+
+def apply_deadzone(reading: np.ndarray, deadzone: float) -> np.ndarray:
+    """Zero components with ``|x| < deadzone`` and rescale the rest to keep the range [-1, 1]."""
+    reading = np.clip(np.asarray(reading, dtype=float), -1.0, 1.0)
+    out = np.sign(reading) * (np.abs(reading) - deadzone) / (1.0 - deadzone)
+    return np.where(np.abs(reading) < deadzone, 0.0, out)
+
+
+class ScriptedDevice:
+    """A device driven by a function (tests, replays, simulated operators)."""
+
+    def __init__(self, fn: Callable[[], np.ndarray]):
+        self.fn = fn
+
+    def read(self) -> np.ndarray:
+        return np.clip(np.asarray(self.fn(), dtype=float), -1.0, 1.0)
+
+
+class KeyboardDevice:
+    """Keys as a digital 6-D device: each held key deflects one axis by ``gain``. Feed it from
+    any key event source (e.g. the MuJoCo viewer's ``key_callback``) with :meth:`press` and
+    :meth:`release`. Default layout: w/s x, a/d y, r/f z, i/k rx, j/l ry, u/o rz."""
+
+    LAYOUT = {"w": (0, 1), "s": (0, -1), "a": (1, 1), "d": (1, -1), "r": (2, 1), "f": (2, -1),
+              "i": (3, 1), "k": (3, -1), "j": (4, 1), "l": (4, -1), "u": (5, 1), "o": (5, -1)}
+
+    def __init__(self, gain: float = 0.5, layout: dict[str, tuple[int, int]] | None = None):
+        if not 0 < gain <= 1:
+            raise ValueError(f"gain must be in (0, 1], got {gain}")
+        self.gain = gain
+        self.layout = dict(layout or self.LAYOUT)
+        self.held: set[str] = set()
+
+    def press(self, key: str) -> None:
+        if key in self.layout:
+            self.held.add(key)
+
+    def release(self, key: str) -> None:
+        self.held.discard(key)
+
+    def read(self) -> np.ndarray:
+        out = np.zeros(6)
+        for key in self.held:
+            axis, sign = self.layout[key]
+            out[axis] += sign * self.gain
+        return np.clip(out, -1.0, 1.0)
+
+
+class PySpaceMouseDevice:
+    """A real 3Dconnexion SpaceMouse through ``pyspacemouse`` (optional: ``pip install
+    pyspacemouse``, imported on first use). ``axis_signs`` maps the device axes (x, y, z, roll,
+    pitch, yaw) onto the TCP frame for the way the operator faces the robot."""
+
+    def __init__(self, deadzone: float = 0.05, axis_signs=(1, 1, 1, 1, 1, 1)):
+        try:
+            import pyspacemouse
+        except ImportError as err:
+            raise ImportError("PySpaceMouseDevice needs `pip install pyspacemouse`") from err
+        if not pyspacemouse.open():
+            raise RuntimeError("no SpaceMouse found (pyspacemouse.open() failed)")
+        self._pyspacemouse = pyspacemouse
+        self.deadzone = deadzone
+        self.axis_signs = np.asarray(axis_signs, dtype=float)
+
+    def read(self) -> np.ndarray:
+        s = self._pyspacemouse.read()
+        raw = np.array([s.x, s.y, s.z, s.roll, s.pitch, s.yaw]) * self.axis_signs
+        return apply_deadzone(raw, self.deadzone)

@@ -1,0 +1,184 @@
+"""Simulated operators: reproducible stand-ins for the paper's human, deterministic under a seed.
+
+Both follow the same approach-align-insert path (:class:`InsertionPath`) toward the task's goal
+and differ only in the interface, as in the paper's hybrid-vs-PAKT comparison:
+
+* :class:`KinestheticOperator` pushes the robot by hand through :class:`~pakt_env.wrappers.GuideMode`:
+  a spring-damper hand (its set-point follows the path from a delayed view of the robot), force
+  and torque saturation, physiological tremor — a wrench evaluated at 1 kHz on the plant.
+* :class:`SpaceMouseOperator` deflects a 6-D device toward the same path at 10 Hz: proportional
+  gains, a mechanical deadzone, a reaction delay and hand noise.
+
+Parameters are fixed from first principles before any comparison (see :class:`HandModel` and
+:class:`SpaceMouseModel`) and never tuned toward the paper's numbers.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from pakt_env.control.lie import body_delta, log3
+from pakt_env.operators.devices import apply_deadzone
+from pakt_env.tasks.base import InsertionTask
+
+
+def _clip_norm(x: np.ndarray, limit: float) -> np.ndarray:
+    n = np.linalg.norm(x)
+    return x if n <= limit else x * (limit / n)
+
+
+class InsertionPath:
+    """Approach-align-insert: move above the hole at ``hover`` height with the goal yaw; once
+    within the alignment tolerances (a fraction of the clearance), descend to the goal. A
+    hysteresis of 2x keeps the insert phase unless alignment is clearly lost."""
+
+    def __init__(self, task: InsertionTask, hover: float = 0.004, tolerance_fraction: float = 0.4):
+        self.goal_p, self.goal_R = task.goal_tcp_pose()
+        self.hover_p = self.goal_p + [0.0, 0.0, task.slab_thickness + hover]
+        self.tol_xy = tolerance_fraction * task.clearance
+        self.tol_yaw = tolerance_fraction * task.clearance / task.pin_reach
+        self.inserting = False
+
+    def reset(self) -> None:
+        self.inserting = False
+
+    def alignment(self, p: np.ndarray, R: np.ndarray) -> tuple[float, float]:
+        """Lateral [m] and angular [rad] error to the goal axis."""
+        return float(np.linalg.norm(p[:2] - self.goal_p[:2])), float(np.linalg.norm(log3(self.goal_R @ R.T)))
+
+    def target(self, p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lateral, angular = self.alignment(p, R)
+        scale = 2.0 if self.inserting else 1.0
+        self.inserting = lateral < scale * self.tol_xy and angular < scale * self.tol_yaw
+        if self.inserting:
+            return self.goal_p, self.goal_R
+        return self.hover_p, self.goal_R
+
+    def distance(self, p: np.ndarray) -> float:
+        """Distance from the path (hover-to-goal segment, extended upward) [m]."""
+        lateral = np.linalg.norm(p[:2] - self.goal_p[:2])
+        below = max(0.0, self.goal_p[2] - p[2])
+        return float(np.hypot(lateral, below))
+
+
+@dataclass(frozen=True)
+class HandModel:
+    """A human hand guiding a robot. Arm endpoint stiffness of a relaxed-to-moderately
+    co-contracted arm is 200-1000 N/m (Mussa-Ivaldi et al. 1985; Burdet et al. 2001): 400 N/m;
+    damping for a ~1.5 kg effective hand/forearm mass near critical: 2 * sqrt(400 * 1.5) ~ 50
+    N s/m. Comfortable sustained guiding forces are 10-20 N: saturation 15 N, 1.5 Nm.
+    Visuo-motor reaction time ~150 ms. Physiological tremor: 8-12 Hz, a few tenths of a newton."""
+
+    stiffness: float = 400.0  # [N/m]
+    damping: float = 50.0  # [N s/m]
+    rot_stiffness: float = 15.0  # [Nm/rad]
+    rot_damping: float = 0.5  # [Nm s/rad]
+    max_force: float = 15.0  # [N]
+    max_torque: float = 1.5  # [Nm]
+    reaction_delay: float = 0.15  # [s]
+    tremor_force: float = 0.3  # [N] amplitude per axis
+    tremor_torque: float = 0.01  # [Nm] amplitude per axis
+    tremor_band: tuple[float, float] = (8.0, 12.0)  # [Hz]
+
+
+@dataclass(frozen=True)
+class SpaceMouseModel:
+    """An operator on a 3Dconnexion SpaceMouse. The device's mechanical deadzone ~5 % of full
+    deflection; proportional control with gain 0.5 per normalized unit of error (stable with one
+    policy step of delay: poles of z^2 - z + 0.5 inside the unit circle); reaction delay one
+    step (100 ms, predictive visual tracking); hand noise 3 % of full deflection."""
+
+    gain: float = 0.5
+    deadzone: float = 0.05
+    reaction_delay_steps: int = 1
+    noise: float = 0.03
+    # Visual acuity at the wrist cameras' range: errors below 0.1 mm / 2 mrad are not corrected;
+    # larger ones get at least a nudge just past the deadzone (people pulse the cap).
+    acuity: tuple[float, float] = (1e-4, 2e-3)  # [m, rad]
+    nudge: float = 0.03
+
+
+class KinestheticOperator:
+    """Guides a :class:`~pakt_env.envs.PaktEnv` by hand. Use :meth:`engage` / :meth:`release`
+    through a GuideMode wrapper; while engaged the hand wrench is applied every tick."""
+
+    def __init__(self, env, hand: HandModel = HandModel(), seed: int = 0):
+        self.env = env.unwrapped
+        self.hand = hand
+        self.path = InsertionPath(self.env.task)
+        self.rng = np.random.default_rng(seed)
+        dt = self.env.robot.control_dt
+        self._history: deque = deque(maxlen=max(1, int(round(hand.reaction_delay / dt))))
+        self._vel = np.zeros(6)
+        self._tremor = None
+
+    def reset(self) -> None:
+        self.path.reset()
+        self._history.clear()
+        lo, hi = self.hand.tremor_band
+        # Three components per axis: frequency [Hz], phase [rad], relative amplitude.
+        self._tremor = (self.rng.uniform(lo, hi, (3, 6)), self.rng.uniform(0, 2 * np.pi, (3, 6)),
+                        self.rng.uniform(0.5, 1.0, (3, 6)) / 3.0)
+
+    def wrench(self, plant) -> np.ndarray:
+        """Hand wrench [N, Nm] on the TCP, world axes, for the plant's current state."""
+        if self._tremor is None:
+            self.reset()
+        p, R = plant.tcp_pose()
+        self._history.append((p, R))
+        p_seen, R_seen = self._history[0]
+        p_t, R_t = self.path.target(p_seen, R_seen)
+        mujoco.mj_objectVelocity(plant.model, plant.data, mujoco.mjtObj.mjOBJ_SITE, plant.tcp_site, self._vel, 0)
+        w, v = self._vel[:3], self._vel[3:]
+        h = self.hand
+        force = _clip_norm(h.stiffness * (p_t - p) - h.damping * v, h.max_force)
+        torque = _clip_norm(h.rot_stiffness * log3(R_t @ R.T) - h.rot_damping * w, h.max_torque)
+        freq, phase, amp = self._tremor
+        tremor = (amp * np.sin(2 * np.pi * freq * plant.data.time + phase)).sum(axis=0)
+        return np.concatenate([force + h.tremor_force * tremor[:3], torque + h.tremor_torque * tremor[3:]])
+
+    def engage(self, guide) -> None:
+        """Grab the robot: press the dead-man and start pushing."""
+        self.reset()
+        guide.engage()
+        guide.set_wrench_callback(self.wrench)
+
+    def release(self, guide) -> None:
+        guide.set_wrench(np.zeros(6))
+        guide.release()
+
+
+class SpaceMouseOperator:
+    """A simulated SpaceMouse (an :class:`~pakt_env.operators.devices.InputDevice`): ``read()``
+    is called once per env step and returns the device deflection toward the path."""
+
+    def __init__(self, env, model: SpaceMouseModel = SpaceMouseModel(), seed: int = 0, active: bool = True):
+        self.env = env.unwrapped
+        self.model = model
+        self.path = InsertionPath(self.env.task)
+        self.rng = np.random.default_rng(seed)
+        self.active = active
+        self._history: deque = deque(maxlen=model.reaction_delay_steps + 1)
+
+    def reset(self) -> None:
+        self.path.reset()
+        self._history.clear()
+
+    def read(self) -> np.ndarray:
+        if not self.active:
+            return np.zeros(6)
+        p, R = self.env.plant.tcp_pose()
+        self._history.append((p, R))
+        p_seen, R_seen = self._history[0]
+        p_t, R_t = self.path.target(p_seen, R_seen)
+        m = self.model
+        delta = body_delta(p_seen, R_seen, p_t, R_t)
+        visible = np.abs(delta) > np.repeat(m.acuity, 3)
+        raw = m.gain * delta / self.env.action_scale
+        raw = np.where(visible, np.sign(raw) * np.maximum(np.abs(raw), m.deadzone + m.nudge), 0.0)
+        raw = np.where(visible, raw + m.noise * self.rng.standard_normal(6), 0.0)
+        return apply_deadzone(raw, m.deadzone)

@@ -1,0 +1,177 @@
+"""Insertion tasks as data: a grasped part (boxes in the TCP frame), a fixture (a slab with
+rectangular holes), which part box (pin) goes into which hole, and the success test.
+
+All four paper tasks are instances of :class:`InsertionTask`; the paper's per-task parameters
+(episode length, action scale, reset ranges, reference limits) come from ``conf/task/*.yaml``.
+
+Success (ground truth): every pin's four leading corners lie inside its designated hole and are
+at least ``success_depth`` below the slab's top face. Named near-miss states, used as hard
+negatives for the success classifier:
+
+* ``wrong_slot``: a pin has entered a hole that is not its own (RAM's neighbour slots);
+* ``asymmetric``: some leading corners are seated, others are not (tilted / one end up);
+* ``incomplete``: all pins in their holes, but not deep enough;
+* ``misaligned``: the part is at the slab's surface near the goal but has not entered;
+* ``free``: anything else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from pakt_env.config import load_config
+from pakt_env.control.lie import exp3
+from pakt_env.tasks.geometry import Box, Hole, add_fixture, add_part
+
+#: TCP orientation at the nominal pose: tool z pointing down, tool x along base x.
+R_TOOL_DOWN = np.diag([1.0, -1.0, -1.0])
+NEAR_MISS_LABELS = ("success", "wrong_slot", "asymmetric", "incomplete", "misaligned", "free")
+ENTER_DEPTH = 1e-3  # [m] a corner this far below the slab top counts as inside a hole
+NEAR_DISTANCE = 5e-3  # [m] lateral distance from the goal that counts as "near"
+
+
+@dataclass(frozen=True)
+class TaskStatus:
+    """Ground-truth state of the insertion: ``label`` is one of :data:`NEAR_MISS_LABELS`;
+    ``depth`` the shallowest leading-corner depth over all pins [m] (negative: above the
+    slab); ``lateral_error`` the largest pin-centre distance from its hole centre [m]."""
+
+    label: str
+    depth: float
+    lateral_error: float
+
+    @property
+    def success(self) -> bool:
+        return self.label == "success"
+
+
+@dataclass(frozen=True)
+class InsertionTask:
+    """One insertion task. Lengths in m, site in world coordinates (top centre of the slab)."""
+
+    name: str
+    part: tuple[Box, ...]
+    pins: tuple[int, ...]
+    pin_holes: tuple[int, ...]
+    holes: tuple[Hole, ...]
+    slab_half: tuple[float, float]
+    slab_thickness: float
+    site: tuple[float, float, float]
+    part_mass: float
+    success_depth: float
+    approach_height: float
+    play: float = 0.0
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        if len(self.pins) != len(self.pin_holes):
+            raise ValueError(f"{self.name}: pins and pin_holes differ in length")
+        if not self.config:
+            object.__setattr__(self, "config", load_config(f"task/{self.name}"))
+        if self.success_depth > self.slab_thickness:
+            raise ValueError(f"{self.name}: success_depth exceeds the hole depth")
+
+    # -- paper parameters ---------------------------------------------------------------
+    @property
+    def episode_length(self) -> int:
+        return int(self.config["episode_length"])
+
+    @property
+    def action_scale(self) -> np.ndarray:
+        """Per-component scale (6,) of a unit action: ``[m] * 3 + [rad] * 3``."""
+        t, r = self.config["action_scale"]
+        return np.array([t] * 3 + [r] * 3, dtype=float)
+
+    @property
+    def reset_xy_range(self) -> float:
+        return float(self.config["reset_xy_range"])
+
+    @property
+    def reset_yaw_range(self) -> float:
+        return float(self.config["reset_yaw_range"])
+
+    # -- geometry -------------------------------------------------------------------------
+    def build_scene(self, spec: mujoco.MjSpec, tcp_body: str) -> None:
+        """Add the fixture and the grasped part to the robot's spec."""
+        site = np.asarray(self.site)
+        add_fixture(spec, site, *self.slab_half, self.slab_thickness, self.holes,
+                    base_height=site[2] - self.slab_thickness)
+        add_part(spec, tcp_body, self.part, self.part_mass, play=self.play)
+
+    @property
+    def payload(self) -> tuple[float, np.ndarray]:
+        """Part mass [kg] and centre of mass in the TCP frame [m] (for the controller model)."""
+        volumes = np.array([np.prod(b.half) for b in self.part])
+        com = np.sum([v * np.asarray(b.pos) for v, b in zip(volumes, self.part)], axis=0) / volumes.sum()
+        return self.part_mass, com
+
+    @property
+    def clearance(self) -> float:
+        """Smallest per-side gap between a pin and its hole [m]."""
+        return min(
+            min(hole.half_x - self.part[i].half[0], hole.half_y - self.part[i].half[1])
+            for i, hole in ((i, self.holes[h]) for i, h in zip(self.pins, self.pin_holes))
+        )
+
+    @property
+    def pin_reach(self) -> float:
+        """Largest horizontal distance of a pin corner from the TCP axis [m] (yaw lever)."""
+        return max(float(np.hypot(*c[:2])) for i in self.pins for c in self.part[i].bottom_corners())
+
+    def goal_tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """TCP pose at full insertion (every pin's leading face at the hole bottom)."""
+        pin = self.part[self.pins[0]]
+        hole = self.holes[self.pin_holes[0]]
+        leading = np.asarray(pin.pos) + [0.0, 0.0, pin.half[2]]  # TCP frame
+        target = np.asarray(self.site) + [hole.x, hole.y, -self.slab_thickness]
+        return target - R_TOOL_DOWN @ leading, R_TOOL_DOWN.copy()
+
+    def reset_tcp_pose(self, dx: float = 0.0, dy: float = 0.0, dyaw: float = 0.0):
+        """TCP pose with the pins ``approach_height`` above the slab, offset by ``(dx, dy)``
+        [m] and rotated by ``dyaw`` [rad] about the vertical."""
+        p, R = self.goal_tcp_pose()
+        p = p + [dx, dy, self.slab_thickness + self.approach_height]
+        return p, exp3(np.array([0.0, 0.0, dyaw])) @ R
+
+    # -- success test ---------------------------------------------------------------------
+    def evaluate(self, model: mujoco.MjModel, data: mujoco.MjData) -> TaskStatus:
+        """Classify the current simulator state (see the module docstring)."""
+        site = np.asarray(self.site)
+        depths, laterals, seated, in_own, in_other, near = [], [], [], [], [], []
+        for pin_index, hole_index in zip(self.pins, self.pin_holes):
+            geom = model.geom(f"part_{pin_index}").id
+            R = data.geom_xmat[geom].reshape(3, 3)
+            box = self.part[pin_index]
+            local = box.bottom_corners() - np.asarray(box.pos)  # corners about the box centre
+            corners = data.geom_xpos[geom] + local @ R.T - site  # site frame, (4, 3)
+            corner_depth = -corners[:, 2]
+            hole = self.holes[hole_index]
+            centre = corners.mean(axis=0)
+            depths.append(corner_depth.min())
+            laterals.append(np.hypot(centre[0] - hole.x, centre[1] - hole.y))
+            entered = corner_depth > ENTER_DEPTH
+            seated.append(corner_depth >= self.success_depth)
+            in_own.append(bool(np.all(hole.contains(corners[:, :2], tol=2e-4))) and entered.all())
+            in_other.append(any(
+                other.contains(centre[:2]) and corner_depth.max() > ENTER_DEPTH
+                for j, other in enumerate(self.holes) if j != hole_index
+            ))
+            near.append(laterals[-1] < NEAR_DISTANCE and corner_depth.max() > -2e-3)
+        seated_all = np.concatenate(seated)
+        if all(in_own) and seated_all.all():
+            label = "success"
+        elif any(in_other):
+            label = "wrong_slot"
+        elif seated_all.any():
+            label = "asymmetric"
+        elif all(in_own):
+            label = "incomplete"
+        elif all(near):
+            label = "misaligned"
+        else:
+            label = "free"
+        return TaskStatus(label, float(min(depths)), float(max(laterals)))

@@ -1,0 +1,6 @@
+"""Interaction-mode wrappers: one concern each."""
+
+from pakt_env.wrappers.guide_mode import GuideMode
+from pakt_env.wrappers.spacemouse import SpaceMouseIntervention
+
+__all__ = ["GuideMode", "SpaceMouseIntervention"]
