@@ -23,7 +23,7 @@ from numba import njit
 from pakt_env.backends.base import RobotBackend, RobotState
 from pakt_env.control.admittance import Admittance
 from pakt_env.control.controllers import make_controller
-from pakt_env.control.lie import body_delta, compose_body_delta, pose_error
+from pakt_env.control.lie import compose_body_delta, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.observer import MomentumObserver
 from pakt_env.control.params import ControllerParams
@@ -137,11 +137,6 @@ class ControlStack:
         """Dead-man released: policy mode, holding the measured pose."""
         self.mode = POLICY
         self._hold_measured()
-
-    def guide_delta(self) -> np.ndarray:
-        """Body-frame delta ``T_EE^-1 T_ad`` (6,) [m, rad] of the admittance pose."""
-        adm = self.admittance
-        return body_delta(self.dyn.p, self.dyn.R, adm.p, adm.R)
 
     # -- 1 kHz tick -----------------------------------------------------------------------
     def tick(self, state: RobotState) -> np.ndarray:

@@ -174,10 +174,15 @@ class PaktEnv(gym.Env):
         return obs, float(reward_success), reward_success, self.steps >= self.task.episode_length, info
 
     def _guide_action(self, p_start, R_start) -> np.ndarray:
-        """The guided step as a normalized policy action: the body-frame delta from the TCP
-        pose at the step's start to the admittance pose at its end, clipped to [-1, 1]."""
-        adm = self.stack.admittance
-        delta = body_delta(p_start, R_start, adm.p, adm.R)
+        """The guided step as a normalized policy action: the body-frame delta of the TCP over
+        the step, ``T_EE,start^-1 T_EE,end``, divided by the action scale and clipped to [-1, 1].
+
+        The motion has already passed the execution limits (admittance -> reference generator ->
+        impedance), so the stored action is one the policy can reproduce. The paper's literal
+        ``T_EE^-1 T_ad`` stores how far the admittance pose *leads* the TCP instead; replayed as
+        policy actions from the same reset, that reproduces a kinesthetic peg demonstration with
+        8.6 mm mean TCP error, the realized delta with 0.5 mm (``tests/envs/test_replay.py``)."""
+        delta = body_delta(p_start, R_start, self.stack.dyn.p, self.stack.dyn.R)
         return np.clip(delta / self.action_scale, -1.0, 1.0).astype(np.float32)
 
     def _observation(self) -> dict:

@@ -21,10 +21,12 @@ from pakt_env.backends.mujoco_plant import (
 )
 
 _BOX = mujoco.mjtGeom.mjGEOM_BOX
-# Contact of the fixture: 4 ms time constant (>= 4 physics steps at 0.5 ms, so stable),
-# critically damped; impedance rising to 0.99 within 1 mm of penetration.
-FIXTURE_SOLREF = (0.004, 1.0)
-FIXTURE_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+# Contact of part and fixture (both geoms carry it, so MuJoCo's mixing keeps it): 2 ms time
+# constant (4 physics steps at 0.5 ms: stable), critically damped; impedance 0.99 -> 0.999
+# within 0.5 mm of penetration. Measured: < 0.02 mm penetration under a 15 N push, no drift at
+# rest (tests/tasks/test_tasks.py).
+CONTACT_SOLREF = (0.002, 1.0)
+CONTACT_SOLIMP = (0.99, 0.999, 0.0005, 0.5, 2.0)
 
 
 @dataclass(frozen=True)
@@ -73,6 +75,7 @@ def add_part(spec: mujoco.MjSpec, tcp_body: str, boxes: tuple[Box, ...], mass: f
         part.add_geom(
             name=f"part_{i}", type=_BOX, pos=box.pos, size=box.half, mass=mass * vol / volumes.sum(),
             contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY, rgba=rgba, condim=4,
+            solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP,
         )
     return part
 
@@ -104,11 +107,11 @@ def add_fixture(spec: mujoco.MjSpec, site: np.ndarray, half_x: float, half_y: fl
         body.add_geom(name="fixture_base", type=_BOX, pos=[0, 0, base_top - base_height / 2],
                       size=[half_x + 0.02, half_y + 0.02, base_height / 2], rgba=(0.35, 0.3, 0.25, 1),
                       contype=ENV_CONTYPE, conaffinity=ENV_CONAFFINITY, condim=4,
-                      solref=FIXTURE_SOLREF, solimp=FIXTURE_SOLIMP)
+                      solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP)
     for i, box in enumerate(slab_boxes(half_x, half_y, thickness, holes)):
         body.add_geom(name=f"fixture_slab_{i}", type=_BOX, pos=box.pos, size=box.half, rgba=rgba,
                       contype=ENV_CONTYPE, conaffinity=ENV_CONAFFINITY, condim=4,
-                      solref=FIXTURE_SOLREF, solimp=FIXTURE_SOLIMP)
+                      solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP)
     return body
 
 

@@ -4,7 +4,8 @@
 ``step`` is ignored: the wrench estimated from joint signals drives the admittance, whose output
 passes the same reference generator and impedance controller as policy actions. Each engaged
 step reports ``info["intervention"] = True`` and ``info["intervene_action"]``: the step as a
-normalized body-frame action (see ``PaktEnv._guide_action``), ready to be stored.
+normalized body-frame action — the TCP's realized delta over the step, which has passed the
+execution limits (see ``PaktEnv._guide_action``) — ready to be stored.
 
 The operator's hand is a physical wrench at the TCP (world axes, ``[f; m]`` in N, Nm): constant
 with :meth:`set_wrench`, or a per-tick callback with :meth:`set_wrench_callback`, evaluated at

@@ -1,0 +1,133 @@
+"""Every registered PAKT env against the Gymnasium contract and the issue's interface."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import pakt_env  # noqa: F401  (registers the ids)
+from pakt_env.envs import ENV_IDS, PaktEnv
+from pakt_env.tasks import get_task
+
+IDS = list(ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_check_env_state_mode(env_id):
+    env = gym.make(env_id, obs_mode="state")
+    check_env(env.unwrapped, skip_render_check=True)
+    assert env.unwrapped._renderer is None  # a state-only env never creates a GL context
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_check_env_pixel_mode(env_id):
+    env = gym.make(env_id, image_size=64, render_mode="rgb_array")
+    # The render check would also open render_mode="human" (a window); rgb_array is checked below.
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (256, 256, 3) and frame.dtype == np.uint8 and frame.std() > 5.0
+    for cam in ("wrist_1", "wrist_2"):
+        img = obs[cam]
+        assert img.shape == (64, 64, 3) and img.dtype == np.uint8
+        assert img.std() > 5.0  # the cameras see structure, not a blank frame
+    assert not np.array_equal(obs["wrist_1"], obs["wrist_2"])
+
+
+def test_same_seed_and_actions_give_the_same_observations():
+    def rollout(seed):
+        env = gym.make("PAKT-Peg-v0", obs_mode="state")
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(123)
+        out = [obs["tcp_pose"]]
+        for _ in range(10):
+            obs, *_ = env.step(rng.uniform(-1, 1, 6))
+            out.append(obs["tcp_pose"])
+        return np.array(out)
+
+    np.testing.assert_array_equal(rollout(7), rollout(7))
+    assert not np.array_equal(rollout(7)[0], rollout(8)[0])
+
+
+@pytest.mark.parametrize("task", ["peg", "ram"])
+def test_reset_is_randomized_within_the_task_ranges(task):
+    env = PaktEnv(task, obs_mode="state")
+    spec = get_task(task)
+    p_nom, _ = spec.reset_tcp_pose()
+    offsets = []
+    for seed in range(25):
+        obs, _ = env.reset(seed=seed)
+        offsets.append(np.r_[obs["tcp_pose"][:2] - p_nom[:2], obs["tcp_pose"][3]])
+    offsets = np.array(offsets)
+    assert np.all(np.abs(offsets[:, :2]) <= spec.reset_xy_range + 1e-5)
+    assert np.all(np.abs(offsets[:, 2]) <= spec.reset_yaw_range + 1e-5)
+    assert offsets[:, :2].std() > 0.005 and offsets[:, 2].std() > 0.01  # really spread
+
+
+def test_one_step_is_exactly_100_ticks_of_one_millisecond():
+    env = PaktEnv("peg", obs_mode="state")
+    env.reset(seed=0)
+    t0 = env.plant.read_state().time
+    ticks = []
+    tick = env.plant.tick
+    env.plant.tick = lambda: (ticks.append(1), tick())
+    env.step(np.zeros(6))
+    assert len(ticks) == 100
+    assert env.plant.read_state().time - t0 == pytest.approx(0.1, abs=1e-9)
+
+
+@pytest.mark.parametrize("bad, match", [(np.zeros(5), "shape"), (np.full(6, np.nan), "finite"),
+                                        (np.r_[0, 0, np.inf, 0, 0, 0], "finite")])
+def test_bad_actions_raise(bad, match):
+    env = PaktEnv("peg", obs_mode="state")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=match):
+        env.step(bad)
+
+
+def test_out_of_range_actions_are_clipped_and_counted():
+    a, b = PaktEnv("peg", obs_mode="state"), PaktEnv("peg", obs_mode="state")
+    a.reset(seed=0)
+    b.reset(seed=0)
+    obs_a, *_, info_a = a.step(np.array([3.0, -2.0, 0.5, 0, 0, 0]))
+    obs_b, *_, info_b = b.step(np.array([1.0, -1.0, 0.5, 0, 0, 0]))
+    assert info_a["action_clipped"] == 2 and info_b["action_clipped"] == 0
+    np.testing.assert_array_equal(obs_a["tcp_pose"], obs_b["tcp_pose"])
+
+
+def test_constructor_errors_list_the_choices():
+    with pytest.raises(ValueError, match="unknown task 'nope'.*peg, ram, limit_fixture, busbar"):
+        PaktEnv("nope")
+    with pytest.raises(ValueError, match="obs_mode"):
+        PaktEnv("peg", obs_mode="depth")
+    with pytest.raises(ValueError, match="unknown controller 'c7'"):
+        PaktEnv("peg", controller="c7", obs_mode="state")
+
+
+def test_info_contract_and_episode_limit():
+    env = PaktEnv("peg", obs_mode="state")
+    env.reset(seed=0)
+    for k in range(env.task.episode_length):
+        obs, reward, terminated, truncated, info = env.step(np.zeros(6))
+        assert reward == 0.0 and not terminated
+        assert truncated == (k + 1 == env.task.episode_length)
+    assert set(info) >= {"success", "intervention", "intervene_action", "ext_wrench_estimate",
+                         "contact_wrench", "saturation", "action_clipped", "status"}
+    assert info["intervene_action"].shape == (6,) and info["ext_wrench_estimate"].shape == (6,)
+    assert set(info["saturation"]) == {"velocity", "acceleration", "jerk"}
+
+
+def test_full_scale_actions_hit_and_report_the_reference_limits():
+    env = PaktEnv("peg", obs_mode="state")
+    env.reset(seed=0)
+    counts = [env.step(np.array([1.0, 0, 0, 0, 0, 0]))[-1]["saturation"] for _ in range(5)]
+    assert sum(c["acceleration"] for c in counts) > 0 and sum(c["velocity"] for c in counts) > 0
+    obs, *_ = env.step(np.zeros(6))
+    assert obs["tcp_vel"][0] <= 0.10 + 1e-3  # never faster than the peg velocity limit
+
+
+def test_reward_source_is_switchable():
+    env = PaktEnv("peg", obs_mode="state", reward_fn=lambda obs: obs["tcp_pose"][2] < 10.0)
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step(np.zeros(6))
+    assert reward == 1.0 and terminated and not info["success"]
