@@ -41,6 +41,7 @@ reset pose above the insertion site, offset uniformly by +-``reset_xy_range`` in
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import gymnasium as gym
@@ -119,6 +120,8 @@ class PaktEnv(gym.Env):
         spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.6, 0.6, 0.01],
                                 pos=[0.4, 0.0, -0.01], rgba=[0.6, 0.6, 0.6, 1], contype=0, conaffinity=0)
         spec.worldbody.add_light(pos=[0.5, 0.0, 1.5], dir=[0, 0, -1])
+        spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+        spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
         hand = spec.body(HAND_BODY)
         target = np.array([0.0, 0.0, 0.17])  # below the fingertips: part tip and insertion site
         for cam, side in zip(CAMERAS, (1.0, -1.0)):
@@ -230,7 +233,17 @@ class PaktEnv(gym.Env):
         if self._renderer is None or self._renderer.height != size:
             if self._renderer is not None:
                 self._renderer.close()
-            self._renderer = mujoco.Renderer(self.plant.model, size, size)
+            try:
+                self._renderer = mujoco.Renderer(self.plant.model, size, size)
+            except mujoco.FatalError as err:
+                raise RuntimeError(
+                    "no OpenGL context for offscreen rendering; headless machines need "
+                    "MUJOCO_GL=egl (or osmesa) set before mujoco is first imported "
+                    f"(now MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}); obs_mode='state' needs none"
+                ) from err
+            # Shadows and reflections triple the cost of a frame on a CPU (Mesa) renderer.
+            for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+                self._renderer.scene.flags[flag] = False
         self._renderer.update_scene(self.plant.data, camera)
         return self._renderer.render().copy()
 

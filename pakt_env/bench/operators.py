@@ -1,0 +1,109 @@
+"""Scripted operators on every task: success rate and demonstration time from random resets.
+
+For each task and operator (kinesthetic through GuideMode, SpaceMouse through
+SpaceMouseIntervention), ``--episodes`` demonstrations from the env's seeded random resets;
+a demonstration ends at success or at the task's episode limit. Demonstration time is the
+simulated time to success. Also replays every kinesthetic demonstration's logged guide
+actions as policy actions from the same reset and reports the TCP trajectory error. Usage::
+
+    pakt-bench-operators --out results/operators --episodes 20
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pakt_env.envs import PaktEnv
+from pakt_env.io import atomic_write_json, atomic_write_text
+from pakt_env.operators import KinestheticOperator, SpaceMouseOperator
+from pakt_env.tasks import TASKS
+from pakt_env.wrappers import GuideMode, SpaceMouseIntervention
+
+
+def kinesthetic_episode(task: str, seed: int) -> dict:
+    env = GuideMode(PaktEnv(task, obs_mode="state"))
+    op = KinestheticOperator(env, seed=seed)
+    env.reset(seed=seed)
+    op.engage(env)
+    guided, actions = [env.unwrapped.plant.tcp_pose()[0]], []
+    for k in range(env.unwrapped.task.episode_length):
+        _, _, terminated, truncated, info = env.step(np.zeros(6))
+        guided.append(env.unwrapped.plant.tcp_pose()[0])
+        actions.append(info["intervene_action"])
+        if terminated or truncated:
+            break
+    result = {"success": bool(info["success"]), "steps": k + 1, "status": info["status"]}
+    op.release(env)
+    env.reset(seed=seed)  # replay the stored actions as policy actions
+    replayed = [env.unwrapped.plant.tcp_pose()[0]]
+    for a in actions:
+        _, _, terminated, _, info = env.step(a)
+        replayed.append(env.unwrapped.plant.tcp_pose()[0])
+    err = np.linalg.norm(np.array(replayed) - np.array(guided), axis=1)
+    result.update(replay_mean_error_mm=float(err.mean() * 1e3), replay_max_error_mm=float(err.max() * 1e3),
+                  replay_success=bool(info["success"]))
+    return result
+
+
+def spacemouse_episode(task: str, seed: int) -> dict:
+    base = PaktEnv(task, obs_mode="state")
+    op = SpaceMouseOperator(base, seed=seed)
+    env = SpaceMouseIntervention(base, op)
+    env.reset(seed=seed)
+    op.reset()
+    for k in range(base.task.episode_length):
+        _, _, terminated, truncated, info = env.step(np.zeros(6))
+        if terminated or truncated:
+            break
+    return {"success": bool(info["success"]), "steps": k + 1, "status": info["status"]}
+
+
+def summarize(episodes: list[dict], dt: float) -> dict:
+    ok = [e for e in episodes if e["success"]]
+    out = {
+        "episodes": len(episodes),
+        "success_rate": len(ok) / len(episodes),
+        "mean_demo_time_s": float(np.mean([e["steps"] for e in ok]) * dt) if ok else None,
+        "total_demo_time_s": float(np.sum([e["steps"] for e in episodes]) * dt),
+        "failures": sorted({e["status"] for e in episodes if not e["success"]}),
+    }
+    if "replay_mean_error_mm" in episodes[0]:
+        out["replay_mean_error_mm"] = float(np.mean([e["replay_mean_error_mm"] for e in episodes]))
+        out["replay_max_error_mm"] = float(np.max([e["replay_max_error_mm"] for e in episodes]))
+        out["replay_success_rate"] = float(np.mean([e["replay_success"] for e in episodes]))
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", default="results/operators")
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
+    args = parser.parse_args(argv)
+    report, lines = {}, [
+        "| task | operator | success | mean demo time [s] | replay error mean / max [mm] | replay success |",
+        "|---|---|---|---|---|---|",
+    ]
+    for task in args.tasks:
+        dt = 0.1
+        for name, run in (("kinesthetic", kinesthetic_episode), ("spacemouse", spacemouse_episode)):
+            t0 = time.perf_counter()
+            s = summarize([run(task, seed) for seed in range(args.episodes)], dt)
+            report.setdefault(task, {})[name] = s
+            replay = (f"{s['replay_mean_error_mm']:.2f} / {s['replay_max_error_mm']:.2f} | "
+                      f"{s['replay_success_rate']:.2f}") if "replay_mean_error_mm" in s else "– | –"
+            demo = f"{s['mean_demo_time_s']:.2f}" if s["mean_demo_time_s"] is not None else "–"
+            lines.append(f"| {task} | {name} | {s['success_rate']:.2f} | {demo} | {replay} |")
+            print(lines[-1], f"({time.perf_counter() - t0:.0f} s)")
+    out = Path(args.out)
+    atomic_write_json(out / "operators.json", report)
+    atomic_write_text(out / "operators.md", "\n".join(lines) + "\n")
+    return report
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,60 @@
+"""Smoke tests of the benchmark CLIs and examples with tiny settings: they run end to end and
+write well-formed figures (the figures themselves are checked by the physics tests)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(*args, cwd=ROOT):
+    result = subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    return result.stdout
+
+
+def test_controller_benchmark_writes_json_table_and_plot(tmp_path):
+    run("-m", "pakt_env.bench.controllers", "--out", str(tmp_path), "--controllers", "pakt", "c5", "--no-sweep")
+    report = json.loads((tmp_path / "controller_comparison.json").read_text())
+    assert set(report["results"]) == {"pakt", "c5"}
+    for row in report["results"].values():
+        assert len(row["mean_abs_error_mm"]) == 3 and row["peak_force_N"] > 10.0
+    # C5 lags behind C1 (error clipping), as in the paper.
+    assert report["results"]["c5"]["mean_abs_error_mm"][0] > report["results"]["pakt"]["mean_abs_error_mm"][0]
+    assert "C5 (HIL-SERL)" in (tmp_path / "controller_comparison.md").read_text()
+    assert (tmp_path / "controller_comparison.png").stat().st_size > 10_000
+
+
+def test_timing_and_env_benchmarks_run(tmp_path):
+    run("-m", "pakt_env.bench.timing", "--out", str(tmp_path), "--ticks", "2000")
+    timing = json.loads((tmp_path / "timing.json").read_text())
+    assert timing["ticks"] == 2000 and 0 < timing["tick_us"]["median"] < timing["tick_us"]["max"]
+    run("-m", "pakt_env.bench.env_throughput", "--out", str(tmp_path), "--steps", "5", "--tasks", "peg")
+    env = json.loads((tmp_path / "env_throughput.json").read_text())["peg"]
+    assert env["physics_alone_steps_per_s"] > env["state_steps_per_s"] > env["pixel_steps_per_s"] > 0
+
+
+def test_operator_benchmark_runs(tmp_path):
+    run("-m", "pakt_env.bench.operators", "--out", str(tmp_path), "--episodes", "1", "--tasks", "peg")
+    report = json.loads((tmp_path / "operators.json").read_text())["peg"]
+    assert report["kinesthetic"]["success_rate"] == 1.0 and report["spacemouse"]["success_rate"] == 1.0
+
+
+@pytest.mark.parametrize("script, args", [
+    ("examples/02_kinesthetic_demo.py", ["--task", "peg"]),
+    ("examples/03_spacemouse_demo.py", ["--task", "peg"]),
+])
+def test_examples_run(tmp_path, script, args):
+    extra = ["--out", str(tmp_path / "demo.npz")] if "02_" in script else []
+    assert "success" in run(script, *args, *extra)
+
+
+def test_random_rollout_video(tmp_path):
+    pytest.importorskip("imageio")
+    out = tmp_path / "random.mp4"
+    run("examples/01_random_rollout_video.py", "--steps", "5", "--out", str(out))
+    assert out.stat().st_size > 1000
