@@ -13,7 +13,8 @@ ENV_IDS = {
 
 
 def register_envs() -> None:
-    """Register the four ids (idempotent); also the ``gymnasium.envs`` entry point."""
+    """Register the four ids (idempotent). Run by ``import pakt_env``; Gymnasium's module
+    syntax ``gym.make("pakt_env:PAKT-Peg-v0")`` imports it for you."""
     for env_id, task in ENV_IDS.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point="pakt_env.envs.pakt_env:PaktEnv", kwargs={"task": task})

@@ -97,3 +97,18 @@ def test_devices():
     np.testing.assert_allclose(kb.read(), [0.5, 0, 0, 0, 0.5, 0])
     kb.release("w")
     np.testing.assert_allclose(kb.read(), [0, 0, 0, 0, 0.5, 0])
+
+
+def test_viewer_style_perturbation_force_drives_guide_mode():
+    """The interactive viewer's drag lands in ``xfrc_applied`` on a link; the controller only
+    sees it through the momentum observer, and guide mode follows it."""
+    env = _guide()
+    env.engage()
+    plant = env.unwrapped.plant
+    hand = plant.model.body("panda_hand").id
+    p0 = plant.tcp_pose()[0]
+    for _ in range(10):
+        plant.data.xfrc_applied[hand, :3] = [0.0, 0.0, 6.0]  # as mjv_applyPerturbForce would
+        env.step(np.zeros(6))
+    dp = plant.tcp_pose()[0] - p0
+    assert dp[2] > 0.02 and np.abs(dp[:2]).max() < 0.2 * dp[2]
