@@ -24,42 +24,61 @@ from pakt_env.tasks import TASKS
 from pakt_env.wrappers import GuideMode, SpaceMouseIntervention
 
 
-def kinesthetic_episode(task: str, seed: int) -> dict:
-    env = GuideMode(PaktEnv(task, obs_mode="state"))
+def kinesthetic_demo(task: str, seed: int, **env_kwargs):
+    """One kinesthetic demonstration through GuideMode. Returns the wrapped env, the TCP
+    positions (steps + 1, 3), the stored ``intervene_action``s (steps, 6) and the last info."""
+    env = GuideMode(PaktEnv(task, obs_mode="state", **env_kwargs))
     op = KinestheticOperator(env, seed=seed)
     env.reset(seed=seed)
     op.engage(env)
-    guided, actions = [env.unwrapped.plant.tcp_pose()[0]], []
-    for k in range(env.unwrapped.task.episode_length):
+    poses, actions = [env.unwrapped.plant.tcp_pose()[0]], []
+    for _ in range(env.unwrapped.task.episode_length):
         _, _, terminated, truncated, info = env.step(np.zeros(6))
-        guided.append(env.unwrapped.plant.tcp_pose()[0])
+        poses.append(env.unwrapped.plant.tcp_pose()[0])
         actions.append(info["intervene_action"])
         if terminated or truncated:
             break
-    result = {"success": bool(info["success"]), "steps": k + 1, "status": info["status"]}
     op.release(env)
-    env.reset(seed=seed)  # replay the stored actions as policy actions
-    replayed = [env.unwrapped.plant.tcp_pose()[0]]
+    return env, np.array(poses), np.array(actions), info
+
+
+def replay(env, seed: int, actions: np.ndarray):
+    """Replay ``actions`` as policy actions from the reset of ``seed``: TCP positions, info."""
+    env.reset(seed=seed)
+    poses = [env.unwrapped.plant.tcp_pose()[0]]
     for a in actions:
-        _, _, terminated, _, info = env.step(a)
-        replayed.append(env.unwrapped.plant.tcp_pose()[0])
-    err = np.linalg.norm(np.array(replayed) - np.array(guided), axis=1)
+        _, _, _, _, info = env.step(a)
+        poses.append(env.unwrapped.plant.tcp_pose()[0])
+    return np.array(poses), info
+
+
+def spacemouse_demo(task: str, seed: int, **env_kwargs):
+    """One demonstration through SpaceMouseIntervention with a zero policy: env, last info."""
+    base = PaktEnv(task, obs_mode="state", **env_kwargs)
+    op = SpaceMouseOperator(base, seed=seed)
+    env = SpaceMouseIntervention(base, op)
+    env.reset(seed=seed)
+    op.reset()
+    for _ in range(base.task.episode_length):
+        _, _, terminated, truncated, info = env.step(np.zeros(6))
+        if terminated or truncated:
+            break
+    return env, info
+
+
+def kinesthetic_episode(task: str, seed: int) -> dict:
+    env, guided, actions, info = kinesthetic_demo(task, seed)
+    result = {"success": bool(info["success"]), "steps": len(actions), "status": info["status"]}
+    replayed, info = replay(env, seed, actions)
+    err = np.linalg.norm(replayed - guided, axis=1)
     result.update(replay_mean_error_mm=float(err.mean() * 1e3), replay_max_error_mm=float(err.max() * 1e3),
                   replay_success=bool(info["success"]))
     return result
 
 
 def spacemouse_episode(task: str, seed: int) -> dict:
-    base = PaktEnv(task, obs_mode="state")
-    op = SpaceMouseOperator(base, seed=seed)
-    env = SpaceMouseIntervention(base, op)
-    env.reset(seed=seed)
-    op.reset()
-    for k in range(base.task.episode_length):
-        _, _, terminated, truncated, info = env.step(np.zeros(6))
-        if terminated or truncated:
-            break
-    return {"success": bool(info["success"]), "steps": k + 1, "status": info["status"]}
+    env, info = spacemouse_demo(task, seed)
+    return {"success": bool(info["success"]), "steps": env.unwrapped.steps, "status": info["status"]}
 
 
 def summarize(episodes: list[dict], dt: float) -> dict:

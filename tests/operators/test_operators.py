@@ -3,38 +3,7 @@
 import numpy as np
 import pytest
 
-from pakt_env.envs import PaktEnv
-from pakt_env.operators.simulated import KinestheticOperator, SpaceMouseOperator
-from pakt_env.wrappers import GuideMode, SpaceMouseIntervention
-
-
-def kinesthetic_demo(task, seed):
-    env = GuideMode(PaktEnv(task, obs_mode="state"))
-    op = KinestheticOperator(env, seed=seed)
-    env.reset(seed=seed)
-    op.engage(env)
-    poses, actions = [env.unwrapped.plant.tcp_pose()[0]], []
-    for _ in range(env.unwrapped.task.episode_length):
-        obs, _, terminated, truncated, info = env.step(np.zeros(6))
-        poses.append(env.unwrapped.plant.tcp_pose()[0])
-        actions.append(info["intervene_action"])
-        assert info["intervention"]
-        if terminated or truncated:
-            break
-    return env, np.array(poses), np.array(actions), info
-
-
-def spacemouse_demo(task, seed):
-    base = PaktEnv(task, obs_mode="state")
-    op = SpaceMouseOperator(base, seed=seed)
-    env = SpaceMouseIntervention(base, op)
-    env.reset(seed=seed)
-    op.reset()
-    for _ in range(base.task.episode_length):
-        obs, _, terminated, truncated, info = env.step(np.zeros(6))
-        if terminated or truncated:
-            break
-    return base, info
+from pakt_env.bench.operators import kinesthetic_demo, spacemouse_demo
 
 
 @pytest.mark.parametrize("task", ["peg", "busbar"])
