@@ -1,0 +1,149 @@
+"""RLPD agent (SAC-style) with the paper's settings and HIL-SERL's choices where it is silent.
+
+Per gradient step (``update``): ``critic_actor_ratio`` critic updates on fresh batches, then one
+actor and temperature update, then Polyak averaging of the target critics. Losses:
+
+* critic: ``(Q_i(s, a) - y)^2`` with ``y = r + gamma (1 - terminated) (min_i Qbar_i(s', a')
+  - [entropy_backup] alpha log pi(a'|s'))``, ``a' ~ pi(.|s')`` (clipped double Q);
+* actor: ``alpha log pi(a|s) - reduce_i Q_i(s, a)``, ``reduce`` = mean (HIL-SERL) or min;
+* temperature: ``-log(alpha) (log pi(a|s) + target_entropy)``, target entropy ``-|A|/2``.
+
+Timeouts are not terminations: only ``terminated`` stops the bootstrap.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict
+
+from pakt_rl.networks import CriticEnsemble, TanhGaussianActor
+
+
+@dataclass(frozen=True)
+class RLPDConfig:
+    """Paper table "Actor, critic, and optimization details" (+ HIL-SERL defaults, switchable)."""
+
+    hidden: tuple[int, ...] = (256, 256)
+    n_critics: int = 2
+    gamma: float = 0.97
+    tau: float = 0.005
+    lr: float = 3e-4
+    init_temperature: float = 1e-2
+    target_entropy: float | None = None  # None: -|A| / 2
+    std_min: float = 1e-5
+    std_max: float = 5.0
+    critic_actor_ratio: int = 2
+    entropy_backup: bool = False
+    actor_critic_reduction: str = "mean"  # "mean" (HIL-SERL) or "min"
+    reward_bias: float = 0.0
+
+    def __post_init__(self):
+        if self.actor_critic_reduction not in ("mean", "min"):
+            raise ValueError(f"actor_critic_reduction must be 'mean' or 'min', got {self.actor_critic_reduction!r}")
+        if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
+            raise ValueError("gamma must be in (0, 1) and tau in (0, 1]")
+        if self.critic_actor_ratio < 1 or self.n_critics < 2:
+            raise ValueError("critic_actor_ratio >= 1 and n_critics >= 2 required")
+
+
+def td_target(reward, terminated, next_q, next_log_prob, alpha, gamma, entropy_backup):
+    """Bootstrapped target (batch,) from ``next_q`` (n, batch): clipped double Q."""
+    next_v = next_q.min(dim=0).values
+    if entropy_backup:
+        next_v = next_v - alpha * next_log_prob
+    return reward + gamma * (1.0 - terminated.float()) * next_v
+
+
+class RLPDAgent(torch.nn.Module):
+    """Actor, critic ensemble with targets, and the log-temperature, with their optimizers."""
+
+    def __init__(self, obs_dim: int, act_dim: int, config: RLPDConfig = RLPDConfig()):
+        super().__init__()
+        self.config, self.obs_dim, self.act_dim = config, obs_dim, act_dim
+        self.actor = TanhGaussianActor(obs_dim, act_dim, config.hidden, config.std_min, config.std_max)
+        self.critic = CriticEnsemble(obs_dim, act_dim, config.n_critics, config.hidden)
+        self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
+        self.log_alpha = torch.nn.Parameter(torch.tensor(float(config.init_temperature)).log())
+        self.target_entropy = (-act_dim / 2.0 if config.target_entropy is None else config.target_entropy)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.lr)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=config.lr)
+        self.gradient_steps = 0
+
+    @property
+    def alpha(self) -> torch.Tensor:
+        return self.log_alpha.exp().detach()
+
+    # -- losses -------------------------------------------------------------------------
+    def critic_loss(self, batch: TensorDict) -> tuple[torch.Tensor, dict]:
+        cfg = self.config
+        with torch.no_grad():
+            next_action, next_log_prob = self.actor.sample(batch["next", "observation"])
+            next_q = self.target_critic(batch["next", "observation"], next_action)
+            target = td_target(batch["reward"] + cfg.reward_bias, batch["terminated"], next_q,
+                               next_log_prob, self.alpha, cfg.gamma, cfg.entropy_backup)
+        q = self.critic(batch["observation"], batch["action"])
+        loss = ((q - target) ** 2).mean(dim=1).sum()
+        return loss, {"critic_loss": loss.item(), "q_mean": q.mean().item()}
+
+    def actor_loss(self, batch: TensorDict) -> tuple[torch.Tensor, torch.Tensor, dict]:
+        action, log_prob = self.actor.sample(batch["observation"])
+        q = self.critic(batch["observation"], action)
+        q = q.mean(dim=0) if self.config.actor_critic_reduction == "mean" else q.min(dim=0).values
+        loss = (self.alpha * log_prob - q).mean()
+        return loss, log_prob.detach(), {"actor_loss": loss.item(), "entropy": -log_prob.mean().item()}
+
+    def temperature_loss(self, log_prob: torch.Tensor) -> torch.Tensor:
+        return -(self.log_alpha * (log_prob + self.target_entropy)).mean()
+
+    # -- one gradient step ----------------------------------------------------------------
+    def update(self, sample_batch) -> dict:
+        """``sample_batch()`` returns a fresh mixed batch; called ``critic_actor_ratio`` times."""
+        info = {}
+        for _ in range(self.config.critic_actor_ratio):
+            batch = sample_batch()
+            loss, info = self.critic_loss(batch)
+            self.critic_opt.zero_grad(set_to_none=True)
+            loss.backward()
+            self.critic_opt.step()
+        # The actor's gradient must not update the critic: freeze it for this pass.
+        self.critic.requires_grad_(False)
+        loss, log_prob, actor_info = self.actor_loss(batch)
+        self.actor_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.actor_opt.step()
+        self.critic.requires_grad_(True)
+        alpha_loss = self.temperature_loss(log_prob)
+        self.alpha_opt.zero_grad(set_to_none=True)
+        alpha_loss.backward()
+        self.alpha_opt.step()
+        self.soft_update()
+        self.gradient_steps += 1
+        return {**info, **actor_info, "temperature": self.alpha.item()}
+
+    @torch.no_grad()
+    def soft_update(self) -> None:
+        tau = self.config.tau
+        for p, p_target in zip(self.critic.parameters(), self.target_critic.parameters()):
+            p_target.lerp_(p, tau)
+
+    # -- checkpoints ----------------------------------------------------------------------
+    def state_dict_full(self) -> dict:
+        """Networks, targets, temperature, optimizers and the step counter."""
+        return {
+            "model": self.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "alpha_opt": self.alpha_opt.state_dict(),
+            "gradient_steps": self.gradient_steps,
+        }
+
+    def load_state_dict_full(self, state: dict) -> None:
+        self.load_state_dict(state["model"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        self.alpha_opt.load_state_dict(state["alpha_opt"])
+        self.gradient_steps = int(state["gradient_steps"])

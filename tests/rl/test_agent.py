@@ -1,0 +1,141 @@
+"""RLPD loss pieces, batch mixing, intervention storage, buffer save/resume, and a learning test."""
+
+import io
+
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+
+from pakt_rl.agent import RLPDAgent, RLPDConfig, td_target
+from pakt_rl.buffers import RLPDBuffers
+
+
+def transitions(n, obs_dim=3, act_dim=2, intervention=None, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return TensorDict({
+        "observation": torch.randn(n, obs_dim, generator=g),
+        "action": torch.rand(n, act_dim, generator=g) * 2 - 1,
+        "reward": torch.randint(0, 2, (n,), generator=g).float(),
+        "terminated": torch.zeros(n, dtype=torch.bool),
+        "truncated": torch.zeros(n, dtype=torch.bool),
+        "intervention": torch.zeros(n, dtype=torch.bool) if intervention is None else intervention,
+        ("next", "observation"): torch.randn(n, obs_dim, generator=g),
+    }, batch_size=[n])
+
+
+def test_td_target_uses_the_min_of_the_critics_and_stops_at_terminations():
+    reward = torch.tensor([0.0, 1.0, 0.0])
+    terminated = torch.tensor([False, True, False])
+    next_q = torch.tensor([[1.0, 5.0, 2.0], [3.0, 4.0, -1.0]])
+    log_prob = torch.tensor([0.5, 0.5, -2.0])
+    y = td_target(reward, terminated, next_q, log_prob, alpha=0.1, gamma=0.9, entropy_backup=False)
+    torch.testing.assert_close(y, torch.tensor([0.9 * 1.0, 1.0, 0.9 * -1.0]))
+    y = td_target(reward, terminated, next_q, log_prob, alpha=0.1, gamma=0.9, entropy_backup=True)
+    torch.testing.assert_close(y, torch.tensor([0.9 * (1.0 - 0.05), 1.0, 0.9 * (-1.0 + 0.2)]))
+
+
+def test_actor_loss_reduces_critics_by_mean_or_min():
+    torch.manual_seed(0)
+    batch = transitions(8)
+    for reduction in ("mean", "min"):
+        agent = RLPDAgent(3, 2, RLPDConfig(hidden=(16,), actor_critic_reduction=reduction))
+        torch.manual_seed(1)
+        loss, log_prob, _ = agent.actor_loss(batch)
+        torch.manual_seed(1)
+        action, lp = agent.actor.sample(batch["observation"])
+        q = agent.critic(batch["observation"], action)
+        q = q.mean(0) if reduction == "mean" else q.min(0).values
+        torch.testing.assert_close(loss, (agent.alpha * lp - q).mean())
+
+
+def test_temperature_rises_when_entropy_is_below_target_and_falls_above():
+    agent = RLPDAgent(3, 2, RLPDConfig(hidden=(16,)))
+    assert agent.alpha.item() == pytest.approx(1e-2) and agent.target_entropy == -1.0
+    for log_prob, direction in ((torch.full((8,), 5.0), 1), (torch.full((8,), -5.0), -1)):
+        before = agent.log_alpha.item()
+        agent.alpha_opt.zero_grad()
+        agent.temperature_loss(log_prob).backward()
+        agent.alpha_opt.step()
+        assert np.sign(agent.log_alpha.item() - before) == direction
+
+
+def test_update_keeps_critic_out_of_the_actor_step_and_polyak_averages_targets():
+    torch.manual_seed(0)
+    agent = RLPDAgent(3, 2, RLPDConfig(hidden=(16,)))
+    batch = transitions(32)
+    critic_before = [p.clone() for p in agent.critic.parameters()]
+    target_before = [p.clone() for p in agent.target_critic.parameters()]
+    calls = []
+    agent.update(lambda: (calls.append(1), batch)[1])
+    assert len(calls) == 2  # critic-to-actor ratio 2
+    for p0, t0, p, t in zip(critic_before, target_before, agent.critic.parameters(), agent.target_critic.parameters()):
+        torch.testing.assert_close(t, t0 + 0.005 * (p.detach() - t0))  # tau = 0.005
+    assert any(not torch.equal(p0, p) for p0, p in zip(critic_before, agent.critic.parameters()))
+
+
+def test_batches_are_exactly_half_demo_half_online_and_interventions_go_to_both():
+    buffers = RLPDBuffers(1000, 256, torch.Generator().manual_seed(0))
+    buffers.add_demo(transitions(50, seed=1))
+    flags = torch.zeros(40, dtype=torch.bool)
+    flags[:10] = True
+    buffers.add(transitions(40, intervention=flags, seed=2))
+    assert len(buffers.online) == 40 and len(buffers.demo) == 60
+    batch = buffers.sample()
+    assert batch.batch_size == torch.Size([256]) and batch["from_demo"].sum() == 128
+    online_obs = buffers.online[:]["observation"]
+    online_part = batch[~batch["from_demo"]]["observation"]
+    assert all((online_obs == o).all(-1).any() for o in online_part)
+
+
+def test_buffer_save_and_resume_are_equal(tmp_path):
+    g = torch.Generator().manual_seed(0)
+    buffers = RLPDBuffers(100, 8, g)
+    buffers.add_demo(transitions(20, seed=1))
+    buffers.add(transitions(30, intervention=torch.rand(30) > 0.5, seed=2))
+    buffers.save(tmp_path / "buffers")
+    buffers.save(tmp_path / "buffers")  # overwriting an existing copy is atomic too
+    restored = RLPDBuffers(100, 8, torch.Generator().manual_seed(0))
+    restored.load(tmp_path / "buffers")
+    for a, b in ((buffers.demo, restored.demo), (buffers.online, restored.online)):
+        assert len(a) == len(b)
+        assert (a[:] == b[:]).all()
+
+
+def test_agent_checkpoint_round_trip_keeps_temperature_and_optimizers():
+    agent = RLPDAgent(3, 2, RLPDConfig(hidden=(16,)))
+    batch = transitions(16)
+    for _ in range(3):
+        agent.update(lambda: batch)
+    buf = io.BytesIO()
+    torch.save(agent.state_dict_full(), buf)  # as a checkpoint file would
+    buf.seek(0)
+    other = RLPDAgent(3, 2, RLPDConfig(hidden=(16,)))
+    other.load_state_dict_full(torch.load(buf))
+    assert other.gradient_steps == 3 and other.alpha.item() == agent.alpha.item()
+    torch.manual_seed(5)
+    a = agent.update(lambda: batch)
+    torch.manual_seed(5)
+    b = other.update(lambda: batch)
+    assert a == b  # identical continuation: nothing was lost
+
+
+def test_agent_learns_a_contextual_bandit():
+    """Reward 1 - (a - 0.5 x)^2 per one-step episode: the policy must learn a = 0.5 x."""
+    torch.manual_seed(0)
+    agent = RLPDAgent(1, 1, RLPDConfig(hidden=(64, 64), lr=1e-3))
+    g = torch.Generator().manual_seed(0)
+
+    def batch(n=128):
+        x = torch.rand(n, 1, generator=g) * 2 - 1
+        a = torch.rand(n, 1, generator=g) * 2 - 1
+        return TensorDict({
+            "observation": x, "action": a, "reward": 1 - (a[:, 0] - 0.5 * x[:, 0]) ** 2,
+            "terminated": torch.ones(n, dtype=torch.bool), ("next", "observation"): x,
+        }, batch_size=[n])
+
+    for _ in range(600):
+        agent.update(batch)
+    x = torch.linspace(-1, 1, 21)[:, None]
+    greedy = agent.actor.act(x, deterministic=True)
+    assert (greedy - 0.5 * x).abs().mean() < 0.1
