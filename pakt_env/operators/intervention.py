@@ -21,13 +21,15 @@ from pakt_env.tasks.base import InsertionTask
 class InterventionRule:
     """Thresholds: ``corridor`` [m] around the path; ``stall_steps`` steps without
     ``min_progress`` [m] toward the goal; ``max_force`` [N] on the estimated contact force;
-    hand back within ``corridor * handback_fraction`` of the path once aligned."""
+    hand back within ``corridor * handback_fraction`` of the path once aligned, and not before
+    ``min_takeover_steps`` steps (a human correction lasts about a second)."""
 
     corridor: float = 0.015
     stall_steps: int = 20
     min_progress: float = 0.001
     max_force: float = 20.0
     handback_fraction: float = 0.3
+    min_takeover_steps: int = 10
 
 
 def _segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
@@ -47,6 +49,7 @@ class InterventionMonitor:
         self._start = None
         self._best = np.inf
         self._since_progress = 0
+        self._takeover_steps = 0
 
     def reset(self, p_start: np.ndarray) -> None:
         """New episode starting at TCP position ``p_start``."""
@@ -70,7 +73,9 @@ class InterventionMonitor:
             self._since_progress += 1
         self.path.target(p, R)  # updates the aligned ("inserting") state
         if self.intervening:
-            if off_path < rule.handback_fraction * rule.corridor and self.path.inserting:
+            self._takeover_steps += 1
+            if (off_path < rule.handback_fraction * rule.corridor and self.path.inserting
+                    and self._takeover_steps >= rule.min_takeover_steps):
                 self.intervening, self.reason = False, None
                 self._best, self._since_progress = to_goal, 0
         else:
@@ -81,4 +86,5 @@ class InterventionMonitor:
             elif np.linalg.norm(force_estimate[:3]) > rule.max_force:
                 self.reason = "force"
             self.intervening = self.reason is not None
+            self._takeover_steps = 0
         return self.intervening

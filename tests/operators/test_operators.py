@@ -31,7 +31,7 @@ def test_intervention_rule_takes_over_and_hands_back():
     from pakt_env.tasks import get_task
 
     task = get_task("peg")
-    monitor = InterventionMonitor(task, InterventionRule(corridor=0.01, stall_steps=5, max_force=20.0))
+    monitor = InterventionMonitor(task, InterventionRule(corridor=0.01, stall_steps=5, max_force=20.0, min_takeover_steps=2))
     p0, R = task.reset_tcp_pose(0.02, 0.0, 0.0)
     monitor.reset(p0)
     no_force = np.zeros(6)
@@ -40,7 +40,8 @@ def test_intervention_rule_takes_over_and_hands_back():
         assert not monitor.update(p0 + s * (monitor.path.hover_p - p0), R, no_force)
     # Leaving the corridor sideways: take over.
     assert monitor.update(p0 + [0.0, 0.03, 0.0], R, no_force) and monitor.reason == "corridor"
-    # Back on the path and aligned above the hole: hand back.
+    # Back on the path and aligned above the hole: hand back, but not before the minimum time.
+    assert monitor.update(monitor.path.hover_p, task.goal_tcp_pose()[1], no_force)
     assert not monitor.update(monitor.path.hover_p, task.goal_tcp_pose()[1], no_force)
     # Pushing too hard: take over.
     assert monitor.update(monitor.path.hover_p, R, np.array([0, 0, 25.0, 0, 0, 0]))

@@ -1,0 +1,15 @@
+# RLPD agent: paper tables "Shared policy and training details" and "Actor, critic, and
+# optimization details"; HIL-SERL's choices where the paper is silent (switchable).
+hidden: [256, 256]
+n_critics: 2
+gamma: 0.97
+tau: 0.005                 # Polyak averaging
+lr: 3.0e-4                 # all networks
+init_temperature: 1.0e-2
+target_entropy: null       # null: -|A| / 2
+std_min: 1.0e-5
+std_max: 5.0
+critic_actor_ratio: 2
+entropy_backup: false      # HIL-SERL: no entropy term in the critic backup
+actor_critic_reduction: mean  # HIL-SERL: mean over critics in the actor loss ("min" = SAC)
+reward_bias: 0.0

@@ -1,0 +1,6 @@
+# @package _global_
+# Paper condition "baseline": controller c5, spacemouse interventions and demonstrations.
+defaults:
+  - override /controller: c5
+  - override /operator: spacemouse
+condition: baseline

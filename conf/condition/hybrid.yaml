@@ -1,0 +1,6 @@
+# @package _global_
+# Paper condition "hybrid": controller pakt, spacemouse interventions and demonstrations.
+defaults:
+  - override /controller: pakt
+  - override /operator: spacemouse
+condition: hybrid

@@ -1,0 +1,6 @@
+# @package _global_
+# Paper condition "pakt": controller pakt, kinesthetic interventions and demonstrations.
+defaults:
+  - override /controller: pakt
+  - override /operator: kinesthetic
+condition: pakt

@@ -1,0 +1,8 @@
+# pakt-record-demos +task=peg operator=kinesthetic num_demos=20
+defaults:
+  - controller: pakt
+  - operator: kinesthetic
+  - _self_
+num_demos: 20
+seed: 0
+out: null               # default: <run dir>/demos.pt

@@ -1,0 +1,29 @@
+# pakt-train: human-in-the-loop RLPD in simulation. The task is required and not a default:
+#   pakt-train +task=busbar
+# Paper-scale values (1M gradient steps, 200k buffer, evaluation every 2000 steps with 5
+# rollouts) are the defaults; see README for the short CPU run.
+defaults:
+  - agent: rlpd
+  - controller: pakt
+  - operator: kinesthetic
+  - condition: pakt
+  - _self_
+
+obs: state              # "pixels" needs the vision encoder (not implemented yet)
+seed: 0
+num_demos: 20
+demos_path: null        # default: <run dir>/demos.pt, recorded if missing
+max_env_steps: 1000000
+max_gradient_steps: 1000000
+batch_size: 256         # 128 demo + 128 online
+demo_fraction: 0.5
+buffer_capacity: 200000
+training_starts: 100    # online transitions
+updates_per_step: 1
+publish_interval: 50    # env steps between actor publications to the acting side
+eval_period: 2000       # gradient steps
+eval_rollouts: 5
+checkpoint_period: 5000 # env steps
+interventions: true
+final_eval_trials: 100
+progress: true

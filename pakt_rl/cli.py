@@ -1,0 +1,109 @@
+"""Hydra command lines (the only Hydra mains): pakt-record-demos, pakt-train, pakt-eval.
+
+Configs live in ``conf/``; the task is selected with ``+task=<name>`` and is required.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import conf
+import hydra
+import numpy as np
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from pakt_env.config import available
+from pakt_env.io import atomic_write_json
+from pakt_rl.agent import RLPDConfig
+from pakt_rl.data import record_demos, save_demos
+from pakt_rl.trainer import TrainConfig, Trainer, evaluate, load_actor
+
+CONF_DIR = str(Path(conf.__file__).parent)
+
+
+def _require_task(cfg: DictConfig, command: str) -> str:
+    task = cfg.get("task")
+    if task is None:
+        sys.exit(f"{command} needs a task: add +task=<name> with one of: {', '.join(available('task'))}")
+    return task["name"]
+
+
+def _run_dir() -> Path:
+    return Path(HydraConfig.get().runtime.output_dir)
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="record_demos")
+def record_demos_main(cfg: DictConfig) -> None:
+    task = _require_task(cfg, "pakt-record-demos")
+    demos = record_demos(task, cfg.operator.name, cfg.num_demos, seed=cfg.seed, controller=cfg.controller.name)
+    out = Path(cfg.out) if cfg.out else _run_dir() / "demos.pt"
+    save_demos(demos, out)
+    times = [e["demo_time_s"] for e in demos["episodes"]]
+    print(f"{len(times)} demonstrations of {task} ({cfg.operator.name}, {cfg.controller.name}) in "
+          f"{demos['meta']['attempts']} attempts: total demonstration time {sum(times):.1f} s, "
+          f"mean {np.mean(times):.2f} s -> {out}")
+
+
+def train_config(cfg: DictConfig, task: str, out_dir: Path) -> TrainConfig:
+    agent = OmegaConf.to_container(cfg.agent, resolve=True)
+    agent["hidden"] = tuple(agent["hidden"])
+    keys = ("obs", "seed", "num_demos", "demos_path", "max_env_steps", "max_gradient_steps", "batch_size",
+            "demo_fraction", "buffer_capacity", "training_starts", "updates_per_step", "publish_interval",
+            "eval_period", "eval_rollouts", "checkpoint_period", "interventions")
+    return TrainConfig(task=task, controller=cfg.controller.name, operator=cfg.operator.name,
+                       out_dir=str(out_dir), agent=RLPDConfig(**agent), **{k: cfg[k] for k in keys})
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="train")
+def train_main(cfg: DictConfig) -> None:
+    task = _require_task(cfg, "pakt-train")
+    out = _run_dir()
+    trainer = Trainer(train_config(cfg, task, out))
+    summary = trainer.run(progress=cfg.progress)
+    final = evaluate(trainer.agent.actor, trainer.eval_env, cfg.final_eval_trials, seed=999_000)
+    summary["final_eval"] = {"trials": cfg.final_eval_trials, **final}
+    atomic_write_json(out / "summary.json", summary)
+    print(f"{cfg.condition} on {task}: final success {final['success_rate']:.2f}, cycle time "
+          f"{final['cycle_time_s']} s, cumulative interventions {summary['cumulative_interventions']}, "
+          f"initial demonstration time {summary['initial_demo_time_s']:.1f} s -> {out}")
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")
+def eval_main(cfg: DictConfig) -> None:
+    from pakt_env.envs import PaktEnv
+
+    task = _require_task(cfg, "pakt-eval")
+    actor, run_cfg = load_actor(cfg.checkpoint)
+    controller = run_cfg["controller"]
+    env = PaktEnv(task, controller=controller, obs_mode="state")
+    result = evaluate(actor, env, cfg.trials, seed=cfg.seed)
+    report = {"task": task, "controller": controller, "checkpoint": str(cfg.checkpoint),
+              "trials": cfg.trials, **result, "trained_with": {k: run_cfg[k] for k in ("task", "controller", "operator")}}
+    out = Path(cfg.out) if cfg.out else _run_dir() / "eval.json"
+    atomic_write_json(out, report)
+    if cfg.video:
+        _video(actor, task, controller, cfg.seed, out.with_suffix(".mp4"))
+    print(f"{task}: success rate {result['success_rate']:.2f} over {cfg.trials} trials, "
+          f"average cycle time of successes {result['cycle_time_s']} s -> {out}")
+
+
+def _video(actor, task: str, controller: str, seed: int, path: Path) -> None:
+    import imageio.v2 as imageio
+
+    from pakt_env.envs import PaktEnv
+    from pakt_rl.data import state_vector
+
+    env = PaktEnv(task, controller=controller, obs_mode="state", render_mode="rgb_array")
+    obs, _ = env.reset(seed=seed)
+    frames = [env.render()]
+    for _ in range(env.task.episode_length):
+        with torch.no_grad():
+            action = actor.act(torch.from_numpy(state_vector(obs))[None], deterministic=True)[0].numpy()
+        obs, _, terminated, truncated, _ = env.step(action)
+        frames.append(env.render())
+        if terminated or truncated:
+            break
+    imageio.mimsave(path, frames, fps=10)

@@ -1,0 +1,280 @@
+"""Synchronous human-in-the-loop RLPD training in simulation (acting and learning in one
+process, reproducible under a seed).
+
+Per env step: the acting policy (a copy of the actor, refreshed every ``publish_interval``
+steps) proposes an action; the :class:`~pakt_env.operators.InterventionMonitor` decides whether
+the simulated operator takes over; the transition stores the executed action (the interface's
+``intervene_action`` when the operator acted) and goes to the online buffer, and to the demo
+buffer too when it was an intervention. After ``training_starts`` online transitions, every env
+step makes ``updates_per_step`` RLPD gradient steps. Evaluation every ``eval_period`` gradient
+steps (``eval_rollouts`` deterministic rollouts, no interventions). Checkpoints (agent,
+optimizers, temperature, both buffers, counters, RNG states) are written atomically and a run
+resumes from its last one.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import io
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pakt_env.envs import PaktEnv
+from pakt_env.io import atomic_save_figure, atomic_write_bytes, atomic_write_json
+from pakt_env.operators import InterventionMonitor, InterventionRule
+from pakt_rl.agent import RLPDAgent, RLPDConfig
+from pakt_rl.buffers import RLPDBuffers
+from pakt_rl.data import OperatorSession, load_demos, record_demos, save_demos, state_vector, transition
+
+CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "cycle_time_s", "interventions",
+              "cumulative_interventions", "intervention_rate", "eval_success_rate", "eval_cycle_time_s",
+              "critic_loss", "actor_loss", "temperature", "wall_s")
+
+
+@dataclass
+class TrainConfig:
+    """One training run. ``condition`` fixes controller and operator (baseline: c5 +
+    spacemouse, hybrid: pakt + spacemouse, pakt: pakt + kinesthetic)."""
+
+    task: str = "peg"
+    controller: str = "pakt"
+    operator: str = "kinesthetic"
+    obs: str = "state"
+    seed: int = 0
+    num_demos: int = 20
+    demos_path: str | None = None
+    max_env_steps: int = 1_000_000
+    max_gradient_steps: int = 1_000_000
+    batch_size: int = 256
+    demo_fraction: float = 0.5
+    buffer_capacity: int = 200_000
+    training_starts: int = 100
+    updates_per_step: int = 1
+    publish_interval: int = 50
+    eval_period: int = 2000
+    eval_rollouts: int = 5
+    checkpoint_period: int = 5000
+    interventions: bool = True
+    out_dir: str = "outputs/train"
+    agent: RLPDConfig = field(default_factory=RLPDConfig)
+    intervention_rule: InterventionRule = field(default_factory=InterventionRule)
+
+    def __post_init__(self):
+        if self.obs != "state":
+            raise NotImplementedError("obs='pixels' training needs the vision encoder (not implemented yet)")
+
+
+def evaluate(actor, env: PaktEnv, rollouts: int, seed: int) -> dict:
+    """Deterministic rollouts without interventions: success rate and mean cycle time [s] of
+    the successful ones (failures and timeouts excluded, as the paper defines it)."""
+    successes, cycle_times = 0, []
+    for i in range(rollouts):
+        obs, _ = env.reset(seed=seed + i)
+        for step in range(env.task.episode_length):
+            with torch.no_grad():
+                action = actor.act(torch.from_numpy(state_vector(obs))[None], deterministic=True)[0].numpy()
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        if info["success"]:
+            successes += 1
+            cycle_times.append((step + 1) * env.robot.policy_dt)
+    return {"success_rate": successes / rollouts,
+            "cycle_time_s": float(np.mean(cycle_times)) if cycle_times else None}
+
+
+class Trainer:
+    def __init__(self, cfg: TrainConfig):
+        self.cfg = cfg
+        self.out = Path(cfg.out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        torch.manual_seed(cfg.seed)
+        self.generator = torch.Generator().manual_seed(cfg.seed)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="state")
+        self.eval_env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="state")
+        self.session = OperatorSession(self.env, cfg.operator, seed=cfg.seed)
+        self.monitor = InterventionMonitor(self.env.task, cfg.intervention_rule)
+        self.agent = RLPDAgent(12, 6, cfg.agent)
+        self.acting_actor = copy.deepcopy(self.agent.actor).requires_grad_(False)
+        self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction)
+        self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0}
+        self.last = {}
+        self.demo_time_s = None
+
+    # -- persistence ----------------------------------------------------------------------
+    @property
+    def checkpoint_dir(self) -> Path:
+        return self.out / "checkpoint"
+
+    def save_checkpoint(self) -> None:
+        self.buffers.save(self.checkpoint_dir / "buffers")
+        state = {"agent": self.agent.state_dict_full(), "counters": self.counters,
+                 "demo_time_s": self.demo_time_s, "torch_rng": torch.get_rng_state(),
+                 "generator": self.generator.get_state(), "numpy_rng": self.rng.bit_generator.state,
+                 "config": asdict(self.cfg)}
+        buf = io.BytesIO()
+        torch.save(state, buf)
+        atomic_write_bytes(self.checkpoint_dir / "state.pt", buf.getvalue())
+
+    def try_resume(self) -> bool:
+        path = self.checkpoint_dir / "state.pt"
+        if not path.exists():
+            return False
+        state = torch.load(path, weights_only=False)
+        self.agent.load_state_dict_full(state["agent"])
+        self.acting_actor.load_state_dict(self.agent.actor.state_dict())
+        self.counters = state["counters"]
+        self.demo_time_s = state["demo_time_s"]
+        torch.set_rng_state(state["torch_rng"])
+        self.generator.set_state(state["generator"])
+        self.rng.bit_generator.state = state["numpy_rng"]
+        self.buffers.load(self.checkpoint_dir / "buffers")
+        return True
+
+    # -- data -----------------------------------------------------------------------------
+    def load_demonstrations(self) -> None:
+        cfg = self.cfg
+        path = Path(cfg.demos_path) if cfg.demos_path else self.out / "demos.pt"
+        if path.exists():
+            demos = load_demos(path)
+        else:
+            demos = record_demos(cfg.task, cfg.operator, cfg.num_demos, seed=cfg.seed, controller=cfg.controller)
+            save_demos(demos, path)
+        self.buffers.add_demo(demos["transitions"])
+        self.demo_time_s = float(sum(e["demo_time_s"] for e in demos["episodes"]))
+
+    # -- loop -----------------------------------------------------------------------------
+    def run(self, progress: bool = True) -> dict:
+        from torch.utils.tensorboard import SummaryWriter
+        from tqdm import tqdm
+
+        cfg = self.cfg
+        resumed = self.try_resume()
+        if not resumed:
+            self.load_demonstrations()
+        writer = SummaryWriter(str(self.out / "tensorboard"))
+        csv_path = self.out / "progress.csv"
+        new_csv = not csv_path.exists() or not resumed
+        csv_file = csv_path.open("w" if new_csv else "a", newline="")
+        log = csv.DictWriter(csv_file, CSV_FIELDS)
+        if new_csv:
+            log.writeheader()
+        bar = tqdm(total=cfg.max_env_steps, initial=self.counters["env_step"], disable=not progress,
+                   desc=f"{cfg.task}/{cfg.controller}/{cfg.operator}")
+        t0 = time.perf_counter()
+        obs, _ = self.session.reset(seed=cfg.seed * 1_000_003 + self.counters["episode"])
+        self.monitor.reset(self.env.plant.tcp_pose()[0])
+        ep_steps = ep_interventions = 0
+        last_eval_step = self.agent.gradient_steps
+        while self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps:
+            with torch.no_grad():
+                action = self.acting_actor.act(torch.from_numpy(state_vector(obs))[None])[0].numpy()
+            if cfg.interventions:
+                p, R = self.env.plant.tcp_pose()
+                if self.monitor.update(p, R, self.env.stack.wrench_estimate):
+                    self.session.take_over()
+                else:
+                    self.session.hand_back()
+            next_obs, reward, terminated, truncated, info = self.session.step(action)
+            executed = info["intervene_action"] if info["intervention"] else action
+            self.buffers.add(torch.stack([transition(obs, executed, reward, terminated, truncated,
+                                                     info["intervention"], next_obs)]))
+            obs = next_obs
+            self.counters["env_step"] += 1
+            ep_steps += 1
+            ep_interventions += int(info["intervention"])
+            self.counters["cumulative_interventions"] += int(info["intervention"])
+            bar.update(1)
+            if len(self.buffers.online) >= cfg.training_starts:
+                for _ in range(cfg.updates_per_step):
+                    self.last = self.agent.update(self.buffers.sample)
+            if self.counters["env_step"] % cfg.publish_interval == 0:
+                self.acting_actor.load_state_dict(self.agent.actor.state_dict())
+            row = None
+            if terminated or truncated:
+                self.counters["episode"] += 1
+                row = {"episode": self.counters["episode"], "success": int(info["success"]),
+                       "cycle_time_s": ep_steps * self.env.robot.policy_dt if info["success"] else "",
+                       "interventions": ep_interventions, "intervention_rate": ep_interventions / ep_steps}
+                obs, _ = self.session.reset(seed=cfg.seed * 1_000_003 + self.counters["episode"])
+                self.monitor.reset(self.env.plant.tcp_pose()[0])
+                ep_steps = ep_interventions = 0
+            if self.agent.gradient_steps - last_eval_step >= cfg.eval_period:
+                last_eval_step = self.agent.gradient_steps
+                ev = evaluate(self.agent.actor, self.eval_env, cfg.eval_rollouts, seed=10_000 + self.agent.gradient_steps)
+                row = row or {}
+                row.update(eval_success_rate=ev["success_rate"], eval_cycle_time_s=ev["cycle_time_s"] or "")
+                writer.add_scalar("eval/success_rate", ev["success_rate"], self.agent.gradient_steps)
+            if row is not None:
+                row.update(env_step=self.counters["env_step"], gradient_step=self.agent.gradient_steps,
+                           cumulative_interventions=self.counters["cumulative_interventions"],
+                           wall_s=round(time.perf_counter() - t0, 1),
+                           **{k: self.last.get(k, "") for k in ("critic_loss", "actor_loss", "temperature")})
+                log.writerow(row)
+                csv_file.flush()
+                for key in ("success", "intervention_rate", "cumulative_interventions", "critic_loss", "temperature"):
+                    if row.get(key, "") != "":
+                        writer.add_scalar(f"train/{key}", row[key], self.counters["env_step"])
+            if self.counters["env_step"] % cfg.checkpoint_period == 0:
+                self.save_checkpoint()
+        bar.close()
+        csv_file.close()
+        writer.close()
+        self.save_checkpoint()
+        summary = {"env_steps": self.counters["env_step"], "gradient_steps": self.agent.gradient_steps,
+                   "episodes": self.counters["episode"], "initial_demo_time_s": self.demo_time_s,
+                   "cumulative_interventions": self.counters["cumulative_interventions"],
+                   "wall_s": time.perf_counter() - t0}
+        atomic_write_json(self.out / "summary.json", summary)
+        plot_curves(csv_path, self.out / "training_curves.png")
+        return summary
+
+
+def plot_curves(csv_path: Path, png_path: Path, window: int = 10) -> None:
+    """Success, cycle time and intervention rate over env steps (moving average over episodes)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in csv.DictReader(csv_path.open()) if r["episode"]]
+    if not rows:
+        return
+    steps = np.array([float(r["env_step"]) for r in rows])
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.5))
+    for ax, key, label in zip(axes, ("success", "cycle_time_s", "intervention_rate"),
+                              ("success (train episodes)", "cycle time of successes [s]", "intervention rate")):
+        vals = np.array([float(r[key]) if r[key] != "" else np.nan for r in rows])
+        smooth = np.array([np.nanmean(vals[max(0, i - window + 1): i + 1]) if np.any(~np.isnan(vals[max(0, i - window + 1): i + 1]))
+                           else np.nan for i in range(len(vals))])
+        ax.plot(steps, vals, ".", alpha=0.3)
+        ax.plot(steps, smooth)
+        ax.set(xlabel="env step", title=label)
+    fig.tight_layout()
+    atomic_save_figure(fig, png_path, dpi=100)
+    plt.close(fig)
+
+
+def load_actor(checkpoint: str | Path) -> tuple[torch.nn.Module, dict]:
+    """The trained actor and the run's config from a checkpoint folder or its ``state.pt``."""
+    path = Path(checkpoint)
+    if path.is_dir():
+        path = path / "state.pt"
+    if not path.exists():
+        raise FileNotFoundError(f"no checkpoint at {path}")
+    state = torch.load(path, weights_only=False)
+    agent_cfg = RLPDConfig(**{**state["config"]["agent"], "hidden": tuple(state["config"]["agent"]["hidden"])})
+    agent = RLPDAgent(12, 6, agent_cfg)
+    agent.load_state_dict_full(state["agent"])
+    return agent.actor, state["config"]
+
+
+def write_json(path, obj):
+    return atomic_write_json(path, json.loads(json.dumps(obj, default=float)))
