@@ -2,8 +2,8 @@
 
 Take over when the policy leaves a corridor around the approach-align-insert path, stalls
 (no progress toward the goal for a while), or pushes too hard on the environment; hand back
-once the TCP is back on the path and aligned above the hole, so that the policy finishes the
-insertion itself. Decisions are made once per 10 Hz step from the measured TCP pose and the
+once the correction is done: the part aligned and started into the hole, on the path, after at
+least ``min_takeover_steps``; the policy then finishes the insertion itself. Decisions are made once per 10 Hz step from the measured TCP pose and the
 estimated external force, i.e. what a human supervisor sees and feels.
 """
 
@@ -21,8 +21,8 @@ from pakt_env.tasks.base import InsertionTask
 class InterventionRule:
     """Thresholds: ``corridor`` [m] around the path; ``stall_steps`` steps without
     ``min_progress`` [m] toward the goal; ``max_force`` [N] on the estimated contact force;
-    hand back within ``corridor * handback_fraction`` of the path once aligned, and not before
-    ``min_takeover_steps`` steps (a human correction lasts about a second)."""
+    hand back within ``corridor * handback_fraction`` of the path once the part has entered the
+    hole, and not before ``min_takeover_steps`` steps (a human correction lasts about a second)."""
 
     corridor: float = 0.015
     stall_steps: int = 20
@@ -74,7 +74,7 @@ class InterventionMonitor:
         self.path.target(p, R)  # updates the aligned ("inserting") state
         if self.intervening:
             self._takeover_steps += 1
-            if (off_path < rule.handback_fraction * rule.corridor and self.path.inserting
+            if (off_path < rule.handback_fraction * rule.corridor and self.path.entered(p)
                     and self._takeover_steps >= rule.min_takeover_steps):
                 self.intervening, self.reason = False, None
                 self._best, self._since_progress = to_goal, 0

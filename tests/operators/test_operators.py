@@ -40,11 +40,15 @@ def test_intervention_rule_takes_over_and_hands_back():
         assert not monitor.update(p0 + s * (monitor.path.hover_p - p0), R, no_force)
     # Leaving the corridor sideways: take over.
     assert monitor.update(p0 + [0.0, 0.03, 0.0], R, no_force) and monitor.reason == "corridor"
-    # Back on the path and aligned above the hole: hand back, but not before the minimum time.
-    assert monitor.update(monitor.path.hover_p, task.goal_tcp_pose()[1], no_force)
-    assert not monitor.update(monitor.path.hover_p, task.goal_tcp_pose()[1], no_force)
+    # Aligned above the hole is not enough: the operator keeps control until the part entered.
+    goal_p, goal_R = task.goal_tcp_pose()
+    assert monitor.update(monitor.path.hover_p, goal_R, no_force)
+    assert monitor.update(monitor.path.hover_p, goal_R, no_force)
+    # Started into the hole on the path, after the minimum time: hand back.
+    inside = goal_p + [0, 0, 0.5 * task.slab_thickness]
+    assert not monitor.update(inside, goal_R, no_force)
     # Pushing too hard: take over.
-    assert monitor.update(monitor.path.hover_p, R, np.array([0, 0, 25.0, 0, 0, 0]))
+    assert monitor.update(inside, goal_R, np.array([0, 0, 25.0, 0, 0, 0]))
     assert monitor.reason == "force"
     # A policy that stalls in place: take over after stall_steps.
     monitor.reset(p0)

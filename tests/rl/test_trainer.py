@@ -1,0 +1,79 @@
+"""The training loop: intervention storage, resume after a crash, and the CLIs end to end."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import torch
+
+from pakt_rl.trainer import TrainConfig, Trainer
+
+
+def tiny(out_dir, **kw):
+    cfg = dict(task="peg", num_demos=2, max_env_steps=160, training_starts=50, eval_period=10**9,
+               checkpoint_period=80, batch_size=32, out_dir=str(out_dir), seed=0)
+    cfg.update(kw)
+    return TrainConfig(**cfg)
+
+
+def test_interventions_are_stored_with_the_operator_action_in_both_buffers(tmp_path):
+    trainer = Trainer(tiny(tmp_path))
+    trainer.run(progress=False)
+    online = trainer.buffers.online[:]
+    demo = trainer.buffers.demo[:]
+    n_demo_transitions = sum(1 for _ in range(len(demo)))  # recorded demos + interventions
+    corrective = online["intervention"]
+    assert corrective.any() and not corrective.all()  # the operator took over and handed back
+    assert n_demo_transitions == len(torch.load(tmp_path / "demos.pt", weights_only=False)["transitions"]) + int(corrective.sum())
+    # Stored actions are normalized actions within the action space.
+    assert online["action"].abs().max() <= 1.0
+    assert trainer.counters["cumulative_interventions"] == int(corrective.sum())
+
+
+def test_a_crashed_run_resumes_from_its_checkpoint(tmp_path):
+    first = Trainer(tiny(tmp_path, max_env_steps=80))
+    first.run(progress=False)
+    steps, grads = first.counters["env_step"], first.agent.gradient_steps
+    sizes = (len(first.buffers.demo), len(first.buffers.online))
+    alpha = first.agent.alpha.item()
+    resumed = Trainer(tiny(tmp_path, max_env_steps=160))
+    assert resumed.try_resume()
+    assert resumed.counters["env_step"] == steps and resumed.agent.gradient_steps == grads
+    assert (len(resumed.buffers.demo), len(resumed.buffers.online)) == sizes
+    assert resumed.agent.alpha.item() == alpha
+    for a, b in zip(first.agent.parameters(), resumed.agent.parameters()):
+        assert torch.equal(a, b)
+    summary = resumed.run(progress=False)
+    assert summary["env_steps"] == 160 and summary["gradient_steps"] > grads
+
+
+def _cli(*args, cwd):
+    out = subprocess.run([sys.executable, "-c", "import sys; from pakt_rl.cli import " + args[0] + " as m; sys.argv[0]='x'; m()",
+                          *args[1:]], cwd=cwd, capture_output=True, text=True, timeout=900)
+    return out
+
+
+def test_train_without_a_task_lists_the_tasks(tmp_path):
+    out = _cli("train_main", cwd=tmp_path)
+    assert out.returncode != 0 and "+task=<name>" in out.stderr and "busbar" in out.stderr
+
+
+def test_train_and_eval_cli_end_to_end(tmp_path):
+    run = tmp_path / "run"
+    out = _cli("train_main", "+task=peg", "condition=hybrid", "num_demos=2", "max_env_steps=120",
+               "training_starts=50", "batch_size=32", "eval_period=60", "eval_rollouts=1",
+               "final_eval_trials=2", "progress=false", f"hydra.run.dir={run}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    for name in ("summary.json", "progress.csv", "training_curves.png", "checkpoint/state.pt", "demos.pt"):
+        assert (run / name).exists(), name
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["env_steps"] == 120 and summary["final_eval"]["trials"] == 2
+    header = (run / "progress.csv").read_text().splitlines()[0]
+    assert "eval_success_rate" in header and "temperature" in header
+    ev = tmp_path / "eval"
+    out = _cli("eval_main", "+task=peg", f"checkpoint={run / 'checkpoint'}", "trials=2", f"hydra.run.dir={ev}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    report = json.loads((ev / "eval.json").read_text())
+    assert report["trials"] == 2 and report["controller"] == "pakt" and 0.0 <= report["success_rate"] <= 1.0
+    assert np.isfinite(report["success_rate"])
