@@ -94,14 +94,15 @@ def _video(actor, task: str, controller: str, seed: int, path: Path) -> None:
     import imageio.v2 as imageio
 
     from pakt_env.envs import PaktEnv
-    from pakt_rl.data import state_vector
+    from pakt_rl.data import StateEncoder
 
     env = PaktEnv(task, controller=controller, obs_mode="state", render_mode="rgb_array")
+    encode = StateEncoder(env.task)
     obs, _ = env.reset(seed=seed)
     frames = [env.render()]
     for _ in range(env.task.episode_length):
         with torch.no_grad():
-            action = actor.act(torch.from_numpy(state_vector(obs))[None], deterministic=True)[0].numpy()
+            action = actor.act(torch.from_numpy(encode(obs))[None], deterministic=True)[0].numpy()
         obs, _, terminated, truncated, _ = env.step(action)
         frames.append(env.render())
         if terminated or truncated:

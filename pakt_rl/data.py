@@ -1,11 +1,11 @@
 """Transitions, scripted demonstration recording and the on-disk demonstration format.
 
-Observation vector (``obs=state``): ``[tcp_pose (6), tcp_vel (6)]`` as float32, see
-``pakt_env.envs.pakt_env`` for units and frames.
+Observation vector (``obs=state``): :class:`StateEncoder` of ``[tcp_pose (6), tcp_vel (6)]``
+as float32, see ``pakt_env.envs.pakt_env`` for units and frames.
 
 Demonstration file (``torch.save`` of a dict, written atomically):
 
-* ``transitions``: TensorDict [N] with ``observation`` (N, 12) float32, ``action`` (N, 6)
+* ``transitions``: TensorDict [N] with ``observation`` (N, 12) float32 (encoded), ``action`` (N, 6)
   float32 (normalized body-frame actions as stored by the interface), ``reward`` (N,),
   ``terminated`` / ``truncated`` / ``intervention`` (N,) bool, ``("next", "observation")``;
 * ``episodes``: one dict per demonstration: ``start``, ``length``, ``success``, ``seed``,
@@ -22,29 +22,45 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from pakt_env.control.limits import MotionLimits
 from pakt_env.envs import PaktEnv
 from pakt_env.io import atomic_write_bytes
 from pakt_env.operators import KinestheticOperator, SpaceMouseOperator
+from pakt_env.tasks import InsertionTask
 from pakt_env.wrappers import GuideMode, SpaceMouseIntervention
 
 FORMAT_VERSION = 1
 OPERATORS = ("kinesthetic", "spacemouse")
 
 
-def state_vector(obs: dict) -> np.ndarray:
-    """The policy's state observation: ``[tcp_pose, tcp_vel]`` (12,) float32."""
-    return np.concatenate([obs["tcp_pose"], obs["tcp_vel"]]).astype(np.float32)
+class StateEncoder:
+    """The policy's state observation (12,) float32: ``tcp_pose`` relative to the task's nominal
+    reset pose and ``tcp_vel``, each divided by a task scale so that the reset spread and the
+    velocity limits are of order one (raw positions vary by centimetres around 0.5 m, which an
+    MLP barely resolves). Scales: the reset ranges (x, y; z uses the xy range; angles the yaw
+    range) and the reference generator's maximum velocities."""
+
+    def __init__(self, task: InsertionTask):
+        p, _ = task.reset_tcp_pose()
+        self.center = np.concatenate([p, np.zeros(3)]).astype(np.float32)
+        lim = MotionLimits.from_groups(**task.config["reference_limits"])
+        self.scale = np.concatenate([[task.reset_xy_range] * 3, [task.reset_yaw_range] * 3,
+                                     lim.vel_max]).astype(np.float32)
+
+    def __call__(self, obs: dict) -> np.ndarray:
+        raw = np.concatenate([obs["tcp_pose"] - self.center, obs["tcp_vel"]])
+        return (raw / self.scale).astype(np.float32)
 
 
-def transition(obs, action, reward, terminated, truncated, intervention, next_obs) -> TensorDict:
+def transition(encode, obs, action, reward, terminated, truncated, intervention, next_obs) -> TensorDict:
     return TensorDict({
-        "observation": torch.from_numpy(state_vector(obs)),
+        "observation": torch.from_numpy(encode(obs)),
         "action": torch.as_tensor(np.asarray(action, dtype=np.float32)),
         "reward": torch.tensor(float(reward)),
         "terminated": torch.tensor(bool(terminated)),
         "truncated": torch.tensor(bool(truncated)),
         "intervention": torch.tensor(bool(intervention)),
-        ("next", "observation"): torch.from_numpy(state_vector(next_obs)),
+        ("next", "observation"): torch.from_numpy(encode(next_obs)),
     }, batch_size=[])
 
 
@@ -97,6 +113,7 @@ def record_demos(task: str, operator: str, num_demos: int, seed: int = 0, contro
     and counted, as the paper excludes practice rollouts)."""
     env = PaktEnv(task, controller=controller, obs_mode="state")
     session = OperatorSession(env, operator, seed)
+    encode = StateEncoder(env.task)
     rows, episodes, attempts = [], [], 0
     max_attempts = max_attempts or 3 * num_demos
     while len(episodes) < num_demos and attempts < max_attempts:
@@ -107,7 +124,8 @@ def record_demos(task: str, operator: str, num_demos: int, seed: int = 0, contro
         episode = []
         for _ in range(env.task.episode_length):
             next_obs, reward, terminated, truncated, info = session.step(np.zeros(6))
-            episode.append(transition(obs, info["intervene_action"], reward, terminated, truncated, True, next_obs))
+            episode.append(transition(encode, obs, info["intervene_action"], reward, terminated, truncated, True,
+                                      next_obs))
             obs = next_obs
             if terminated or truncated:
                 break
@@ -121,7 +139,8 @@ def record_demos(task: str, operator: str, num_demos: int, seed: int = 0, contro
         "transitions": torch.stack(rows),
         "episodes": episodes,
         "meta": {"task": task, "operator": operator, "controller": controller, "obs": "state",
-                 "attempts": attempts, "format_version": FORMAT_VERSION},
+                 "attempts": attempts, "format_version": FORMAT_VERSION,
+                 "encoder": {"center": encode.center.tolist(), "scale": encode.scale.tolist()}},
     }
 
 

@@ -30,7 +30,7 @@ from pakt_env.io import atomic_save_figure, atomic_write_bytes, atomic_write_jso
 from pakt_env.operators import InterventionMonitor, InterventionRule
 from pakt_rl.agent import RLPDAgent, RLPDConfig
 from pakt_rl.buffers import RLPDBuffers
-from pakt_rl.data import OperatorSession, load_demos, record_demos, save_demos, state_vector, transition
+from pakt_rl.data import OperatorSession, StateEncoder, load_demos, record_demos, save_demos, transition
 
 CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "cycle_time_s", "interventions",
               "cumulative_interventions", "intervention_rate", "eval_success_rate", "eval_cycle_time_s",
@@ -74,11 +74,12 @@ def evaluate(actor, env: PaktEnv, rollouts: int, seed: int) -> dict:
     """Deterministic rollouts without interventions: success rate and mean cycle time [s] of
     the successful ones (failures and timeouts excluded, as the paper defines it)."""
     successes, cycle_times = 0, []
+    encode = StateEncoder(env.task)
     for i in range(rollouts):
         obs, _ = env.reset(seed=seed + i)
         for step in range(env.task.episode_length):
             with torch.no_grad():
-                action = actor.act(torch.from_numpy(state_vector(obs))[None], deterministic=True)[0].numpy()
+                action = actor.act(torch.from_numpy(encode(obs))[None], deterministic=True)[0].numpy()
             obs, _, terminated, truncated, info = env.step(action)
             if terminated or truncated:
                 break
@@ -101,6 +102,7 @@ class Trainer:
         self.eval_env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="state")
         self.session = OperatorSession(self.env, cfg.operator, seed=cfg.seed)
         self.monitor = InterventionMonitor(self.env.task, cfg.intervention_rule)
+        self.encode = StateEncoder(self.env.task)
         self.agent = RLPDAgent(12, 6, cfg.agent)
         self.acting_actor = copy.deepcopy(self.agent.actor).requires_grad_(False)
         self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction)
@@ -175,7 +177,7 @@ class Trainer:
         last_eval_step = self.agent.gradient_steps
         while self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps:
             with torch.no_grad():
-                action = self.acting_actor.act(torch.from_numpy(state_vector(obs))[None])[0].numpy()
+                action = self.acting_actor.act(torch.from_numpy(self.encode(obs))[None])[0].numpy()
             if cfg.interventions:
                 p, R = self.env.plant.tcp_pose()
                 if self.monitor.update(p, R, self.env.stack.wrench_estimate):
@@ -184,7 +186,7 @@ class Trainer:
                     self.session.hand_back()
             next_obs, reward, terminated, truncated, info = self.session.step(action)
             executed = info["intervene_action"] if info["intervention"] else action
-            self.buffers.add(torch.stack([transition(obs, executed, reward, terminated, truncated,
+            self.buffers.add(torch.stack([transition(self.encode, obs, executed, reward, terminated, truncated,
                                                      info["intervention"], next_obs)]))
             obs = next_obs
             self.counters["env_step"] += 1

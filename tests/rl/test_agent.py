@@ -139,3 +139,20 @@ def test_agent_learns_a_contextual_bandit():
     x = torch.linspace(-1, 1, 21)[:, None]
     greedy = agent.actor.act(x, deterministic=True)
     assert (greedy - 0.5 * x).abs().mean() < 0.1
+
+
+def test_state_encoder_maps_the_reset_spread_to_order_one():
+    from pakt_env.envs import PaktEnv
+    from pakt_rl.data import StateEncoder
+
+    env = PaktEnv("peg", obs_mode="state")
+    encode = StateEncoder(env.task)
+    xs = []
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed)
+        xs.append(encode(obs))
+    xs = np.array(xs)
+    assert xs.shape == (20, 12) and xs.dtype == np.float32
+    assert np.abs(xs[:, [0, 1, 3]]).max() <= 1.0 + 1e-4  # x, y, yaw within the reset ranges
+    assert xs[:, [0, 1, 3]].std(axis=0).min() > 0.3  # and spread over them
+    np.testing.assert_allclose(xs[:, 6:], 0.0, atol=1e-6)  # at rest

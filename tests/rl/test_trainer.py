@@ -77,3 +77,16 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
     report = json.loads((ev / "eval.json").read_text())
     assert report["trials"] == 2 and report["controller"] == "pakt" and 0.0 <= report["success_rate"] <= 1.0
     assert np.isfinite(report["success_rate"])
+
+
+def test_experiment_script_writes_the_results_table(tmp_path):
+    from pakt_rl.experiment import main
+
+    table = main(["--task", "peg", "--seeds", "0", "--env-steps", "120", "--trials", "1",
+                  "--eval-period", "1000000", "--conditions", "hybrid", "pakt", "--num-demos", "2",
+                  "--out", str(tmp_path)])
+    assert set(table) == {"hybrid", "pakt"}
+    md = (tmp_path / "results.md").read_text()
+    assert "| peg |" in md and "Cumulative interventions" in md
+    assert (tmp_path / "curves.png").stat().st_size > 5000
+    assert table["pakt"]["initial_demo_time_s"] > 0

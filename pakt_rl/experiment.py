@@ -1,0 +1,109 @@
+"""The paper's three-way comparison in simulation: baseline (C5 + SpaceMouse), hybrid (PAKT stack
++ SpaceMouse) and PAKT (PAKT stack + kinesthetic guidance), with the simulated operators, for
+one task and several seeds. Prints the paper's results table in the same shape (initial
+demonstration time, final success rate over the evaluation trials, average cycle time of the
+successful trials, cumulative interventions) and plots success, cycle time and intervention
+rate over training (mean and spread over seeds). Usage::
+
+    pakt-experiment --task peg --seeds 0 1 2 --env-steps 6000 --out results/experiment_peg
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
+from pakt_rl.trainer import TrainConfig, Trainer, evaluate
+
+CONDITIONS = {"baseline": ("c5", "spacemouse"), "hybrid": ("pakt", "spacemouse"), "pakt": ("pakt", "kinesthetic")}
+
+
+def run_condition(task: str, condition: str, seed: int, env_steps: int, trials: int, out: Path, **overrides) -> dict:
+    controller, operator = CONDITIONS[condition]
+    cfg = TrainConfig(task=task, controller=controller, operator=operator, seed=seed, max_env_steps=env_steps,
+                      out_dir=str(out / f"{condition}_seed{seed}"), **overrides)
+    trainer = Trainer(cfg)
+    summary = trainer.run(progress=False)
+    final = evaluate(trainer.agent.actor, trainer.eval_env, trials, seed=999_000)
+    result = {**summary, "final_success_rate": final["success_rate"], "final_cycle_time_s": final["cycle_time_s"]}
+    atomic_write_json(Path(cfg.out_dir) / "result.json", result)
+    return result
+
+
+def _episode_curves(run_dir: Path, grid: np.ndarray, window: int = 10) -> dict:
+    rows = [r for r in csv.DictReader((run_dir / "progress.csv").open()) if r["episode"]]
+    steps = np.array([float(r["env_step"]) for r in rows])
+    out = {}
+    for key in ("success", "cycle_time_s", "intervention_rate"):
+        vals = np.array([float(r[key]) if r[key] != "" else np.nan for r in rows])
+        smooth = [np.nanmean(vals[max(0, i - window + 1): i + 1]) if np.any(~np.isnan(vals[max(0, i - window + 1): i + 1]))
+                  else np.nan for i in range(len(vals))]
+        out[key] = np.interp(grid, steps, smooth) if len(steps) else np.full_like(grid, np.nan)
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", default="peg")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--env-steps", type=int, default=6000)
+    parser.add_argument("--trials", type=int, default=100, help="final evaluation trials")
+    parser.add_argument("--eval-period", type=int, default=2000)
+    parser.add_argument("--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS))
+    parser.add_argument("--num-demos", type=int, default=20)
+    parser.add_argument("--out", default="results/experiment")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    results = {c: [run_condition(args.task, c, s, args.env_steps, args.trials, out, eval_period=args.eval_period,
+                                 num_demos=args.num_demos)
+                   for s in args.seeds] for c in args.conditions}
+
+    def mean(c, key):
+        vals = [r[key] for r in results[c] if r[key] is not None]
+        return float(np.mean(vals)) if vals else None
+
+    table = {c: {"initial_demo_time_s": mean(c, "initial_demo_time_s"), "success_rate": mean(c, "final_success_rate"),
+                 "cycle_time_s": mean(c, "final_cycle_time_s"), "cumulative_interventions": mean(c, "cumulative_interventions")}
+             for c in args.conditions}
+    fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
+    letters = {"baseline": "B", "hybrid": "H", "pakt": "P"}
+    head = " | ".join(letters[c] for c in args.conditions)
+    md = [f"Task {args.task}, seeds {args.seeds}, {args.env_steps} env steps per run, final evaluation over {args.trials} trials (means over seeds).", "",
+          f"| Task | Initial demonstration time [s] ({head}) | Success rate ({head}) | Average cycle time [s] ({head}) | Cumulative interventions ({head}) |",
+          "|---|---|---|---|---|",
+          f"| {args.task} | " + " | ".join(" / ".join(fmt(table[c][k], f) for c in args.conditions) for k, f in (
+              ("initial_demo_time_s", "{:.1f}"), ("success_rate", "{:.2f}"), ("cycle_time_s", "{:.2f}"),
+              ("cumulative_interventions", "{:.0f}"))) + " |"]
+    atomic_write_text(out / "results.md", "\n".join(md) + "\n")
+    atomic_write_json(out / "results.json", {"table": table, "runs": results, "args": vars(args)})
+    print("\n".join(md))
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grid = np.linspace(0, args.env_steps, 100)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
+    for c in args.conditions:
+        curves = [_episode_curves(out / f"{c}_seed{s}", grid) for s in args.seeds]
+        for ax, key in zip(axes, ("success", "cycle_time_s", "intervention_rate")):
+            stack = np.array([cv[key] for cv in curves])
+            m, sd = np.nanmean(stack, 0), np.nanstd(stack, 0)
+            ax.plot(grid, m, label=c)
+            ax.fill_between(grid, m - sd, m + sd, alpha=0.2)
+    for ax, title in zip(axes, ("training success (reward)", "cycle time of successes [s]", "intervention rate")):
+        ax.set(xlabel="env step", title=title)
+    axes[0].legend()
+    fig.tight_layout()
+    atomic_save_figure(fig, out / "curves.png", dpi=100)
+    plt.close(fig)
+    return table
+
+
+if __name__ == "__main__":
+    main()
