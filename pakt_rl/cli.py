@@ -11,7 +11,6 @@ from pathlib import Path
 import conf
 import hydra
 import numpy as np
-import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
@@ -94,17 +93,7 @@ def _video(actor, task: str, controller: str, seed: int, path: Path) -> None:
     import imageio.v2 as imageio
 
     from pakt_env.envs import PaktEnv
-    from pakt_rl.data import StateEncoder
 
-    env = PaktEnv(task, controller=controller, obs_mode="state", render_mode="rgb_array")
-    encode = StateEncoder(env.task)
-    obs, _ = env.reset(seed=seed)
-    frames = [env.render()]
-    for _ in range(env.task.episode_length):
-        with torch.no_grad():
-            action = actor.act(torch.from_numpy(encode(obs))[None], deterministic=True)[0].numpy()
-        obs, _, terminated, truncated, _ = env.step(action)
-        frames.append(env.render())
-        if terminated or truncated:
-            break
+    frames: list = []
+    evaluate(actor, PaktEnv(task, controller=controller, obs_mode="state", render_mode="rgb_array"), 1, seed, frames)
     imageio.mimsave(path, frames, fps=10)

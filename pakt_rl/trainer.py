@@ -70,17 +70,23 @@ class TrainConfig:
             raise NotImplementedError("obs='pixels' training needs the vision encoder (not implemented yet)")
 
 
-def evaluate(actor, env: PaktEnv, rollouts: int, seed: int) -> dict:
+def evaluate(actor, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None) -> dict:
     """Deterministic rollouts without interventions: success rate and mean cycle time [s] of
-    the successful ones (failures and timeouts excluded, as the paper defines it)."""
+    the successful ones (failures and timeouts excluded, as the paper defines it). With
+    ``frames`` (and ``render_mode="rgb_array"``) the first rollout's frames are appended."""
     successes, cycle_times = 0, []
     encode = StateEncoder(env.task)
     for i in range(rollouts):
         obs, _ = env.reset(seed=seed + i)
+        record = frames is not None and i == 0
+        if record:
+            frames.append(env.render())
         for step in range(env.task.episode_length):
             with torch.no_grad():
                 action = actor.act(torch.from_numpy(encode(obs))[None], deterministic=True)[0].numpy()
             obs, _, terminated, truncated, info = env.step(action)
+            if record:
+                frames.append(env.render())
             if terminated or truncated:
                 break
         if info["success"]:

@@ -72,11 +72,13 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
     header = (run / "progress.csv").read_text().splitlines()[0]
     assert "eval_success_rate" in header and "temperature" in header
     ev = tmp_path / "eval"
-    out = _cli("eval_main", "+task=peg", f"checkpoint={run / 'checkpoint'}", "trials=2", f"hydra.run.dir={ev}", cwd=tmp_path)
+    out = _cli("eval_main", "+task=peg", f"checkpoint={run / 'checkpoint'}", "trials=2", "video=true",
+               f"hydra.run.dir={ev}", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     report = json.loads((ev / "eval.json").read_text())
     assert report["trials"] == 2 and report["controller"] == "pakt" and 0.0 <= report["success_rate"] <= 1.0
     assert np.isfinite(report["success_rate"])
+    assert (ev / "eval.mp4").stat().st_size > 1000
 
 
 def test_experiment_script_writes_the_results_table(tmp_path):
