@@ -1,0 +1,156 @@
+"""Vision encoder of the pixel agent and classifier (paper table "Vision encoder and data
+augmentation details", following HIL-SERL): a ResNet-10 (one basic block per stage, GroupNorm
+with 4 groups, 64-128-256-512 filters) kept frozen, its pre-pooling feature map (512 x 4 x 4 at
+128 x 128 input) pooled by spatial learned embeddings (8 per channel) into a 256-d bottleneck;
+batched random-crop augmentation with 4 pixels of edge padding.
+
+Convolutions use Flax/TensorFlow ``SAME`` padding so that converted HIL-SERL weights compute
+the same features: for a stride-2 3x3 convolution on an even input that pads (0, 1), not
+PyTorch's symmetric (1, 1).
+
+Pretrained ImageNet weights are only published as downloads; load a local file with
+:func:`load_encoder_weights`. Without one the encoder stays randomly initialized and says so.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+def same_padding(size: int, kernel: int, stride: int) -> tuple[int, int]:
+    """Flax ``SAME`` padding (before, after) of one spatial dimension."""
+    out = math.ceil(size / stride)
+    total = max((out - 1) * stride + kernel - size, 0)
+    return total // 2, total - total // 2
+
+
+class SameConv2d(nn.Conv2d):
+    """Conv2d with Flax ``SAME`` padding computed from the input size."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        (kh, kw), (sh, sw) = self.kernel_size, self.stride
+        top, bottom = same_padding(x.shape[-2], kh, sh)
+        left, right = same_padding(x.shape[-1], kw, sw)
+        return super().forward(F.pad(x, (left, right, top, bottom)))
+
+
+def _conv(cin, cout, k, s):
+    return SameConv2d(cin, cout, k, stride=s, padding=0, bias=False)
+
+
+class BasicBlock(nn.Module):
+    def __init__(self, cin: int, cout: int, stride: int):
+        super().__init__()
+        self.conv1, self.norm1 = _conv(cin, cout, 3, stride), nn.GroupNorm(4, cout)
+        self.conv2, self.norm2 = _conv(cout, cout, 3, 1), nn.GroupNorm(4, cout)
+        self.proj = None
+        if stride != 1 or cin != cout:
+            self.proj = nn.Sequential(_conv(cin, cout, 1, stride), nn.GroupNorm(4, cout))
+
+    def forward(self, x):
+        residual = x if self.proj is None else self.proj(x)
+        y = F.relu(self.norm1(self.conv1(x)))
+        return F.relu(self.norm2(self.conv2(y)) + residual)
+
+
+class ResNet10(nn.Module):
+    """Feature map (B, 512, H/32, W/32) of uint8 or float images (B, H, W, 3) or (B, 3, H, W);
+    uint8 input is scaled to [0, 1] and normalized with the ImageNet statistics."""
+
+    MEAN = (0.485, 0.456, 0.406)
+    STD = (0.229, 0.224, 0.225)
+
+    def __init__(self, widths=(64, 128, 256, 512)):
+        super().__init__()
+        self.stem = nn.Sequential(_conv(3, widths[0], 7, 2), nn.GroupNorm(4, widths[0]), nn.ReLU())
+        blocks, cin = [], widths[0]
+        for i, w in enumerate(widths):
+            blocks.append(BasicBlock(cin, w, 1 if i == 0 else 2))
+            cin = w
+        self.blocks = nn.Sequential(*blocks)
+        self.register_buffer("mean", torch.tensor(self.MEAN).view(1, 3, 1, 1))
+        self.register_buffer("std", torch.tensor(self.STD).view(1, 3, 1, 1))
+        self.out_channels = widths[-1]
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        x = images
+        if x.shape[-1] == 3:
+            x = x.movedim(-1, -3)
+        if x.dtype == torch.uint8:
+            x = x.float() / 255.0
+        x = (x - self.mean) / self.std
+        x = self.stem(x)
+        x = F.max_pool2d(F.pad(x, (0, 1, 0, 1), value=float("-inf")), 3, stride=2)  # flax SAME
+        return self.blocks(x)
+
+
+class SpatialLearnedEmbeddings(nn.Module):
+    """``f[c, k] = sum_{h,w} x[c, h, w] * W[c, h, w, k]`` for ``k`` = 1..num_features, flattened,
+    then a linear bottleneck with LayerNorm and tanh."""
+
+    def __init__(self, channels: int, height: int, width: int, num_features: int = 8, bottleneck: int = 256):
+        super().__init__()
+        self.kernel = nn.Parameter(torch.empty(channels, height, width, num_features))
+        nn.init.kaiming_normal_(self.kernel)
+        self.head = nn.Sequential(nn.Linear(channels * num_features, bottleneck), nn.LayerNorm(bottleneck), nn.Tanh())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        features = torch.einsum("bchw,chwk->bck", x, self.kernel)
+        return self.head(features.flatten(1))
+
+
+def random_crop(images: torch.Tensor, padding: int, generator: torch.Generator) -> torch.Tensor:
+    """Batched random shift: pad (B, H, W, C) images by ``padding`` edge pixels and crop each back
+    to (H, W) at an offset drawn from ``generator``."""
+    b, h, w, _ = images.shape
+    padded = F.pad(images.movedim(-1, 1).float(), (padding,) * 4, mode="replicate")
+    dy = torch.randint(0, 2 * padding + 1, (b,), generator=generator)
+    dx = torch.randint(0, 2 * padding + 1, (b,), generator=generator)
+    rows = (dy[:, None] + torch.arange(h)[None])  # (B, H)
+    cols = (dx[:, None] + torch.arange(w)[None])  # (B, W)
+    out = padded[torch.arange(b)[:, None, None, None], torch.arange(padded.shape[1])[None, :, None, None],
+                 rows[:, None, :, None], cols[:, None, None, :]]
+    return out.movedim(1, -1).to(images.dtype)
+
+
+class FrozenEncoder(nn.Module):
+    """The frozen ResNet-10; its parameters never receive gradients and it stays in eval mode."""
+
+    def __init__(self, weights: str | None = None):
+        super().__init__()
+        self.net = ResNet10()
+        if weights:
+            load_encoder_weights(self.net, weights)
+        else:
+            warnings.warn("vision encoder is RANDOMLY initialized: no pretrained weights file was given "
+                          "(set encoder.weights to a local .safetensors or .pt file)", stacklevel=2)
+        self.net.requires_grad_(False).eval()
+
+    def train(self, mode: bool = True):  # noqa: D401 - frozen: always eval
+        return super().train(False)
+
+    @torch.no_grad()
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.net(images)
+
+
+def load_encoder_weights(net: ResNet10, path: str | Path) -> None:
+    """Load a state dict from a local ``.safetensors`` or ``.pt`` file; every key must match."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"encoder weights {path} not found")
+    if path.suffix == ".safetensors":
+        from safetensors.torch import load_file
+
+        state = load_file(str(path))
+    else:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    missing, unexpected = net.load_state_dict(state, strict=False)
+    if missing or unexpected:
+        raise ValueError(f"{path}: missing keys {missing[:5]}..., unexpected keys {unexpected[:5]}...")
