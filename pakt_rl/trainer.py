@@ -17,7 +17,6 @@ from __future__ import annotations
 import copy
 import csv
 import io
-import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -283,6 +282,3 @@ def load_actor(checkpoint: str | Path) -> tuple[torch.nn.Module, dict]:
     agent.load_state_dict_full(state["agent"])
     return agent.actor, state["config"]
 
-
-def write_json(path, obj):
-    return atomic_write_json(path, json.loads(json.dumps(obj, default=float)))

@@ -21,7 +21,6 @@ import numpy as np
 
 from pakt_env.backends.base import RobotBackend, RobotState
 from pakt_env.robot.assets import panda_urdf
-from pakt_env.robot.model import PandaModel
 from pakt_env.robot.params import RobotParams
 
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 2, 1  # robot geoms touch environment geoms only

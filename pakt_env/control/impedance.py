@@ -14,7 +14,6 @@ Gravity is added by the control stack (or by the robot itself).
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from pakt_env.control.damping import apply_damping
