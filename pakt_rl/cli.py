@@ -1,4 +1,5 @@
-"""Hydra command lines (the only Hydra mains): pakt-record-demos, pakt-train, pakt-eval.
+"""Hydra command lines (the only Hydra mains): pakt-record-demos, pakt-train-classifier,
+pakt-train, pakt-eval.
 
 Configs live in ``conf/``; the task is selected with ``+task=<name>`` and is required.
 """
@@ -68,6 +69,29 @@ def train_main(cfg: DictConfig) -> None:
     print(f"{cfg.condition} on {task}: final success {final['success_rate']:.2f}, cycle time "
           f"{final['cycle_time_s']} s, cumulative interventions {summary['cumulative_interventions']}, "
           f"initial demonstration time {summary['initial_demo_time_s']:.1f} s -> {out}")
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="classifier")
+def train_classifier_main(cfg: DictConfig) -> None:
+    from pakt_rl.classifier import SuccessClassifier, collect_dataset, evaluate_classifier, save_classifier, train_classifier
+
+    task = _require_task(cfg, "pakt-train-classifier")
+    out = _run_dir()
+    train = collect_dataset(task, cfg.num_positives, cfg.num_negatives, seed=cfg.seed, image_size=cfg.image_size)
+    heldout = collect_dataset(task, cfg.heldout_positives, cfg.heldout_negatives, seed=cfg.seed + 1,
+                              image_size=cfg.image_size)
+    model = SuccessClassifier(cfg.image_size, cfg.encoder_weights)
+    losses = train_classifier(model, train, cfg.iterations, cfg.batch_size, cfg.lr, seed=cfg.seed)
+    report = {"task": task, "train": {"n": int(len(train["label"])), "positives": int(train["label"].sum()),
+                                      "final_loss": losses[-1]},
+              "heldout": evaluate_classifier(model, heldout, cfg.threshold),
+              "encoder_weights": cfg.encoder_weights}
+    save_classifier(model, out / "classifier.pt", {"task": task, "threshold": cfg.threshold,
+                                                   "encoder_weights": cfg.encoder_weights})
+    atomic_write_json(out / "classifier_report.json", report)
+    h = report["heldout"]
+    print(f"{task}: held-out precision {h['precision']:.3f}, recall {h['recall']:.3f} at "
+          f"sigmoid > {cfg.threshold} over {h['n']} frames -> {out}")
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")

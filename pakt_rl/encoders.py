@@ -101,8 +101,10 @@ class SpatialLearnedEmbeddings(nn.Module):
         self.head = nn.Sequential(nn.Linear(channels * num_features, bottleneck), nn.LayerNorm(bottleneck), nn.Tanh())
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        features = torch.einsum("bchw,chwk->bck", x, self.kernel)
-        return self.head(features.flatten(1))
+        b, c = x.shape[:2]
+        # Per channel: (B, h*w) @ (h*w, K), batched over channels (einsum picks a slow path here).
+        features = torch.bmm(x.reshape(b, c, -1).transpose(0, 1), self.kernel.reshape(c, -1, self.kernel.shape[-1]))
+        return self.head(features.transpose(0, 1).flatten(1))
 
 
 def random_crop(images: torch.Tensor, padding: int, generator: torch.Generator) -> torch.Tensor:

@@ -137,6 +137,50 @@ class InsertionTask:
         p = p + [dx, dy, self.slab_thickness + self.approach_height]
         return p, exp3(np.array([0.0, 0.0, dyaw])) @ R
 
+    # -- state samples (classifier data, tests) ----------------------------------------------
+    def tilted_pose(self, depth: float, tilt: float):
+        """TCP pose with the pins' leading faces centred ``depth`` [m] below the slab top, the
+        part rotated by ``tilt`` [rad] about the tool y axis through that centre."""
+        p, R = self.goal_tcp_pose()
+        lead = np.mean([np.asarray(self.part[i].pos) + [0, 0, self.part[i].half[2]] for i in self.pins], axis=0)
+        centre = p + R @ lead + [0.0, 0.0, self.slab_thickness - depth]
+        R_t = R @ exp3(np.array([0.0, tilt, 0.0]))
+        return centre - R_t @ lead, R_t
+
+    def sample_pose(self, kind: str, rng: np.random.Generator):
+        """A random TCP pose of the given kind: ``success`` (seated, small lateral and yaw
+        offsets inside the clearance), ``incomplete``, ``asymmetric``, ``misaligned`` (on the
+        slab beside the hole), ``wrong_slot`` (a neighbour hole, if any) or ``free`` (above the
+        site within the reset ranges). The true label comes from :meth:`evaluate`."""
+        p, R = self.goal_tcp_pose()
+        c = self.clearance
+        jitter = np.r_[rng.uniform(-c / 3, c / 3, 2), 0.0]
+        yaw = exp3(np.array([0.0, 0.0, rng.uniform(-0.2, 0.2) * c / self.pin_reach]))
+        if kind == "success":
+            depth = rng.uniform(self.success_depth + 2e-4, self.slab_thickness)
+            return p + jitter + [0, 0, self.slab_thickness - depth], yaw @ R
+        if kind == "incomplete":
+            depth = rng.uniform(1.5e-3, self.success_depth - 5e-4)
+            return p + jitter + [0, 0, self.slab_thickness - depth], yaw @ R
+        if kind == "asymmetric":
+            tilt = rng.choice([-1, 1]) * np.arcsin(rng.uniform(1.5e-3, 3e-3) / self.pin_reach)
+            return self.tilted_pose(self.success_depth - 5e-4, tilt)
+        if kind == "misaligned":
+            offset = rng.uniform(c + 1e-3, c + NEAR_DISTANCE - 1e-3) * rng.choice([-1, 1])
+            return p + [offset, 0.0, self.slab_thickness + rng.uniform(0, 1e-3)], yaw @ R
+        if kind == "wrong_slot":
+            own = self.holes[self.pin_holes[0]]
+            others = [h for j, h in enumerate(self.holes) if j not in self.pin_holes]
+            if not others:
+                raise ValueError(f"task {self.name} has no other hole for a wrong_slot sample")
+            h = others[rng.integers(len(others))]
+            depth = rng.uniform(2e-3, self.slab_thickness)
+            return p + [h.x - own.x, h.y - own.y, self.slab_thickness - depth] + jitter, yaw @ R
+        if kind == "free":
+            return self.reset_tcp_pose(*rng.uniform(-self.reset_xy_range, self.reset_xy_range, 2),
+                                       rng.uniform(-self.reset_yaw_range, self.reset_yaw_range))
+        raise ValueError(f"unknown pose kind {kind!r}; valid: {', '.join(NEAR_MISS_LABELS)}")
+
     # -- success test ---------------------------------------------------------------------
     def evaluate(self, model: mujoco.MjModel, data: mujoco.MjData) -> TaskStatus:
         """Classify the current simulator state (see the module docstring)."""

@@ -92,3 +92,13 @@ def test_experiment_script_writes_the_results_table(tmp_path):
     assert "| peg |" in md and "Cumulative interventions" in md
     assert (tmp_path / "curves.png").stat().st_size > 5000
     assert table["pakt"]["initial_demo_time_s"] > 0
+
+
+def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
+    run = tmp_path / "clf"
+    out = _cli("train_classifier_main", "+task=peg", "num_positives=15", "num_negatives=30", "heldout_positives=10",
+               "heldout_negatives=20", "image_size=64", "iterations=30", f"hydra.run.dir={run}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    report = json.loads((run / "classifier_report.json").read_text())
+    assert report["heldout"]["n"] >= 30 and 0.0 <= report["heldout"]["precision"] <= 1.0
+    assert (run / "classifier.pt").exists()

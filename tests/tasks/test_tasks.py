@@ -37,23 +37,12 @@ def test_goal_is_success_and_reset_is_free(name):
     assert status.label == "incomplete" and 0 < status.depth < env.task.success_depth
 
 
-def _tilted_pose(task, depth, tilt):
-    """TCP pose with the pins' leading faces centred at ``depth`` below the slab top, the part
-    rotated by ``tilt`` about the tool y axis through that centre."""
-    p, R = task.goal_tcp_pose()
-    leads = [np.asarray(task.part[i].pos) + [0, 0, task.part[i].half[2]] for i in task.pins]
-    lead = np.mean(leads, axis=0)  # TCP frame
-    centre = p + R @ lead + [0, 0, task.slab_thickness - depth]
-    R_t = R @ exp3(np.array([0.0, tilt, 0.0]))
-    return centre - R_t @ lead, R_t
-
-
 @pytest.mark.parametrize("name", list(TASKS))
 def test_tilted_part_is_asymmetric_and_offset_part_is_misaligned(name):
     env = PaktEnv(name, obs_mode="state")
     task = env.task
     tilt = np.arcsin(2e-3 / task.pin_reach)  # leading corners +-2 mm about the centre
-    status = _place(env, *_tilted_pose(task, task.success_depth - 0.5e-3, tilt))
+    status = _place(env, *task.tilted_pose(task.success_depth - 0.5e-3, tilt))
     assert status.label == "asymmetric"
     p, R = task.goal_tcp_pose()
     beside = p + [0.6 * task.clearance + 0.002, 0, task.slab_thickness + 0.0005]
@@ -107,3 +96,13 @@ def test_contact_at_rest_is_stable_and_pressing_does_not_tunnel(name):
     assert env.status.depth > -0.002  # it is pressing on the surface ...
     assert env.status.depth < 2e-4  # ... and not sinking into it
     assert env.status.label in ("misaligned", "free")
+
+
+@pytest.mark.parametrize("name", list(TASKS))
+def test_sampled_poses_have_their_intended_labels(name):
+    env = PaktEnv(name, obs_mode="state")
+    rng = np.random.default_rng(0)
+    kinds = ["success", "incomplete", "asymmetric", "misaligned", "free"] + (["wrong_slot"] if name == "ram" else [])
+    for kind in kinds:
+        labels = [_place(env, *env.task.sample_pose(kind, rng)).label for _ in range(6)]
+        assert labels.count(kind) >= 5, (kind, labels)

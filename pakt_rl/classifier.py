@@ -1,0 +1,174 @@
+"""Learned success classifier (paper appendix "Reward and Success Classification").
+
+Model: the frozen ResNet-10 on each wrist camera, spatial learned embeddings (8 per channel)
+into a 256-d bottleneck per camera, a two-layer MLP head to one logit; binary cross-entropy,
+Adam 3e-4, 100 iterations; reward ``sigmoid(f(o)) > 0.85``. The encoder is frozen, so its
+feature maps are computed once per image and cached for training.
+
+Dataset (``collect_dataset``): in simulation the "success button" is the ground-truth test.
+(a) short scripted kinesthetic rollouts, every frame labelled by the test, continuing a few
+steps after success while the operator holds the part seated (positives); (b) states placed
+directly (``InsertionTask.sample_pose``): seated parts (positives) and the task's named near
+misses — incomplete, asymmetric, misaligned, wrong slot — and free states (hard negatives).
+Every label comes from the ground-truth test, never from the intended kind.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from pakt_env.envs import PaktEnv
+from pakt_env.io import atomic_write_bytes
+from pakt_env.operators import KinestheticOperator
+from pakt_env.tasks.base import NEAR_MISS_LABELS
+from pakt_env.wrappers import GuideMode
+from pakt_rl.encoders import FrozenEncoder, SpatialLearnedEmbeddings
+
+CAMERAS = ("wrist_1", "wrist_2")
+HOLD_STEPS = 10  # steps recorded after success with the part held seated
+
+
+def _frame(env: PaktEnv) -> np.ndarray:
+    return np.stack([env._render_camera(cam, env.image_size) for cam in CAMERAS])
+
+
+def collect_dataset(task: str, n_pos: int, n_neg: int, seed: int, image_size: int = 128,
+                    rollout_fraction: float = 0.5) -> dict:
+    """``images`` (N, 2, S, S, 3) uint8, ``label`` (N,) bool, ``kind`` (N,) index into
+    :data:`NEAR_MISS_LABELS` (the ground-truth state label)."""
+    rng = np.random.default_rng(seed)
+    env = PaktEnv(task, obs_mode="pixels", image_size=image_size)
+    images, labels = [], []
+
+    def add(status):
+        images.append(_frame(env))
+        labels.append(NEAR_MISS_LABELS.index(status.label))
+
+    # (a) scripted rollouts
+    guide = GuideMode(env)
+    episode = 0
+    while len(images) < rollout_fraction * (n_pos + n_neg):
+        op = KinestheticOperator(guide, seed=seed * 7919 + episode)
+        guide.reset(seed=seed * 7919 + episode)
+        op.engage(guide)
+        held = 0
+        for _ in range(env.task.episode_length):
+            env.step(np.zeros(6))
+            add(env.status)
+            held += env.status.success
+            if held >= HOLD_STEPS:
+                break
+        op.release(guide)
+        episode += 1
+    # (b) placed states: balance the classes toward the requested counts
+    kinds = ["incomplete", "asymmetric", "misaligned", "free"] + (["wrong_slot"] if len(env.task.holes) > len(env.task.pins) else [])
+    while sum(1 for x in labels if x == 0) < n_pos or sum(1 for x in labels if x != 0) < n_neg:
+        need_pos = sum(1 for x in labels if x == 0) < n_pos
+        kind = "success" if need_pos and (rng.random() < 0.5 or sum(1 for x in labels if x != 0) >= n_neg) else kinds[rng.integers(len(kinds))]
+        p, R = env.task.sample_pose(kind, rng)
+        env.plant.reset(env.model.inverse_kinematics(p, R, env.robot.home_q))
+        add(env.task.evaluate(env.plant.model, env.plant.data))
+    env.close()
+    kind = np.array(labels)
+    return {"images": np.stack(images), "label": kind == 0, "kind": kind}
+
+
+class SuccessClassifier(nn.Module):
+    """Logit of success from the two wrist images (B, 2, S, S, 3) uint8, or from cached encoder
+    maps (B, 2, 512, h, w)."""
+
+    def __init__(self, image_size: int = 128, encoder_weights: str | None = None, hidden: int = 256):
+        super().__init__()
+        self.encoder = FrozenEncoder(encoder_weights)
+        side = int(np.ceil(image_size / 32))
+        self.pool = nn.ModuleList([SpatialLearnedEmbeddings(512, side, side) for _ in CAMERAS])
+        self.head = nn.Sequential(nn.Linear(256 * len(CAMERAS), hidden), nn.LayerNorm(hidden), nn.Tanh(),
+                                  nn.Linear(hidden, 1))
+        self.image_size = image_size
+
+    @torch.no_grad()
+    def encode(self, images: torch.Tensor, batch: int = 64) -> torch.Tensor:
+        maps = [self.encoder(images[i:i + batch].flatten(0, 1)) for i in range(0, len(images), batch)]
+        maps = torch.cat(maps)
+        return maps.view(len(images), len(CAMERAS), *maps.shape[1:])
+
+    def logits_from_maps(self, maps: torch.Tensor) -> torch.Tensor:
+        z = torch.cat([pool(maps[:, i]) for i, pool in enumerate(self.pool)], dim=-1)
+        return self.head(z).squeeze(-1)
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.logits_from_maps(self.encode(images))
+
+
+def train_classifier(model: SuccessClassifier, data: dict, iterations: int = 100, batch_size: int = 256,
+                     lr: float = 3e-4, seed: int = 0) -> list[float]:
+    """Adam on binary cross-entropy over cached encoder maps; returns the loss per iteration."""
+    g = torch.Generator().manual_seed(seed)
+    maps = model.encode(torch.from_numpy(data["images"]))
+    labels = torch.from_numpy(data["label"]).float()
+    params = [p for p in model.parameters() if p.requires_grad]
+    opt = torch.optim.Adam(params, lr=lr)
+    losses = []
+    for _ in range(iterations):
+        idx = torch.randint(0, len(labels), (min(batch_size, len(labels)),), generator=g)
+        loss = nn.functional.binary_cross_entropy_with_logits(model.logits_from_maps(maps[idx]), labels[idx])
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    return losses
+
+
+@torch.no_grad()
+def evaluate_classifier(model: SuccessClassifier, data: dict, threshold: float = 0.85) -> dict:
+    """Precision and recall of ``sigmoid(f) > threshold`` against the ground truth, and the
+    false-positive rate of each near-miss kind."""
+    prob = torch.sigmoid(model(torch.from_numpy(data["images"]))).numpy()
+    pred, truth = prob > threshold, data["label"]
+    tp, fp, fn = int((pred & truth).sum()), int((pred & ~truth).sum()), int((~pred & truth).sum())
+    report = {"threshold": threshold, "n": int(len(truth)), "positives": int(truth.sum()),
+              "precision": tp / max(tp + fp, 1), "recall": tp / max(tp + fn, 1),
+              "false_positive_rate_by_kind": {}}
+    for k, name in enumerate(NEAR_MISS_LABELS[1:], start=1):
+        mask = data["kind"] == k
+        if mask.any():
+            report["false_positive_rate_by_kind"][name] = {"n": int(mask.sum()), "rate": float(pred[mask].mean())}
+    return report
+
+
+class ClassifierReward:
+    """``reward_fn`` for :class:`~pakt_env.envs.PaktEnv` in pixel mode: success iff
+    ``sigmoid(f(o)) > threshold``."""
+
+    def __init__(self, model: SuccessClassifier, threshold: float = 0.85):
+        self.model, self.threshold = model.eval(), threshold
+
+    @torch.no_grad()
+    def __call__(self, obs: dict) -> bool:
+        images = torch.from_numpy(np.stack([obs[c] for c in CAMERAS]))[None]
+        return bool(torch.sigmoid(self.model(images)).item() > self.threshold)
+
+
+def save_classifier(model: SuccessClassifier, path: str | Path, meta: dict) -> Path:
+    """Head and pooling weights; the frozen encoder too unless it came from ``encoder_weights``
+    (a random encoder must be saved to reproduce the classifier)."""
+    keep_encoder = not meta.get("encoder_weights")
+    state = {k: v for k, v in model.state_dict().items() if keep_encoder or not k.startswith("encoder.")}
+    buf = io.BytesIO()
+    torch.save({"state": state, "meta": {**meta, "image_size": model.image_size}}, buf)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def load_classifier(path: str | Path, encoder_weights: str | None = None) -> tuple[SuccessClassifier, dict]:
+    blob = torch.load(Path(path), weights_only=False)
+    weights = encoder_weights or blob["meta"].get("encoder_weights")
+    model = SuccessClassifier(blob["meta"]["image_size"], weights)
+    missing, unexpected = model.load_state_dict(blob["state"], strict=False)
+    if unexpected or any(not k.startswith("encoder.") for k in missing) or (missing and not weights):
+        raise ValueError(f"{path}: classifier state does not match (missing {missing[:3]}, unexpected {unexpected[:3]})")
+    return model.eval(), blob["meta"]

@@ -1,0 +1,54 @@
+"""Success classifier: dataset labels from ground truth, learning on held-out data with hard
+negatives, the 0.85 reward threshold, save/load."""
+
+import numpy as np
+import pytest
+import torch
+
+from pakt_rl.classifier import (ClassifierReward, SuccessClassifier, collect_dataset, evaluate_classifier,
+                                load_classifier, save_classifier, train_classifier)
+
+pytestmark = pytest.mark.filterwarnings("ignore:vision encoder is RANDOMLY initialized")
+
+
+@pytest.fixture(scope="module")
+def trained():
+    train = collect_dataset("ram", 40, 80, seed=0, image_size=64)
+    heldout = collect_dataset("ram", 30, 60, seed=1, image_size=64)
+    torch.manual_seed(0)
+    model = SuccessClassifier(64)
+    losses = train_classifier(model, train, iterations=100)
+    return model, train, heldout, losses
+
+
+def test_dataset_has_both_classes_and_hard_negatives(trained):
+    _, train, _, _ = trained
+    assert train["images"].dtype == np.uint8 and train["images"].shape[1:] == (2, 64, 64, 3)
+    assert train["label"].sum() >= 40 and (~train["label"]).sum() >= 80
+    kinds = set(np.unique(train["kind"]))
+    assert {1, 2, 3, 4} & kinds  # near misses present (wrong_slot, asymmetric, incomplete, misaligned)
+
+
+def test_classifier_learns_success_on_held_out_states(trained):
+    model, _, heldout, losses = trained
+    assert losses[-1] < 0.2 * losses[0]
+    report = evaluate_classifier(model, heldout, threshold=0.85)
+    assert report["precision"] >= 0.9 and report["recall"] >= 0.8, report
+
+
+def test_reward_threshold_is_strictly_above_0_85(trained):
+    model, _, _, _ = trained
+    obs = {"wrist_1": np.zeros((64, 64, 3), np.uint8), "wrist_2": np.zeros((64, 64, 3), np.uint8)}
+    for logit, expected in ((np.log(0.85 / 0.15) - 1e-3, False), (np.log(0.85 / 0.15) + 1e-3, True)):
+        model.logits_from_maps = lambda maps, v=logit: torch.full((maps.shape[0],), float(v))
+        assert ClassifierReward(model)(obs) is expected
+    del model.logits_from_maps
+
+
+def test_save_and_load_round_trip(trained, tmp_path):
+    model, _, heldout, _ = trained
+    save_classifier(model, tmp_path / "clf.pt", {"task": "ram"})
+    loaded, meta = load_classifier(tmp_path / "clf.pt")
+    x = torch.from_numpy(heldout["images"][:4])
+    torch.testing.assert_close(loaded(x), model(x))
+    assert meta["task"] == "ram" and meta["image_size"] == 64
