@@ -25,5 +25,6 @@ eval_period: 2000       # gradient steps
 eval_rollouts: 5
 checkpoint_period: 5000 # env steps
 interventions: true
+classifier: null        # path to a pakt-train-classifier classifier.pt: learned reward instead of ground truth
 final_eval_trials: 100
 progress: true

@@ -52,7 +52,7 @@ def train_config(cfg: DictConfig, task: str, out_dir: Path) -> TrainConfig:
     agent["hidden"] = tuple(agent["hidden"])
     keys = ("obs", "seed", "num_demos", "demos_path", "max_env_steps", "max_gradient_steps", "batch_size",
             "demo_fraction", "buffer_capacity", "training_starts", "updates_per_step", "publish_interval",
-            "eval_period", "eval_rollouts", "checkpoint_period", "interventions")
+            "eval_period", "eval_rollouts", "checkpoint_period", "interventions", "classifier")
     return TrainConfig(task=task, controller=cfg.controller.name, operator=cfg.operator.name,
                        out_dir=str(out_dir), agent=RLPDConfig(**agent), **{k: cfg[k] for k in keys})
 

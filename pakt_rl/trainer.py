@@ -7,7 +7,9 @@ the simulated operator takes over; the transition stores the executed action (th
 ``intervene_action`` when the operator acted) and goes to the online buffer, and to the demo
 buffer too when it was an intervention. After ``training_starts`` online transitions, every env
 step makes ``updates_per_step`` RLPD gradient steps. Evaluation every ``eval_period`` gradient
-steps (``eval_rollouts`` deterministic rollouts, no interventions). Checkpoints (agent,
+steps (``eval_rollouts`` deterministic rollouts, no interventions, ground-truth success). The
+training reward is the ground-truth test or, with ``classifier``, the learned classifier on
+the wrist images (the policy still acts on the state observation). Checkpoints (agent,
 optimizers, temperature, both buffers, counters, RNG states) are written atomically and a run
 resumes from its last one.
 """
@@ -60,6 +62,7 @@ class TrainConfig:
     eval_rollouts: int = 5
     checkpoint_period: int = 5000
     interventions: bool = True
+    classifier: str | None = None  # success-classifier file: reward from the learned classifier
     out_dir: str = "outputs/train"
     agent: RLPDConfig = field(default_factory=RLPDConfig)
     intervention_rule: InterventionRule = field(default_factory=InterventionRule)
@@ -103,7 +106,14 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
-        self.env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="state")
+        if cfg.classifier:  # reward from the learned classifier on the wrist images
+            from pakt_rl.classifier import ClassifierReward, load_classifier
+
+            model, meta = load_classifier(cfg.classifier)
+            self.env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="pixels", image_size=meta["image_size"],
+                               reward_fn=ClassifierReward(model, meta["threshold"]))
+        else:
+            self.env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="state")
         self.eval_env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="state")
         self.session = OperatorSession(self.env, cfg.operator, seed=cfg.seed)
         self.monitor = InterventionMonitor(self.env.task, cfg.intervention_rule)

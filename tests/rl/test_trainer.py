@@ -102,3 +102,7 @@ def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
     report = json.loads((run / "classifier_report.json").read_text())
     assert report["heldout"]["n"] >= 30 and 0.0 <= report["heldout"]["precision"] <= 1.0
     assert (run / "classifier.pt").exists()
+    # ... and training can take its reward from it.
+    trainer = Trainer(tiny(tmp_path / "train", max_env_steps=60, classifier=str(run / "classifier.pt")))
+    assert trainer.env.obs_mode == "pixels" and trainer.env.reward_fn is not None
+    assert trainer.run(progress=False)["env_steps"] == 60
