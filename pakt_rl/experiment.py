@@ -46,6 +46,37 @@ def _episode_curves(run_dir: Path, grid: np.ndarray, window: int = 10) -> dict:
     return out
 
 
+def plot_curves(out: Path, conditions, seeds, env_steps: int) -> None:
+    """Mean and spread over seeds of the per-episode curves; runs without a progress.csv are
+    skipped with a note."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grid = np.linspace(0, env_steps, 100)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
+    for c in conditions:
+        runs = [out / f"{c}_seed{s}" for s in seeds]
+        missing = [r.name for r in runs if not (r / "progress.csv").exists()]
+        if missing:
+            print(f"curves: skipping {', '.join(missing)} (no progress.csv)")
+        curves = [_episode_curves(r, grid) for r in runs if (r / "progress.csv").exists()]
+        if not curves:
+            continue
+        for ax, key in zip(axes, ("success", "cycle_time_s", "intervention_rate")):
+            stack = np.array([cv[key] for cv in curves])
+            m, sd = np.nanmean(stack, 0), np.nanstd(stack, 0)
+            ax.plot(grid, m, label=f"{c} ({len(curves)} seeds)")
+            ax.fill_between(grid, m - sd, m + sd, alpha=0.2)
+    for ax, title in zip(axes, ("training success (reward)", "cycle time of successes [s]", "intervention rate")):
+        ax.set(xlabel="env step", title=title)
+    axes[0].legend()
+    fig.tight_layout()
+    atomic_save_figure(fig, out / "curves.png", dpi=100)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="peg")
@@ -82,26 +113,7 @@ def main(argv: list[str] | None = None) -> dict:
     atomic_write_json(out / "results.json", {"table": table, "runs": results, "args": vars(args)})
     print("\n".join(md))
 
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    grid = np.linspace(0, args.env_steps, 100)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
-    for c in args.conditions:
-        curves = [_episode_curves(out / f"{c}_seed{s}", grid) for s in args.seeds]
-        for ax, key in zip(axes, ("success", "cycle_time_s", "intervention_rate")):
-            stack = np.array([cv[key] for cv in curves])
-            m, sd = np.nanmean(stack, 0), np.nanstd(stack, 0)
-            ax.plot(grid, m, label=c)
-            ax.fill_between(grid, m - sd, m + sd, alpha=0.2)
-    for ax, title in zip(axes, ("training success (reward)", "cycle time of successes [s]", "intervention rate")):
-        ax.set(xlabel="env step", title=title)
-    axes[0].legend()
-    fig.tight_layout()
-    atomic_save_figure(fig, out / "curves.png", dpi=100)
-    plt.close(fig)
+    plot_curves(out, args.conditions, args.seeds, args.env_steps)
     return table
 
 
