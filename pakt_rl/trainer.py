@@ -262,10 +262,10 @@ def plot_curves(csv_path: Path, png_path: Path, window: int = 10) -> None:
     import matplotlib.pyplot as plt
 
     rows = [r for r in csv.DictReader(csv_path.open()) if r["episode"]]
-    if not rows:
-        return
     steps = np.array([float(r["env_step"]) for r in rows])
     fig, axes = plt.subplots(1, 3, figsize=(14, 3.5))
+    if not rows:
+        fig.suptitle("no finished episode yet")
     for ax, key, label in zip(axes, ("success", "cycle_time_s", "intervention_rate"),
                               ("success (train episodes)", "cycle time of successes [s]", "intervention rate")):
         vals = np.array([float(r[key]) if r[key] != "" else np.nan for r in rows])
