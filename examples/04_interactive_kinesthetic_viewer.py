@@ -1,7 +1,7 @@
 """Interactive kinesthetic teaching in simulation (needs a display; not runnable headless).
 
 Run with a display and GLFW: ``MUJOCO_GL=glfw python examples/04_interactive_kinesthetic_viewer.py``.
-Hold SPACE-toggle as the dead-man (press once to engage guide mode, again to release), then
+SPACE is the dead-man (press once to engage guide mode, again to release); then
 drag the robot with the viewer's perturbation (double-click a link, Ctrl + right-drag to push).
 The viewer writes the drag as a force on the link (``xfrc_applied``); the controller never
 reads it: like the real robot, it estimates the resulting joint torques with its momentum
@@ -29,12 +29,9 @@ def on_key(keycode: int) -> None:
         print("guide mode", "ENGAGED" if env.guiding else "released")
 
 
-import mujoco.viewer  # noqa: E402
-
-with mujoco.viewer.launch_passive(env.plant.model, env.plant.data, key_callback=on_key) as viewer:
-    env._viewer = viewer
-    while viewer.is_running():
-        obs, reward, terminated, truncated, info = env.step(np.zeros(6))
-        if terminated or truncated:
-            print("episode ended:", info["status"])
-            env.reset()
+viewer = env.launch_viewer(key_callback=on_key)
+while viewer.is_running():
+    obs, reward, terminated, truncated, info = env.step(np.zeros(6))  # syncs the viewer
+    if terminated or truncated:
+        print("episode ended:", info["status"])
+        env.reset()

@@ -252,11 +252,18 @@ class PaktEnv(gym.Env):
             return self._render_camera("overview", max(256, self.image_size))
         if self.render_mode == "human":
             if self._viewer is None:
-                import mujoco.viewer
-
-                self._viewer = mujoco.viewer.launch_passive(self.plant.model, self.plant.data)
+                self.launch_viewer()
             self._viewer.sync()
         return None
+
+    def launch_viewer(self, key_callback: Callable[[int], None] | None = None):
+        """Open the interactive MuJoCo viewer (needs a display). Its mouse perturbation acts on
+        the simulated robot as a physical force, which the controller sees only through its
+        wrench estimate: with guide mode engaged, that is kinesthetic teaching."""
+        import mujoco.viewer
+
+        self._viewer = mujoco.viewer.launch_passive(self.plant.model, self.plant.data, key_callback=key_callback)
+        return self._viewer
 
     def close(self):
         if self._renderer is not None:
