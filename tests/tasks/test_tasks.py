@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from pakt_env.control.lie import exp3
 from pakt_env.envs import PaktEnv
 from pakt_env.tasks import TASKS
 from pakt_env.tasks.geometry import Hole, slab_boxes
