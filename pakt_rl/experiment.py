@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -86,12 +87,18 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--eval-period", type=int, default=2000)
     parser.add_argument("--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS))
     parser.add_argument("--num-demos", type=int, default=20)
+    parser.add_argument("--aggregate", action="store_true",
+                        help="no training: build the table and curves from the runs' result.json files")
     parser.add_argument("--out", default="results/experiment")
     args = parser.parse_args(argv)
     out = Path(args.out)
-    results = {c: [run_condition(args.task, c, s, args.env_steps, args.trials, out, eval_period=args.eval_period,
-                                 num_demos=args.num_demos)
-                   for s in args.seeds] for c in args.conditions}
+    if args.aggregate:
+        results = {c: [json.loads((out / f"{c}_seed{s}" / "result.json").read_text()) for s in args.seeds]
+                   for c in args.conditions}
+    else:
+        results = {c: [run_condition(args.task, c, s, args.env_steps, args.trials, out, eval_period=args.eval_period,
+                                     num_demos=args.num_demos)
+                       for s in args.seeds] for c in args.conditions}
 
     def mean(c, key):
         vals = [r[key] for r in results[c] if r[key] is not None]
