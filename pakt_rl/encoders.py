@@ -131,7 +131,7 @@ class FrozenEncoder(nn.Module):
             load_encoder_weights(self.net, weights)
         else:
             warnings.warn("vision encoder is RANDOMLY initialized: no pretrained weights file was given "
-                          "(set encoder.weights to a local .safetensors or .pt file)", stacklevel=2)
+                          "(pass encoder_weights: a local .safetensors or .pt file)", stacklevel=2)
         self.net.requires_grad_(False).eval()
 
     def train(self, mode: bool = True):  # noqa: D401 - frozen: always eval
