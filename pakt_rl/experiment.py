@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
-from pakt_rl.trainer import TrainConfig, Trainer, evaluate
+from pakt_rl.trainer import TrainConfig, Trainer, column, evaluate, trailing_mean
 
 CONDITIONS = {"baseline": ("c5", "spacemouse"), "hybrid": ("pakt", "spacemouse"), "pakt": ("pakt", "kinesthetic")}
 
@@ -40,9 +40,7 @@ def _episode_curves(run_dir: Path, grid: np.ndarray, window: int = 10) -> dict:
     steps = np.array([float(r["env_step"]) for r in rows])
     out = {}
     for key in ("success", "cycle_time_s", "intervention_rate"):
-        vals = np.array([float(r[key]) if r[key] != "" else np.nan for r in rows])
-        smooth = [np.nanmean(vals[max(0, i - window + 1): i + 1]) if np.any(~np.isnan(vals[max(0, i - window + 1): i + 1]))
-                  else np.nan for i in range(len(vals))]
+        smooth = trailing_mean(column(rows, key), window)
         out[key] = np.interp(grid, steps, smooth) if len(steps) else np.full_like(grid, np.nan)
     return out
 

@@ -254,6 +254,21 @@ class Trainer:
         return summary
 
 
+def column(rows: list[dict], key: str) -> np.ndarray:
+    """A progress.csv column as floats, empty cells as NaN."""
+    return np.array([float(r[key]) if r[key] != "" else np.nan for r in rows])
+
+
+def trailing_mean(vals: np.ndarray, window: int) -> np.ndarray:
+    """Mean of the last ``window`` non-NaN values at each index (NaN where there is none)."""
+    out = np.full(len(vals), np.nan)
+    for i in range(len(vals)):
+        recent = vals[max(0, i - window + 1): i + 1]
+        if np.any(~np.isnan(recent)):
+            out[i] = np.nanmean(recent)
+    return out
+
+
 def plot_curves(csv_path: Path, png_path: Path, window: int = 10) -> None:
     """Success, cycle time and intervention rate over env steps (moving average over episodes)."""
     import matplotlib
@@ -268,9 +283,8 @@ def plot_curves(csv_path: Path, png_path: Path, window: int = 10) -> None:
         fig.suptitle("no finished episode yet")
     for ax, key, label in zip(axes, ("success", "cycle_time_s", "intervention_rate"),
                               ("success (train episodes)", "cycle time of successes [s]", "intervention rate")):
-        vals = np.array([float(r[key]) if r[key] != "" else np.nan for r in rows])
-        smooth = np.array([np.nanmean(vals[max(0, i - window + 1): i + 1]) if np.any(~np.isnan(vals[max(0, i - window + 1): i + 1]))
-                           else np.nan for i in range(len(vals))])
+        vals = column(rows, key)
+        smooth = trailing_mean(vals, window)
         ax.plot(steps, vals, ".", alpha=0.3)
         ax.plot(steps, smooth)
         ax.set(xlabel="env step", title=label)
