@@ -4,5 +4,7 @@ defaults:
   - operator: kinesthetic
   - _self_
 num_demos: 20
+obs: state              # "pixels" stores the wrist images too
+image_size: 128
 seed: 0
 out: null               # default: <run dir>/demos.pt

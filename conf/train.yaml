@@ -1,7 +1,7 @@
 # pakt-train: human-in-the-loop RLPD in simulation. The task is required and not a default:
 #   pakt-train +task=busbar
-# Paper-scale values (1M gradient steps, 200k buffer, evaluation every 2000 steps with 5
-# rollouts) are the defaults; see README for the short CPU run.
+# Paper-scale values (pixels, 1M gradient steps, 200k buffer, evaluation every 2000 steps with 5
+# rollouts) are the defaults, for a GPU machine; see README for the short CPU run (obs=state).
 defaults:
   - agent: rlpd
   - controller: pakt
@@ -9,7 +9,12 @@ defaults:
   - condition: pakt
   - _self_
 
-obs: state              # "pixels" needs the vision encoder (not implemented yet)
+obs: pixels             # "pixels": wrist images + state (paper); "state": tcp_pose/tcp_vel only (fast CPU runs)
+image_size: 128         # network image size (pixels)
+device: auto            # "auto": cuda if available, else cpu
+mode: sync              # sync: acting and learning in one process (reproducible); async: acting in its own
+                        # process (TorchRL AsyncCollector, weights pushed every publish_interval steps)
+async_frames_per_batch: 1
 seed: 0
 num_demos: 20
 demos_path: null        # default: <run dir>/demos.pt, recorded if missing

@@ -9,6 +9,14 @@ actor and temperature update, then Polyak averaging of the target critics. Losse
 * temperature: ``-log(alpha) (log pi(a|s) + target_entropy)``, target entropy ``-|A|/2``.
 
 Timeouts are not terminations: only ``terminated`` stops the bootstrap.
+
+Pixels (``cameras > 0``): a transition holds the state ``observation`` and either ``pixels``
+(n_cam, S, S, 3) uint8 (``image_features="raw"``, the paper: each sampled batch is randomly
+cropped with 4 px padding and passed through the frozen ResNet-10) or ``maps`` (n_cam, 512, h, w)
+float16 computed once when stored (``"cached"``: no augmentation, ~100x less CPU per batch).
+:meth:`RLPDAgent.storable` converts a transition to the stored form, :meth:`RLPDAgent.observation`
+turns a stored batch into network input. Actor and critic pool the shared maps with their own
+spatial embeddings.
 """
 
 from __future__ import annotations
@@ -19,7 +27,10 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict
 
-from pakt_rl.networks import CriticEnsemble, TanhGaussianActor
+from pakt_rl.encoders import FrozenEncoder, random_crop
+from pakt_rl.networks import CriticEnsemble, Observation, PixelFeatures, StateFeatures, TanhGaussianActor
+
+IMAGE_FEATURES = ("raw", "cached")
 
 
 @dataclass(frozen=True)
@@ -39,8 +50,17 @@ class RLPDConfig:
     entropy_backup: bool = False
     actor_critic_reduction: str = "mean"  # "mean" (HIL-SERL) or "min"
     reward_bias: float = 0.0
+    # pixels only (paper table "Vision encoder and data augmentation details")
+    image_features: str = "raw"  # "raw": crop + frozen encoder per batch; "cached": maps at insertion
+    encoder_weights: str | None = None  # local ResNet-10 weights (.safetensors/.pt); None = random, warned
+    num_spatial_blocks: int = 8
+    bottleneck: int = 256
+    proprio_dim: int = 64
+    crop_padding: int = 4
 
     def __post_init__(self):
+        if self.image_features not in IMAGE_FEATURES:
+            raise ValueError(f"image_features must be one of {IMAGE_FEATURES}, got {self.image_features!r}")
         if self.actor_critic_reduction not in ("mean", "min"):
             raise ValueError(f"actor_critic_reduction must be 'mean' or 'min', got {self.actor_critic_reduction!r}")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
@@ -58,13 +78,27 @@ def td_target(reward, terminated, next_q, next_log_prob, alpha, gamma, entropy_b
 
 
 class RLPDAgent(torch.nn.Module):
-    """Actor, critic ensemble with targets, and the log-temperature, with their optimizers."""
+    """Actor, critic ensemble with targets, and the log-temperature, with their optimizers;
+    with ``cameras > 0`` also the frozen vision encoder shared by both. ``generator`` draws the
+    crop offsets."""
 
-    def __init__(self, obs_dim: int, act_dim: int, config: RLPDConfig = RLPDConfig()):
+    def __init__(self, obs_dim: int, act_dim: int, config: RLPDConfig = RLPDConfig(), cameras: int = 0,
+                 image_size: int = 128, generator: torch.Generator | None = None):
         super().__init__()
         self.config, self.obs_dim, self.act_dim = config, obs_dim, act_dim
-        self.actor = TanhGaussianActor(obs_dim, act_dim, config.hidden, config.std_min, config.std_max)
-        self.critic = CriticEnsemble(obs_dim, act_dim, config.n_critics, config.hidden)
+        self.cameras = cameras
+        self.generator = generator if generator is not None else torch.Generator().manual_seed(0)
+        self.encoder = FrozenEncoder(config.encoder_weights) if cameras else None
+        side = -(-image_size // 32)
+
+        def features():
+            if not cameras:
+                return StateFeatures(obs_dim)
+            return PixelFeatures(obs_dim, cameras, (self.encoder.out_channels, side, side),
+                                 config.num_spatial_blocks, config.bottleneck, config.proprio_dim)
+
+        self.actor = TanhGaussianActor(features(), act_dim, config.hidden, config.std_min, config.std_max)
+        self.critic = CriticEnsemble(features(), act_dim, config.n_critics, config.hidden)
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
         self.log_alpha = torch.nn.Parameter(torch.tensor(float(config.init_temperature)).log())
         self.target_entropy = (-act_dim / 2.0 if config.target_entropy is None else config.target_entropy)
@@ -77,21 +111,60 @@ class RLPDAgent(torch.nn.Module):
     def alpha(self) -> torch.Tensor:
         return self.log_alpha.exp().detach()
 
+    @property
+    def device(self) -> torch.device:
+        return self.log_alpha.device
+
+    # -- observations ---------------------------------------------------------------------
+    def storable(self, td: TensorDict) -> TensorDict:
+        """Transitions (or observation fields) in stored form: with cached features, every
+        ``pixels`` entry is replaced by its float16 ``maps``."""
+        if self.encoder is None or self.config.image_features == "raw":
+            return td
+        td = td.clone(recurse=False)
+        for prefix in ((), ("next",)):
+            key = prefix + ("pixels",)
+            if key in td.keys(include_nested=True):
+                pixels = td.pop(key)
+                td.set(prefix + ("maps",), self.encoder.maps(pixels.to(self.device)).to(torch.float16).cpu())
+        return td
+
+    def observation(self, batch: TensorDict, next_: bool = False, augment: bool = False) -> Observation:
+        """Network input from a stored batch (its ``next`` observation with ``next_``);
+        ``augment`` randomly crops raw pixels first."""
+        src = batch.get("next") if next_ else batch
+        state = src["observation"].to(self.device)
+        if self.encoder is None:
+            return state
+        if "maps" in src.keys():
+            maps = src["maps"].to(self.device).float()
+        else:
+            pixels = src["pixels"].to(self.device)
+            if augment:
+                flat = random_crop(pixels.flatten(0, 1), self.config.crop_padding, self.generator)
+                pixels = flat.view_as(pixels)
+            maps = self.encoder.maps(pixels)
+        return TensorDict({"state": state, "maps": maps}, batch_size=state.shape[:1])
+
     # -- losses -------------------------------------------------------------------------
-    def critic_loss(self, batch: TensorDict) -> tuple[torch.Tensor, dict]:
+    def critic_loss(self, batch: TensorDict, obs: Observation | None = None) -> tuple[torch.Tensor, dict]:
+        """``obs`` (network input of ``batch``) may be passed in when it was already built."""
         cfg = self.config
+        obs = self.observation(batch, augment=True) if obs is None else obs
         with torch.no_grad():
-            next_action, next_log_prob = self.actor.sample(batch["next", "observation"])
-            next_q = self.target_critic(batch["next", "observation"], next_action)
-            target = td_target(batch["reward"] + cfg.reward_bias, batch["terminated"], next_q,
-                               next_log_prob, self.alpha, cfg.gamma, cfg.entropy_backup)
-        q = self.critic(batch["observation"], batch["action"])
+            next_obs = self.observation(batch, next_=True, augment=True)
+            next_action, next_log_prob = self.actor.sample(next_obs)
+            next_q = self.target_critic(next_obs, next_action)
+            target = td_target(batch["reward"].to(self.device) + cfg.reward_bias, batch["terminated"].to(self.device),
+                               next_q, next_log_prob, self.alpha, cfg.gamma, cfg.entropy_backup)
+        q = self.critic(obs, batch["action"].to(self.device))
         loss = ((q - target) ** 2).mean(dim=1).sum()
         return loss, {"critic_loss": loss.item(), "q_mean": q.mean().item()}
 
-    def actor_loss(self, batch: TensorDict) -> tuple[torch.Tensor, torch.Tensor, dict]:
-        action, log_prob = self.actor.sample(batch["observation"])
-        q = self.critic(batch["observation"], action)
+    def actor_loss(self, batch: TensorDict, obs: Observation | None = None) -> tuple[torch.Tensor, torch.Tensor, dict]:
+        obs = self.observation(batch, augment=True) if obs is None else obs
+        action, log_prob = self.actor.sample(obs)
+        q = self.critic(obs, action)
         q = q.mean(dim=0) if self.config.actor_critic_reduction == "mean" else q.min(dim=0).values
         loss = (self.alpha * log_prob - q).mean()
         return loss, log_prob.detach(), {"actor_loss": loss.item(), "entropy": -log_prob.mean().item()}
@@ -105,13 +178,14 @@ class RLPDAgent(torch.nn.Module):
         info = {}
         for _ in range(self.config.critic_actor_ratio):
             batch = sample_batch()
-            loss, info = self.critic_loss(batch)
+            obs = self.observation(batch, augment=True)
+            loss, info = self.critic_loss(batch, obs)
             self.critic_opt.zero_grad(set_to_none=True)
             loss.backward()
             self.critic_opt.step()
         # The actor's gradient must not update the critic: freeze it for this pass.
         self.critic.requires_grad_(False)
-        loss, log_prob, actor_info = self.actor_loss(batch)
+        loss, log_prob, actor_info = self.actor_loss(batch, obs)
         self.actor_opt.zero_grad(set_to_none=True)
         loss.backward()
         self.actor_opt.step()
@@ -139,6 +213,7 @@ class RLPDAgent(torch.nn.Module):
             "critic_opt": self.critic_opt.state_dict(),
             "alpha_opt": self.alpha_opt.state_dict(),
             "gradient_steps": self.gradient_steps,
+            "generator": self.generator.get_state(),
         }
 
     def load_state_dict_full(self, state: dict) -> None:
@@ -147,3 +222,4 @@ class RLPDAgent(torch.nn.Module):
         self.critic_opt.load_state_dict(state["critic_opt"])
         self.alpha_opt.load_state_dict(state["alpha_opt"])
         self.gradient_steps = int(state["gradient_steps"])
+        self.generator.set_state(state["generator"])

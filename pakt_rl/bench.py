@@ -1,45 +1,76 @@
-"""RLPD gradient steps per second on this machine (state observations, the paper's batch 256,
-networks and critic-to-actor ratio 2). Usage::
+"""RLPD gradient steps per second on this machine with the paper's batch 256, networks and
+critic-to-actor ratio 2, for state observations and for pixels (two 128 x 128 wrist views)
+with raw images (random crop + frozen ResNet-10 per batch, the paper) or cached encoder maps.
+Writes ``agent.json``. Usage::
 
-    pakt-bench-agent --out results/agent --steps 200
+    pakt-bench-agent --out results/agent --steps 200 --pixel-steps 3
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+import warnings
 from pathlib import Path
 
 import torch
 from tensordict import TensorDict
 
 from pakt_env.io import atomic_write_json
-from pakt_rl.agent import RLPDAgent
+from pakt_rl.agent import RLPDAgent, RLPDConfig
+
+CAMERAS = 2
+
+
+def _batch(n: int, image_size: int | None, g: torch.Generator) -> TensorDict:
+    def obs():
+        fields = {"observation": torch.randn(n, 12, generator=g)}
+        if image_size:
+            fields["pixels"] = torch.randint(0, 256, (n, CAMERAS, image_size, image_size, 3), generator=g,
+                                             dtype=torch.uint8)
+        return fields
+
+    return TensorDict({**obs(), "action": torch.rand(n, 6, generator=g) * 2 - 1, "reward": torch.zeros(n),
+                       "terminated": torch.zeros(n, dtype=torch.bool), "next": obs()}, batch_size=[n])
+
+
+def gradient_steps_per_s(agent: RLPDAgent, batch: TensorDict, steps: int, warmup: int = 1) -> float:
+    for _ in range(warmup):
+        agent.update(lambda: batch)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        agent.update(lambda: batch)
+    return steps / (time.perf_counter() - t0)
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/agent")
-    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--steps", type=int, default=200, help="gradient steps timed (state, cached maps)")
+    parser.add_argument("--pixel-steps", type=int, default=3, help="gradient steps timed with raw images")
     parser.add_argument("--batch-size", type=int, default=256)
+    parser.add_argument("--image-size", type=int, default=128)
     args = parser.parse_args(argv)
     g = torch.Generator().manual_seed(0)
-    n = args.batch_size
-    batch = TensorDict({
-        "observation": torch.randn(n, 12, generator=g), "action": torch.rand(n, 6, generator=g) * 2 - 1,
-        "reward": torch.zeros(n), "terminated": torch.zeros(n, dtype=torch.bool),
-        ("next", "observation"): torch.randn(n, 12, generator=g),
-    }, batch_size=[n])
-    agent = RLPDAgent(12, 6)
-    for _ in range(5):
-        agent.update(lambda: batch)
+    n, size = args.batch_size, args.image_size
+    report = {"batch_size": n, "image_size": size, "torch_threads": torch.get_num_threads(),
+              "device": "cpu", "gradient_steps_per_s": {}}
+    rates = report["gradient_steps_per_s"]
+    rates["state"] = gradient_steps_per_s(RLPDAgent(12, 6), _batch(n, None, g), args.steps, warmup=5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # random encoder: fine for timing
+        raw = RLPDAgent(12, 6, RLPDConfig(image_features="raw"), cameras=CAMERAS, image_size=size)
+        cached = RLPDAgent(12, 6, RLPDConfig(image_features="cached"), cameras=CAMERAS, image_size=size)
+    batch = _batch(n, size, g)
+    rates["pixels_raw"] = gradient_steps_per_s(raw, batch, args.pixel_steps)
+    stored = cached.storable(batch)
+    rates["pixels_cached"] = gradient_steps_per_s(cached, stored, max(args.steps // 4, 1), warmup=2)
     t0 = time.perf_counter()
-    for _ in range(args.steps):
-        agent.update(lambda: batch)
-    rate = args.steps / (time.perf_counter() - t0)
-    report = {"obs": "state", "batch_size": n, "gradient_steps_per_s": rate, "torch_threads": torch.get_num_threads()}
+    cached.storable(batch[:64])
+    report["encode_ms_per_image"] = (time.perf_counter() - t0) / (64 * 2 * CAMERAS) * 1e3
     atomic_write_json(Path(args.out) / "agent.json", report)
-    print(f"{rate:.1f} gradient steps/s (state, batch {n}, {torch.get_num_threads()} threads)")
+    print(", ".join(f"{k}: {v:.2f} gradient steps/s" for k, v in rates.items())
+          + f" (batch {n}, {report['torch_threads']} threads); frozen encoder {report['encode_ms_per_image']:.1f} ms/image")
     return report
 
 

@@ -19,7 +19,7 @@ from pakt_env.config import available
 from pakt_env.io import atomic_write_json
 from pakt_rl.agent import RLPDConfig
 from pakt_rl.data import record_demos, save_demos
-from pakt_rl.trainer import TrainConfig, Trainer, evaluate, load_actor
+from pakt_rl.trainer import TrainConfig, Trainer, evaluate, load_policy
 
 CONF_DIR = str(Path(conf.__file__).parent)
 
@@ -38,7 +38,8 @@ def _run_dir() -> Path:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="record_demos")
 def record_demos_main(cfg: DictConfig) -> None:
     task = _require_task(cfg, "pakt-record-demos")
-    demos = record_demos(task, cfg.operator.name, cfg.num_demos, seed=cfg.seed, controller=cfg.controller.name)
+    demos = record_demos(task, cfg.operator.name, cfg.num_demos, seed=cfg.seed, controller=cfg.controller.name,
+                         obs=cfg.obs, image_size=cfg.image_size)
     out = Path(cfg.out) if cfg.out else _run_dir() / "demos.pt"
     save_demos(demos, out)
     times = [e["demo_time_s"] for e in demos["episodes"]]
@@ -50,7 +51,7 @@ def record_demos_main(cfg: DictConfig) -> None:
 def train_config(cfg: DictConfig, task: str, out_dir: Path) -> TrainConfig:
     agent = OmegaConf.to_container(cfg.agent, resolve=True)
     agent["hidden"] = tuple(agent["hidden"])
-    keys = ("obs", "seed", "num_demos", "demos_path", "max_env_steps", "max_gradient_steps", "batch_size",
+    keys = ("obs", "image_size", "device", "mode", "async_frames_per_batch", "seed", "num_demos", "demos_path", "max_env_steps", "max_gradient_steps", "batch_size",
             "demo_fraction", "buffer_capacity", "training_starts", "updates_per_step", "publish_interval",
             "eval_period", "eval_rollouts", "checkpoint_period", "interventions", "classifier")
     return TrainConfig(task=task, controller=cfg.controller.name, operator=cfg.operator.name,
@@ -63,7 +64,7 @@ def train_main(cfg: DictConfig) -> None:
     out = _run_dir()
     trainer = Trainer(train_config(cfg, task, out))
     summary = trainer.run(progress=cfg.progress)
-    final = evaluate(trainer.agent.actor, trainer.eval_env, cfg.final_eval_trials, seed=999_000)
+    final = evaluate(trainer.eval_policy, trainer.eval_env, cfg.final_eval_trials, seed=999_000)
     summary["final_eval"] = {"trials": cfg.final_eval_trials, **final}
     atomic_write_json(out / "summary.json", summary)
     print(f"{cfg.condition} on {task}: final success {final['success_rate']:.2f}, cycle time "
@@ -99,25 +100,27 @@ def eval_main(cfg: DictConfig) -> None:
     from pakt_env.envs import PaktEnv
 
     task = _require_task(cfg, "pakt-eval")
-    actor, run_cfg = load_actor(cfg.checkpoint)
+    policy, run_cfg = load_policy(cfg.checkpoint)
     controller = run_cfg["controller"]
-    env = PaktEnv(task, controller=controller, obs_mode="state")
-    result = evaluate(actor, env, cfg.trials, seed=cfg.seed)
+    env = PaktEnv(task, controller=controller, obs_mode=run_cfg["obs"], image_size=run_cfg["image_size"])
+    result = evaluate(policy, env, cfg.trials, seed=cfg.seed)
     report = {"task": task, "controller": controller, "checkpoint": str(cfg.checkpoint),
               "trials": cfg.trials, **result, "trained_with": {k: run_cfg[k] for k in ("task", "controller", "operator")}}
     out = Path(cfg.out) if cfg.out else _run_dir() / "eval.json"
     atomic_write_json(out, report)
     if cfg.video:
-        _video(actor, task, controller, cfg.seed, out.with_suffix(".mp4"))
+        _video(policy, task, run_cfg, cfg.seed, out.with_suffix(".mp4"))
     print(f"{task}: success rate {result['success_rate']:.2f} over {cfg.trials} trials, "
           f"average cycle time of successes {result['cycle_time_s']} s -> {out}")
 
 
-def _video(actor, task: str, controller: str, seed: int, path: Path) -> None:
+def _video(policy, task: str, run_cfg: dict, seed: int, path: Path) -> None:
     import imageio.v2 as imageio
 
     from pakt_env.envs import PaktEnv
 
     frames: list = []
-    evaluate(actor, PaktEnv(task, controller=controller, obs_mode="state", render_mode="rgb_array"), 1, seed, frames)
+    env = PaktEnv(task, controller=run_cfg["controller"], obs_mode=run_cfg["obs"], image_size=run_cfg["image_size"],
+                  render_mode="rgb_array")
+    evaluate(policy, env, 1, seed, frames)
     imageio.mimsave(path, frames, fps=10)

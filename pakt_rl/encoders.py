@@ -4,12 +4,14 @@ with 4 groups, 64-128-256-512 filters) kept frozen, its pre-pooling feature map 
 128 x 128 input) pooled by spatial learned embeddings (8 per channel) into a 256-d bottleneck;
 batched random-crop augmentation with 4 pixels of edge padding.
 
-Convolutions use Flax/TensorFlow ``SAME`` padding so that converted HIL-SERL weights compute
-the same features: for a stride-2 3x3 convolution on an even input that pads (0, 1), not
+Padding follows HIL-SERL's Flax ResNet-10 so that converted weights compute the same features:
+the 7x7 stem convolution pads (3, 3) explicitly; every block convolution and the max-pool use
+Flax/TensorFlow ``SAME`` padding, which for a stride-2 3x3 window on an even input is (0, 1), not
 PyTorch's symmetric (1, 1).
 
 Pretrained ImageNet weights are only published as downloads; load a local file with
-:func:`load_encoder_weights`. Without one the encoder stays randomly initialized and says so.
+:func:`load_encoder_weights` (HIL-SERL's Flax checkpoint converts with ``pakt-convert-resnet10``).
+Without one the encoder stays randomly initialized and says so.
 """
 
 from __future__ import annotations
@@ -68,14 +70,15 @@ class ResNet10(nn.Module):
 
     def __init__(self, widths=(64, 128, 256, 512)):
         super().__init__()
-        self.stem = nn.Sequential(_conv(3, widths[0], 7, 2), nn.GroupNorm(4, widths[0]), nn.ReLU())
+        self.stem = nn.Sequential(nn.Conv2d(3, widths[0], 7, stride=2, padding=3, bias=False),
+                                  nn.GroupNorm(4, widths[0]), nn.ReLU())
         blocks, cin = [], widths[0]
         for i, w in enumerate(widths):
             blocks.append(BasicBlock(cin, w, 1 if i == 0 else 2))
             cin = w
         self.blocks = nn.Sequential(*blocks)
-        self.register_buffer("mean", torch.tensor(self.MEAN).view(1, 3, 1, 1))
-        self.register_buffer("std", torch.tensor(self.STD).view(1, 3, 1, 1))
+        self.register_buffer("mean", torch.tensor(self.MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(self.STD).view(1, 3, 1, 1), persistent=False)
         self.out_channels = widths[-1]
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
@@ -112,11 +115,13 @@ def random_crop(images: torch.Tensor, padding: int, generator: torch.Generator) 
     to (H, W) at an offset drawn from ``generator``."""
     b, h, w, _ = images.shape
     padded = F.pad(images.movedim(-1, 1).float(), (padding,) * 4, mode="replicate")
-    dy = torch.randint(0, 2 * padding + 1, (b,), generator=generator)
-    dx = torch.randint(0, 2 * padding + 1, (b,), generator=generator)
-    rows = (dy[:, None] + torch.arange(h)[None])  # (B, H)
-    cols = (dx[:, None] + torch.arange(w)[None])  # (B, W)
-    out = padded[torch.arange(b)[:, None, None, None], torch.arange(padded.shape[1])[None, :, None, None],
+    dev = images.device
+    dy = torch.randint(0, 2 * padding + 1, (b,), generator=generator).to(dev)
+    dx = torch.randint(0, 2 * padding + 1, (b,), generator=generator).to(dev)
+    rows = (dy[:, None] + torch.arange(h, device=dev)[None])  # (B, H)
+    cols = (dx[:, None] + torch.arange(w, device=dev)[None])  # (B, W)
+    out = padded[torch.arange(b, device=dev)[:, None, None, None],
+                 torch.arange(padded.shape[1], device=dev)[None, :, None, None],
                  rows[:, None, :, None], cols[:, None, None, :]]
     return out.movedim(1, -1).to(images.dtype)
 
@@ -131,8 +136,9 @@ class FrozenEncoder(nn.Module):
             load_encoder_weights(self.net, weights)
         else:
             warnings.warn("vision encoder is RANDOMLY initialized: no pretrained weights file was given "
-                          "(pass encoder_weights: a local .safetensors or .pt file)", stacklevel=2)
+                          "(pass encoder_weights: a local .safetensors or .pt file, see pakt-convert-resnet10)", stacklevel=2)
         self.net.requires_grad_(False).eval()
+        self.out_channels = self.net.out_channels
 
     def train(self, mode: bool = True):  # noqa: D401 - frozen: always eval
         return super().train(False)
@@ -140,6 +146,14 @@ class FrozenEncoder(nn.Module):
     @torch.no_grad()
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         return self.net(images)
+
+    @torch.no_grad()
+    def maps(self, views: torch.Tensor, chunk: int = 256) -> torch.Tensor:
+        """Maps (B, n, C, h, w) of ``n`` camera views per sample (B, n, S, S, 3), ``chunk``
+        images at a time."""
+        flat = views.flatten(0, 1)
+        maps = torch.cat([self.net(flat[i:i + chunk]) for i in range(0, len(flat), chunk)])
+        return maps.view(*views.shape[:2], *maps.shape[1:])
 
 
 def load_encoder_weights(net: ResNet10, path: str | Path) -> None:

@@ -29,7 +29,7 @@ def run_condition(task: str, condition: str, seed: int, env_steps: int, trials: 
                       out_dir=str(out / f"{condition}_seed{seed}"), **overrides)
     trainer = Trainer(cfg)
     summary = trainer.run(progress=False)
-    final = evaluate(trainer.agent.actor, trainer.eval_env, trials, seed=999_000)
+    final = evaluate(trainer.eval_policy, trainer.eval_env, trials, seed=999_000)
     result = {**summary, "final_success_rate": final["success_rate"], "final_cycle_time_s": final["cycle_time_s"]}
     atomic_write_json(Path(cfg.out_dir) / "result.json", result)
     return result

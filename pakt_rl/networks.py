@@ -1,12 +1,24 @@
 """Actor and critic networks of the RLPD agent (paper table "Actor, critic, and optimization
 details"): MLPs [256, 256] with LayerNorm and tanh, a tanh-squashed Gaussian policy with an
-``exp``-parameterized standard deviation clamped to [1e-5, 5], and an ensemble of critics."""
+``exp``-parameterized standard deviation clamped to [1e-5, 5], and an ensemble of critics.
+
+Each network owns its observation features (HIL-SERL's ``EncodingWrapper``): the state vector
+itself (``obs=state``), or, with pixels, the frozen ResNet-10 maps of every camera pooled by the
+network's own spatial learned embeddings (256 each) next to the state through its own small
+proprioception layer (64, LayerNorm, tanh). The frozen ResNet runs outside the networks (see
+:class:`pakt_rl.agent.RLPDAgent`), so actor and critic share its maps.
+"""
 
 from __future__ import annotations
 
 import torch
+from tensordict import TensorDict
 from torch import nn
 from torchrl.modules import TanhNormal
+
+from pakt_rl.encoders import SpatialLearnedEmbeddings
+
+Observation = torch.Tensor | TensorDict  # (B, state_dim) or {"state": (B, d), "maps": (B, n_cam, C, h, w)}
 
 
 def mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int | None = None) -> nn.Sequential:
@@ -20,40 +32,71 @@ def mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int | None = None) -> nn.
     return nn.Sequential(*layers)
 
 
-class TanhGaussianActor(nn.Module):
-    """``pi(a | s)``: Gaussian in pre-squash space, ``a = tanh(u)`` in [-1, 1]^|A|."""
+class StateFeatures(nn.Module):
+    """The state vector (B, state_dim) as it is."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden=(256, 256), std_min=1e-5, std_max=5.0):
+    def __init__(self, state_dim: int):
         super().__init__()
-        self.body = mlp(obs_dim, hidden)
+        self.out_dim = state_dim
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return obs
+
+
+class PixelFeatures(nn.Module):
+    """``[SLE_1(maps_1), ..., SLE_n(maps_n), tanh(LN(W s))]`` from frozen encoder maps
+    (B, n_cam, C, h, w) and the state (B, state_dim)."""
+
+    def __init__(self, state_dim: int, n_cameras: int, map_shape: tuple[int, int, int],
+                 num_spatial_blocks: int = 8, bottleneck: int = 256, proprio_dim: int = 64):
+        super().__init__()
+        self.pools = nn.ModuleList([SpatialLearnedEmbeddings(*map_shape, num_spatial_blocks, bottleneck)
+                                    for _ in range(n_cameras)])
+        self.proprio = nn.Sequential(nn.Linear(state_dim, proprio_dim), nn.LayerNorm(proprio_dim), nn.Tanh())
+        self.out_dim = n_cameras * bottleneck + proprio_dim
+
+    def forward(self, obs: TensorDict) -> torch.Tensor:
+        maps = obs["maps"]
+        return torch.cat([pool(maps[:, i]) for i, pool in enumerate(self.pools)] + [self.proprio(obs["state"])], dim=-1)
+
+
+class TanhGaussianActor(nn.Module):
+    """``pi(a | o)``: Gaussian in pre-squash space, ``a = tanh(u)`` in [-1, 1]^|A|."""
+
+    def __init__(self, features: nn.Module, act_dim: int, hidden=(256, 256), std_min=1e-5, std_max=5.0):
+        super().__init__()
+        self.features = features
+        self.body = mlp(features.out_dim, hidden)
         self.mean = nn.Linear(hidden[-1], act_dim)
         self.log_std = nn.Linear(hidden[-1], act_dim)
         self.log_std_min, self.log_std_max = float(torch.log(torch.tensor(std_min))), float(torch.log(torch.tensor(std_max)))
 
-    def distribution(self, obs: torch.Tensor) -> TanhNormal:
-        h = self.body(obs)
+    def distribution(self, obs: Observation) -> TanhNormal:
+        h = self.body(self.features(obs))
         log_std = self.log_std(h).clamp(self.log_std_min, self.log_std_max)
         return TanhNormal(self.mean(h), log_std.exp(), upscale=1.0)
 
-    def sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def sample(self, obs: Observation) -> tuple[torch.Tensor, torch.Tensor]:
         """Reparameterized action and its log-probability (with the tanh correction)."""
         dist = self.distribution(obs)
         action = dist.rsample()
         return action, dist.log_prob(action)
 
     @torch.no_grad()
-    def act(self, obs: torch.Tensor, deterministic: bool = False) -> torch.Tensor:
+    def act(self, obs: Observation, deterministic: bool = False) -> torch.Tensor:
         dist = self.distribution(obs)
         return dist.deterministic_sample if deterministic else dist.sample()
 
 
 class CriticEnsemble(nn.Module):
-    """``n`` independent critics ``Q_i(s, a)``; returns (n, batch)."""
+    """``n`` critics ``Q_i(o, a)`` on one shared feature module (as HIL-SERL shares the critic
+    encoder across its ensemble); returns (n, batch)."""
 
-    def __init__(self, obs_dim: int, act_dim: int, n: int = 2, hidden=(256, 256)):
+    def __init__(self, features: nn.Module, act_dim: int, n: int = 2, hidden=(256, 256)):
         super().__init__()
-        self.critics = nn.ModuleList([mlp(obs_dim + act_dim, hidden, 1) for _ in range(n)])
+        self.features = features
+        self.critics = nn.ModuleList([mlp(features.out_dim + act_dim, hidden, 1) for _ in range(n)])
 
-    def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        x = torch.cat([obs, action], dim=-1)
+    def forward(self, obs: Observation, action: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([self.features(obs), action], dim=-1)
         return torch.stack([q(x).squeeze(-1) for q in self.critics])

@@ -8,8 +8,10 @@ the simulated operator takes over; the transition stores the executed action (th
 buffer too when it was an intervention. After ``training_starts`` online transitions, every env
 step makes ``updates_per_step`` RLPD gradient steps. Evaluation every ``eval_period`` gradient
 steps (``eval_rollouts`` deterministic rollouts, no interventions, ground-truth success). The
+policy observes the state vector (``obs="state"``) or the two wrist images and the state
+(``obs="pixels"``; replay buffers then live on disk as memmaps under ``<out>/replay``). The
 training reward is the ground-truth test or, with ``classifier``, the learned classifier on
-the wrist images (the policy still acts on the state observation). Checkpoints (agent,
+the wrist images. Checkpoints (agent,
 optimizers, temperature, both buffers, counters, RNG states) are written atomically and a run
 resumes from its last one.
 """
@@ -27,11 +29,17 @@ import numpy as np
 import torch
 
 from pakt_env.envs import PaktEnv
+from pakt_env.envs.pakt_env import CAMERAS
 from pakt_env.io import atomic_save_figure, atomic_write_bytes, atomic_write_json
-from pakt_env.operators import InterventionMonitor, InterventionRule
+from pakt_env.operators import InterventionRule
+from pakt_env.tasks import get_task
 from pakt_rl.agent import RLPDAgent, RLPDConfig
 from pakt_rl.buffers import RLPDBuffers
-from pakt_rl.data import OperatorSession, StateEncoder, load_demos, record_demos, save_demos, transition
+from pakt_rl.data import ObservationFields, OperatorSession, load_demos, record_demos, save_demos, transition
+from pakt_rl.policy import Policy
+
+OBS = ("state", "pixels")
+MODES = ("sync", "async")
 
 CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "cycle_time_s", "interventions",
               "cumulative_interventions", "intervention_rate", "eval_success_rate", "eval_cycle_time_s",
@@ -47,6 +55,10 @@ class TrainConfig:
     controller: str = "pakt"
     operator: str = "kinesthetic"
     obs: str = "state"
+    image_size: int = 128  # pixels only
+    mode: str = "sync"  # "sync": acting and learning in one process; "async": acting in its own process
+    async_frames_per_batch: int = 1  # env steps per message from the acting process
+    device: str = "auto"  # "auto": cuda if available, else cpu
     seed: int = 0
     num_demos: int = 20
     demos_path: str | None = None
@@ -68,25 +80,40 @@ class TrainConfig:
     intervention_rule: InterventionRule = field(default_factory=InterventionRule)
 
     def __post_init__(self):
-        if self.obs != "state":
-            raise NotImplementedError("obs='pixels' training needs the vision encoder (not implemented yet)")
+        if self.obs not in OBS:
+            raise ValueError(f"unknown obs {self.obs!r}; valid: {', '.join(OBS)}")
+        if self.mode not in MODES:
+            raise ValueError(f"unknown mode {self.mode!r}; valid: {', '.join(MODES)}")
+
+    @property
+    def pixels(self) -> bool:
+        return self.obs == "pixels"
+
+    @property
+    def torch_device(self) -> torch.device:
+        if self.device == "auto":
+            return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+        return torch.device(self.device)
 
 
-def evaluate(actor, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None) -> dict:
+def make_agent(cfg: TrainConfig, generator: torch.Generator | None = None) -> RLPDAgent:
+    agent = RLPDAgent(12, 6, cfg.agent, cameras=len(CAMERAS) if cfg.pixels else 0, image_size=cfg.image_size,
+                      generator=generator)
+    return agent.to(cfg.torch_device)
+
+
+def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None) -> dict:
     """Deterministic rollouts without interventions: success rate and mean cycle time [s] of
     the successful ones (failures and timeouts excluded, as the paper defines it). With
     ``frames`` (and ``render_mode="rgb_array"``) the first rollout's frames are appended."""
     successes, cycle_times = 0, []
-    encode = StateEncoder(env.task)
     for i in range(rollouts):
         obs, _ = env.reset(seed=seed + i)
         record = frames is not None and i == 0
         if record:
             frames.append(env.render())
         for step in range(env.task.episode_length):
-            with torch.no_grad():
-                action = actor.act(torch.from_numpy(encode(obs))[None], deterministic=True)[0].numpy()
-            obs, _, terminated, truncated, info = env.step(action)
+            obs, _, terminated, truncated, info = env.step(policy(obs, deterministic=True))
             if record:
                 frames.append(env.render())
             if terminated or truncated:
@@ -110,17 +137,22 @@ class Trainer:
             from pakt_rl.classifier import ClassifierReward, load_classifier
 
             model, meta = load_classifier(cfg.classifier)
+            if cfg.pixels and meta["image_size"] != cfg.image_size:
+                raise ValueError(f"classifier was trained on {meta['image_size']} px images, policy uses {cfg.image_size}")
             self.env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="pixels", image_size=meta["image_size"],
                                reward_fn=ClassifierReward(model, meta["threshold"]))
         else:
-            self.env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="state")
-        self.eval_env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="state")
-        self.session = OperatorSession(self.env, cfg.operator, seed=cfg.seed)
-        self.monitor = InterventionMonitor(self.env.task, cfg.intervention_rule)
-        self.encode = StateEncoder(self.env.task)
-        self.agent = RLPDAgent(12, 6, cfg.agent)
+            self.env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode=cfg.obs, image_size=cfg.image_size)
+        self.eval_env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode=cfg.obs, image_size=cfg.image_size)
+        self.session = OperatorSession(self.env, cfg.operator, seed=cfg.seed,
+                                       rule=cfg.intervention_rule if cfg.interventions else None)
+        self.agent = make_agent(cfg, self.generator)
         self.acting_actor = copy.deepcopy(self.agent.actor).requires_grad_(False)
-        self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction)
+        fields = ObservationFields(self.env.task, pixels=cfg.pixels)
+        self.policy = Policy(self.agent, fields, actor=self.acting_actor)
+        self.eval_policy = Policy(self.agent, fields)
+        self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction,
+                                   scratch_dir=str(self.out / "replay") if cfg.pixels else None)
         self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0}
         self.last = {}
         self.demo_time_s = None
@@ -144,7 +176,7 @@ class Trainer:
         path = self.checkpoint_dir / "state.pt"
         if not path.exists():
             return False
-        state = torch.load(path, weights_only=False)
+        state = torch.load(path, map_location="cpu", weights_only=False)
         self.agent.load_state_dict_full(state["agent"])
         self.acting_actor.load_state_dict(self.agent.actor.state_dict())
         self.counters = state["counters"]
@@ -161,11 +193,62 @@ class Trainer:
         path = Path(cfg.demos_path) if cfg.demos_path else self.out / "demos.pt"
         if path.exists():
             demos = load_demos(path)
+            meta = demos["meta"]
+            if meta["obs"] != cfg.obs or (cfg.pixels and meta["image_size"] != cfg.image_size):
+                raise ValueError(f"{path} holds obs={meta['obs']} demonstrations (image size {meta.get('image_size')}); "
+                                 f"this run needs obs={cfg.obs}" + (f" at {cfg.image_size} px" if cfg.pixels else ""))
         else:
-            demos = record_demos(cfg.task, cfg.operator, cfg.num_demos, seed=cfg.seed, controller=cfg.controller)
+            demos = record_demos(cfg.task, cfg.operator, cfg.num_demos, seed=cfg.seed, controller=cfg.controller,
+                                 obs=cfg.obs, image_size=cfg.image_size)
             save_demos(demos, path)
-        self.buffers.add_demo(demos["transitions"])
+        self.buffers.add_demo(self.agent.storable(demos["transitions"]))
         self.demo_time_s = float(sum(e["demo_time_s"] for e in demos["episodes"]))
+
+    # -- acting ---------------------------------------------------------------------------
+    def _episode_seed(self) -> int:
+        return self.cfg.seed * 1_000_003 + self.counters["episode"]
+
+    def _sync_steps(self):
+        """Acting in this process: yields (transition [1], success, done) per env step; the
+        acting actor is refreshed by :meth:`publish`."""
+        self.publish = lambda: self.acting_actor.load_state_dict(self.agent.actor.state_dict())
+        obs, _ = self.session.reset(seed=self._episode_seed())
+        observed = self.policy.observe(obs)
+        while True:
+            next_obs, reward, terminated, truncated, info = self.session.step(self.policy.act(observed))
+            next_observed = self.policy.observe(next_obs)
+            yield (torch.stack([transition(observed, info["executed_action"], reward, terminated, truncated,
+                                           info["intervention"], next_observed)]), info["success"], terminated or truncated)
+            observed = next_observed
+            if terminated or truncated:
+                obs, _ = self.session.reset(seed=self._episode_seed())
+                observed = self.policy.observe(obs)
+
+    def _async_steps(self):
+        """Acting in its own process (TorchRL AsyncCollector); :meth:`publish` pushes the
+        actor's weights with the multiprocess weight-sync scheme."""
+        from functools import partial
+
+        from torchrl.collectors import AsyncCollector
+        from torchrl.weight_update import MultiProcessWeightSyncScheme
+
+        from pakt_rl.acting import acting_policy, collected_transitions, episode_flags, make_acting_env
+
+        cfg = self.cfg
+        make_env = partial(make_acting_env, cfg.task, cfg.controller, cfg.operator, cfg.obs, cfg.image_size,
+                           self._episode_seed(), asdict(cfg.intervention_rule) if cfg.interventions else None)
+        collector = AsyncCollector(make_env, acting_policy(self.agent.actor, self.agent.encoder),
+                                   frames_per_batch=cfg.async_frames_per_batch, total_frames=-1,
+                                   weight_sync_schemes={"policy": MultiProcessWeightSyncScheme()})
+        self.publish = collector.update_policy_weights_
+        try:
+            for data in collector:
+                done, success = episode_flags(data)
+                steps = collected_transitions(data)
+                for i in range(len(steps)):
+                    yield steps[i:i + 1], bool(success[i]), bool(done[i])
+        finally:
+            collector.shutdown()
 
     # -- loop -----------------------------------------------------------------------------
     def run(self, progress: bool = True) -> dict:
@@ -186,46 +269,33 @@ class Trainer:
         bar = tqdm(total=cfg.max_env_steps, initial=self.counters["env_step"], disable=not progress,
                    desc=f"{cfg.task}/{cfg.controller}/{cfg.operator}")
         t0 = time.perf_counter()
-        obs, _ = self.session.reset(seed=cfg.seed * 1_000_003 + self.counters["episode"])
-        self.monitor.reset(self.env.plant.tcp_pose()[0])
+        steps = self._async_steps() if cfg.mode == "async" else self._sync_steps()
         ep_steps = ep_interventions = 0
         last_eval_step = self.agent.gradient_steps
         while self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps:
-            with torch.no_grad():
-                action = self.acting_actor.act(torch.from_numpy(self.encode(obs))[None])[0].numpy()
-            if cfg.interventions:
-                p, R = self.env.plant.tcp_pose()
-                if self.monitor.update(p, R, self.env.stack.wrench_estimate):
-                    self.session.take_over()
-                else:
-                    self.session.hand_back()
-            next_obs, reward, terminated, truncated, info = self.session.step(action)
-            executed = info["intervene_action"] if info["intervention"] else action
-            self.buffers.add(torch.stack([transition(self.encode, obs, executed, reward, terminated, truncated,
-                                                     info["intervention"], next_obs)]))
-            obs = next_obs
+            step, success, done = next(steps)
+            intervened = bool(step["intervention"][0])
+            self.buffers.add(self.agent.storable(step))
             self.counters["env_step"] += 1
             ep_steps += 1
-            ep_interventions += int(info["intervention"])
-            self.counters["cumulative_interventions"] += int(info["intervention"])
+            ep_interventions += int(intervened)
+            self.counters["cumulative_interventions"] += int(intervened)
             bar.update(1)
             if len(self.buffers.online) >= cfg.training_starts:
                 for _ in range(cfg.updates_per_step):
                     self.last = self.agent.update(self.buffers.sample)
             if self.counters["env_step"] % cfg.publish_interval == 0:
-                self.acting_actor.load_state_dict(self.agent.actor.state_dict())
+                self.publish()
             row = None
-            if terminated or truncated:
+            if done:
                 self.counters["episode"] += 1
-                row = {"episode": self.counters["episode"], "success": int(info["success"]),
-                       "cycle_time_s": ep_steps * self.env.robot.policy_dt if info["success"] else "",
+                row = {"episode": self.counters["episode"], "success": int(success),
+                       "cycle_time_s": ep_steps * self.env.robot.policy_dt if success else "",
                        "interventions": ep_interventions, "intervention_rate": ep_interventions / ep_steps}
-                obs, _ = self.session.reset(seed=cfg.seed * 1_000_003 + self.counters["episode"])
-                self.monitor.reset(self.env.plant.tcp_pose()[0])
                 ep_steps = ep_interventions = 0
             if self.agent.gradient_steps - last_eval_step >= cfg.eval_period:
                 last_eval_step = self.agent.gradient_steps
-                ev = evaluate(self.agent.actor, self.eval_env, cfg.eval_rollouts, seed=10_000 + self.agent.gradient_steps)
+                ev = evaluate(self.eval_policy, self.eval_env, cfg.eval_rollouts, seed=10_000 + self.agent.gradient_steps)
                 row = row or {}
                 row.update(eval_success_rate=ev["success_rate"], eval_cycle_time_s=ev["cycle_time_s"] or "")
                 writer.add_scalar("eval/success_rate", ev["success_rate"], self.agent.gradient_steps)
@@ -241,6 +311,7 @@ class Trainer:
                         writer.add_scalar(f"train/{key}", row[key], self.counters["env_step"])
             if self.counters["env_step"] % cfg.checkpoint_period == 0:
                 self.save_checkpoint()
+        steps.close()
         bar.close()
         csv_file.close()
         writer.close()
@@ -293,16 +364,19 @@ def plot_curves(csv_path: Path, png_path: Path, window: int = 10) -> None:
     plt.close(fig)
 
 
-def load_actor(checkpoint: str | Path) -> tuple[torch.nn.Module, dict]:
-    """The trained actor and the run's config from a checkpoint folder or its ``state.pt``."""
+def load_policy(checkpoint: str | Path) -> tuple[Policy, dict]:
+    """The trained policy and the run's config (a dict) from a checkpoint folder or its
+    ``state.pt``."""
     path = Path(checkpoint)
     if path.is_dir():
         path = path / "state.pt"
     if not path.exists():
         raise FileNotFoundError(f"no checkpoint at {path}")
-    state = torch.load(path, weights_only=False)
-    agent_cfg = RLPDConfig(**{**state["config"]["agent"], "hidden": tuple(state["config"]["agent"]["hidden"])})
-    agent = RLPDAgent(12, 6, agent_cfg)
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    run = state["config"]
+    cfg = TrainConfig(**{**run, "agent": RLPDConfig(**{**run["agent"], "hidden": tuple(run["agent"]["hidden"])}),
+                         "intervention_rule": InterventionRule(**run["intervention_rule"])})
+    agent = make_agent(cfg)
     agent.load_state_dict_full(state["agent"])
-    return agent.actor, state["config"]
+    return Policy(agent, ObservationFields(get_task(cfg.task), pixels=cfg.pixels)), run
 

@@ -58,3 +58,13 @@ def test_random_rollout_video(tmp_path):
     out = tmp_path / "random.mp4"
     run("examples/01_random_rollout_video.py", "--steps", "5", "--out", str(out))
     assert out.stat().st_size > 1000
+
+
+def test_agent_benchmark_cached_maps_beat_the_per_batch_encoder(tmp_path):
+    from pakt_rl.bench import main
+
+    report = main(["--out", str(tmp_path), "--steps", "8", "--pixel-steps", "2", "--batch-size", "16",
+                   "--image-size", "32"])
+    rates = report["gradient_steps_per_s"]
+    assert json.loads((tmp_path / "agent.json").read_text())["gradient_steps_per_s"] == rates
+    assert rates["pixels_cached"] > rates["pixels_raw"] and rates["state"] > rates["pixels_raw"]

@@ -13,3 +13,11 @@ critic_actor_ratio: 2
 entropy_backup: false      # HIL-SERL: no entropy term in the critic backup
 actor_critic_reduction: mean  # HIL-SERL: mean over critics in the actor loss ("min" = SAC)
 reward_bias: 0.0
+# Pixels: paper table "Vision encoder and data augmentation details".
+image_features: raw        # raw: uint8 images in the buffers, random crop + frozen ResNet-10 per batch (paper);
+                           # cached: frozen-encoder maps stored once (float16), no augmentation (CPU)
+encoder_weights: null      # local ResNet-10 weights (.safetensors / .pt, see pakt-convert-resnet10); null = random
+num_spatial_blocks: 8
+bottleneck: 256
+proprio_dim: 64            # tcp_pose/tcp_vel through their own Linear + LayerNorm + tanh (HIL-SERL)
+crop_padding: 4

@@ -61,7 +61,7 @@ def test_train_without_a_task_lists_the_tasks(tmp_path):
 
 def test_train_and_eval_cli_end_to_end(tmp_path):
     run = tmp_path / "run"
-    out = _cli("train_main", "+task=peg", "condition=hybrid", "num_demos=2", "max_env_steps=120",
+    out = _cli("train_main", "+task=peg", "condition=hybrid", "obs=state", "num_demos=2", "max_env_steps=120",
                "training_starts=50", "batch_size=32", "eval_period=60", "eval_rollouts=1",
                "final_eval_trials=2", "progress=false", f"hydra.run.dir={run}", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -106,3 +106,17 @@ def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
     trainer = Trainer(tiny(tmp_path / "train", max_env_steps=60, classifier=str(run / "classifier.pt")))
     assert trainer.env.obs_mode == "pixels" and trainer.env.reward_fn is not None
     assert trainer.run(progress=False)["env_steps"] == 60
+
+
+def test_pixel_train_and_eval_cli(tmp_path):
+    run = tmp_path / "run"
+    out = _cli("train_main", "+task=peg", "obs=pixels", "image_size=32", "agent.image_features=cached", "num_demos=1",
+               "max_env_steps=30", "training_starts=20", "batch_size=8", "buffer_capacity=200", "eval_period=1000000",
+               "final_eval_trials=1", "progress=false", f"hydra.run.dir={run}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "RANDOMLY initialized" in out.stderr  # said loudly
+    ev = tmp_path / "eval"
+    out = _cli("eval_main", "+task=peg", f"checkpoint={run / 'checkpoint'}", "trials=1", f"hydra.run.dir={ev}",
+               cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert json.loads((ev / "eval.json").read_text())["trials"] == 1

@@ -1,0 +1,113 @@
+"""The asynchronous acting side (``mode=async``, for the real robot): the environment, the
+simulated or human operator and the policy run in their own process through TorchRL's
+:class:`~torchrl.collectors.AsyncCollector`; the learner pushes the actor's weights to it with
+:class:`~torchrl.weight_update.MultiProcessWeightSyncScheme` every ``publish_interval`` env
+steps. Results are not reproducible step for step (the learner and the actor race), which is
+why the default ``mode=sync`` runs both in one process.
+
+The acting env emits the stored observation fields directly (``observation``, ``pixels``), so a
+collected step becomes a replay transition by renaming (:func:`collected_transitions`).
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.data import Composite, Unbounded
+from torchrl.envs import GymWrapper
+from torchrl.envs.libs.gym import default_info_dict_reader
+
+from pakt_env.envs import PaktEnv
+from pakt_env.operators import InterventionRule
+from pakt_rl.data import ObservationFields, OperatorSession
+from pakt_rl.encoders import FrozenEncoder
+
+INFO_KEYS = ("success", "intervention", "executed_action")
+
+
+class FieldsObservation(gym.Wrapper):
+    """Emits the stored observation fields instead of the env's observation dict, and the
+    :data:`INFO_KEYS` as numpy values (their defaults at reset) for TorchRL's info reader."""
+
+    def __init__(self, env: gym.Env, fields: ObservationFields, image_size: int):
+        super().__init__(env)
+        self.fields = fields
+        self.observation_space = fields.space(image_size)
+
+    @staticmethod
+    def _info(info: dict) -> dict:
+        return {"success": np.asarray(bool(info.get("success", False))),
+                "intervention": np.asarray(bool(info.get("intervention", False))),
+                "executed_action": np.asarray(info.get("executed_action", np.zeros(6)), np.float32)}
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return self.fields.arrays(obs), self._info(info)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self.fields.arrays(obs), reward, terminated, truncated, self._info(info)
+
+
+def make_acting_env(task: str, controller: str, operator: str, obs: str, image_size: int, seed: int,
+                    rule: dict | None) -> GymWrapper:
+    """The acting side's TorchRL env: PaktEnv -> operator session (interventions decided by
+    ``rule``, an :class:`InterventionRule` as a dict; None: no interventions) -> stored fields."""
+    env = PaktEnv(task, controller=controller, obs_mode=obs, image_size=image_size)
+    session = OperatorSession(env, operator, seed=seed, rule=InterventionRule(**rule) if rule is not None else None)
+    wrapped = GymWrapper(FieldsObservation(session, ObservationFields(env.task, pixels=obs == "pixels"), image_size))
+    spec = Composite(success=Unbounded(shape=(), dtype=torch.bool), intervention=Unbounded(shape=(), dtype=torch.bool),
+                     executed_action=Unbounded(shape=(6,), dtype=torch.float32))
+    wrapped.set_info_dict_reader(default_info_dict_reader(list(INFO_KEYS), spec=spec))
+    wrapped.set_seed(seed)
+    return wrapped
+
+
+class ActingModule(nn.Module):
+    """Stochastic action (B, 6) from ``observation`` (B, 12) and, with an encoder, ``pixels``
+    (B, n_cam, S, S, 3) uint8 through the frozen encoder's maps; unbatched inputs (the
+    collector's single env) give an unbatched action."""
+
+    def __init__(self, actor: nn.Module, encoder: FrozenEncoder | None = None):
+        super().__init__()
+        self.actor, self.encoder = actor, encoder
+
+    def forward(self, observation: torch.Tensor, pixels: torch.Tensor | None = None) -> torch.Tensor:
+        unbatched = observation.dim() == 1
+        if unbatched:
+            observation, pixels = observation[None], None if pixels is None else pixels[None]
+        obs = observation
+        if self.encoder is not None:
+            obs = TensorDict({"state": observation, "maps": self.encoder.maps(pixels)}, batch_size=observation.shape[:1])
+        action = self.actor.act(obs)
+        return action[0] if unbatched else action
+
+
+def acting_policy(actor: nn.Module, encoder: FrozenEncoder | None) -> TensorDictModule:
+    in_keys = ["observation"] + (["pixels"] if encoder is not None else [])
+    return TensorDictModule(ActingModule(actor, encoder), in_keys=in_keys, out_keys=["action"])
+
+
+def collected_transitions(data: TensorDict) -> TensorDict:
+    """Collector steps (B,) -> replay transitions: the executed action (the operator's when it
+    intervened), reward, terminated/truncated and the observation fields before and after."""
+    nxt = data["next"]
+    fields = [k for k in ("observation", "pixels") if k in data.keys()]
+    return TensorDict({
+        **{k: data[k] for k in fields},
+        "action": nxt["executed_action"].float(),
+        "reward": nxt["reward"].reshape(-1).float(),
+        "terminated": nxt["terminated"].reshape(-1),
+        "truncated": nxt["truncated"].reshape(-1),
+        "intervention": nxt["intervention"].reshape(-1).bool(),
+        "next": TensorDict({k: nxt[k] for k in fields}, batch_size=data.batch_size),
+    }, batch_size=data.batch_size)
+
+
+def episode_flags(data: TensorDict) -> tuple[np.ndarray, np.ndarray]:
+    """Per collected step: episode done, and success."""
+    return data["next", "done"].reshape(-1).numpy(), data["next", "success"].reshape(-1).numpy()

@@ -1,0 +1,50 @@
+"""Asynchronous acting (TorchRL AsyncCollector in its own process, weights pushed with the
+multiprocess weight-sync scheme)."""
+
+import numpy as np
+import torch
+
+from pakt_rl.trainer import TrainConfig, Trainer
+
+
+def async_config(tmp_path, **kw):
+    cfg = dict(task="peg", mode="async", num_demos=1, max_env_steps=80, training_starts=20, eval_period=10**9,
+               checkpoint_period=10**6, batch_size=16, buffer_capacity=500, publish_interval=10, out_dir=str(tmp_path))
+    return TrainConfig(**{**cfg, **kw})
+
+
+def test_the_acting_process_switches_to_published_weights(tmp_path):
+    trainer = Trainer(async_config(tmp_path, interventions=False))
+    steps = trainer._async_steps()
+    try:
+        first = [next(steps)[0]["action"][0] for _ in range(3)]
+        assert np.std([a.numpy() for a in first]) > 0.05  # the initial stochastic policy
+        actor = trainer.agent.actor
+        with torch.no_grad():  # a deterministic policy: a = tanh(0.5) in every dimension
+            actor.mean.weight.zero_()
+            actor.mean.bias.fill_(0.5)
+            actor.log_std.weight.zero_()
+            actor.log_std.bias.fill_(-30.0)
+        trainer.publish()
+        actions = [next(steps)[0]["action"][0] for _ in range(15)]
+    finally:
+        steps.close()
+    target = torch.full((6,), float(np.tanh(0.5)))
+    # Steps already in flight may use the old weights; after them every action is the new one.
+    assert all(torch.allclose(a, target, atol=1e-3) for a in actions[5:])
+
+
+def test_async_training_stores_interventions_in_both_buffers(tmp_path):
+    trainer = Trainer(async_config(tmp_path))
+    summary = trainer.run(progress=False)
+    online = trainer.buffers.online[:]
+    corrective = online["intervention"]
+    assert summary["env_steps"] == 80 and len(online) == 80 and summary["gradient_steps"] > 0
+    assert corrective.any() and trainer.counters["cumulative_interventions"] == int(corrective.sum())
+    demos = len(torch.load(tmp_path / "demos.pt", weights_only=False)["transitions"])
+    assert len(trainer.buffers.demo) == demos + int(corrective.sum())
+    assert online["action"].abs().max() <= 1.0
+    # Consecutive stored steps chain: next observation of one step is the observation of the next.
+    same = (online["next", "observation"][:-1] == online["observation"][1:]).all(-1)
+    ends = online["terminated"][:-1] | online["truncated"][:-1]
+    assert same[~ends].all()

@@ -1,0 +1,113 @@
+"""The pixel agent: stored forms (raw uint8 vs cached maps), frozen encoder, per-network
+embeddings, a pixel bandit that is learned, and a short pixel training run with resume."""
+
+import warnings
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from pakt_rl.agent import RLPDAgent, RLPDConfig
+
+S = 32  # image side for fast tests (maps 512 x 1 x 1)
+
+
+def pixel_agent(image_features="raw", seed=0, **kw):
+    torch.manual_seed(seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # random encoder warning
+        return RLPDAgent(3, 2, RLPDConfig(hidden=(32,), image_features=image_features, bottleneck=16,
+                                          proprio_dim=8, **kw), cameras=2, image_size=S)
+
+
+def pixel_transitions(n, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    obs = lambda: {"observation": torch.randn(n, 3, generator=g),  # noqa: E731
+                   "pixels": torch.randint(0, 256, (n, 2, S, S, 3), generator=g, dtype=torch.uint8)}
+    return TensorDict({**obs(), "action": torch.rand(n, 2, generator=g) * 2 - 1, "reward": torch.zeros(n),
+                       "terminated": torch.zeros(n, dtype=torch.bool), "truncated": torch.zeros(n, dtype=torch.bool),
+                       "intervention": torch.zeros(n, dtype=torch.bool), "next": obs()}, batch_size=[n])
+
+
+def test_cached_maps_equal_the_raw_path_without_augmentation():
+    raw, cached = pixel_agent("raw"), pixel_agent("cached")
+    cached.load_state_dict(raw.state_dict())
+    batch = pixel_transitions(4)
+    stored = cached.storable(batch)
+    assert "pixels" not in stored.keys() and stored["maps"].dtype == torch.float16
+    assert stored["maps"].shape == (4, 2, 512, 1, 1) and "maps" in stored["next"].keys()
+    assert raw.storable(batch)["pixels"].dtype == torch.uint8  # raw keeps the images
+    a, b = raw.observation(batch), cached.observation(stored)
+    torch.testing.assert_close(a["maps"], b["maps"], atol=2e-2, rtol=2e-3)  # float16 storage
+    torch.testing.assert_close(a["state"], b["state"])
+    # Augmentation changes the raw maps (crop offsets from the agent's generator), never the cached ones.
+    assert not torch.allclose(raw.observation(batch, augment=True)["maps"], a["maps"])
+    torch.testing.assert_close(cached.observation(stored, augment=True)["maps"], b["maps"])
+
+
+def test_updates_train_each_network_own_embeddings_and_never_the_encoder():
+    agent = pixel_agent("raw")
+    batch = pixel_transitions(8)
+    before = {k: v.clone() for k, v in agent.state_dict().items()}
+    agent.update(lambda: batch)
+    after = agent.state_dict()
+    changed = lambda prefix: any(not torch.equal(before[k], after[k]) for k in before if k.startswith(prefix))  # noqa: E731
+    assert not changed("encoder.")
+    assert changed("actor.features.pools.0.") and changed("critic.features.pools.1.")
+    assert changed("actor.features.proprio.") and changed("critic.features.proprio.")
+    assert agent.actor.features is not agent.critic.features
+
+
+def test_pixel_agent_learns_which_image_it_sees():
+    """One-step bandit: the camera shows a dark or a bright image; reward 1 - (a - c)^2 with
+    c = -0.5 (dark) or +0.5 (bright). The state carries no information, so the policy can
+    only succeed through the frozen encoder and its spatial embeddings."""
+    agent = pixel_agent("cached", lr=1e-3)
+    g = torch.Generator().manual_seed(1)
+
+    def images(bright):
+        base = torch.where(bright, 200, 40).to(torch.uint8)[:, None, None, None, None]
+        noise = torch.randint(0, 30, (len(bright), 2, S, S, 3), generator=g, dtype=torch.uint8)
+        return base + noise
+
+    n = 512
+    bright = torch.rand(n, generator=g) < 0.5
+    a = torch.rand(n, 2, generator=g) * 2 - 1
+    c = torch.where(bright, 0.5, -0.5)[:, None]
+    obs = {"observation": torch.zeros(n, 3), "pixels": images(bright)}
+    data = agent.storable(TensorDict({**obs, "action": a, "reward": 1 - ((a - c) ** 2).mean(-1),
+                                      "terminated": torch.ones(n, dtype=torch.bool), "next": obs}, batch_size=[n]))
+    for _ in range(300):
+        agent.update(lambda: data[torch.randint(0, n, (64,), generator=g)])
+    test = {"observation": torch.zeros(2, 3), "pixels": images(torch.tensor([False, True]))}
+    greedy = agent.actor.act(agent.observation(agent.storable(TensorDict(test, batch_size=[2]))), deterministic=True)
+    target = torch.tensor([[-0.5, -0.5], [0.5, 0.5]])
+    assert (greedy - target).abs().max() < 0.15
+
+
+@pytest.mark.parametrize("image_features", ["raw", "cached"])
+def test_pixel_training_stores_images_on_disk_and_resumes(tmp_path, image_features):
+    from pakt_rl.trainer import TrainConfig, Trainer, load_policy
+
+    cfg = dict(task="peg", obs="pixels", image_size=S, num_demos=1, max_env_steps=40, training_starts=20,
+               eval_period=10**9, checkpoint_period=40, batch_size=8, buffer_capacity=500, out_dir=str(tmp_path),
+               agent=RLPDConfig(hidden=(32,), image_features=image_features, bottleneck=16, proprio_dim=8))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        first = Trainer(TrainConfig(**cfg))
+        first.run(progress=False)
+        stored = first.buffers.online[:]
+        key = "pixels" if image_features == "raw" else "maps"
+        assert stored[key].dtype == (torch.uint8 if key == "pixels" else torch.float16)
+        assert stored[key].shape[1:3] == (2, S if key == "pixels" else 512)
+        assert any((tmp_path / "replay").rglob("*.memmap"))  # disk-backed
+        # The checkpoint's policy acts exactly as the trained one.
+        policy, run = load_policy(tmp_path / "checkpoint")
+        assert run["obs"] == "pixels"
+        obs, _ = first.eval_env.reset(seed=3)
+        torch.testing.assert_close(torch.from_numpy(policy(obs, deterministic=True)),
+                                   torch.from_numpy(first.eval_policy(obs, deterministic=True)))
+        resumed = Trainer(TrainConfig(**{**cfg, "max_env_steps": 60}))
+        resumed.run(progress=False)
+    assert resumed.counters["env_step"] == 60 and len(resumed.buffers.online) == 60
+    assert torch.equal(resumed.buffers.online[:40][key], stored[key])
