@@ -10,6 +10,7 @@ when present, are stored as uint8. Storage lives in memory, or on disk as numpy 
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import tempfile
@@ -19,6 +20,8 @@ import torch
 from tensordict import TensorDict
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, ReplayBuffer
 from torchrl.data.replay_buffers.samplers import RandomSampler
+
+from pakt_env.io import atomic_write_json
 
 
 def make_buffer(capacity: int, generator: torch.Generator, scratch_dir: str | None = None) -> ReplayBuffer:
@@ -64,13 +67,17 @@ class RLPDBuffers:
         return batch
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write both buffers to ``path`` atomically (a crash leaves the previous copy)."""
+        """Write the filled part of both buffers (not their whole capacity) and their write
+        cursors to ``path`` atomically (a crash leaves the previous copy)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}."))
         try:
-            self.demo.dumps(tmp / "demo")
-            self.online.dumps(tmp / "online")
+            for name, buffer in (("demo", self.demo), ("online", self.online)):
+                n = len(buffer)
+                if n:
+                    buffer.storage[:n].memmap(tmp / name, copy_existing=True)  # storage order
+                atomic_write_json(tmp / f"{name}.json", {"len": n, "writer": buffer.writer.state_dict()})
             old = path.with_name(path.name + ".old")
             if path.exists():
                 os.replace(path, old)
@@ -81,6 +88,11 @@ class RLPDBuffers:
             raise
 
     def load(self, path: str | os.PathLike) -> None:
+        """Replace both buffers' contents by :meth:`save`'s (storage slots and cursors as they were)."""
         path = Path(path)
-        self.demo.loads(path / "demo")
-        self.online.loads(path / "online")
+        for name, buffer in (("demo", self.demo), ("online", self.online)):
+            meta = json.loads((path / f"{name}.json").read_text())
+            buffer.empty()
+            if meta["len"]:
+                buffer.extend(TensorDict.load_memmap(path / name))
+            buffer.writer.load_state_dict(meta["writer"])

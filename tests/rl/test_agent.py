@@ -88,18 +88,26 @@ def test_batches_are_exactly_half_demo_half_online_and_interventions_go_to_both(
     assert all((online_obs == o).all(-1).any() for o in online_part)
 
 
-def test_buffer_save_and_resume_are_equal(tmp_path):
+@pytest.mark.parametrize("scratch", [False, True])
+def test_buffer_save_and_resume_are_equal(tmp_path, scratch):
     g = torch.Generator().manual_seed(0)
-    buffers = RLPDBuffers(100, 8, g)
+    scratch_dir = str(tmp_path / "replay") if scratch else None
+    buffers = RLPDBuffers(25, 8, g, scratch_dir=scratch_dir)  # the online buffer wraps around
     buffers.add_demo(transitions(20, seed=1))
-    buffers.add(transitions(30, intervention=torch.rand(30) > 0.5, seed=2))
+    buffers.add(transitions(30, intervention=torch.rand(30, generator=g) > 0.5, seed=2))
     buffers.save(tmp_path / "buffers")
     buffers.save(tmp_path / "buffers")  # overwriting an existing copy is atomic too
-    restored = RLPDBuffers(100, 8, torch.Generator().manual_seed(0))
+    # Only the filled part is written, not the capacity.
+    assert sum(f.stat().st_size for f in (tmp_path / "buffers").rglob("*") if f.is_file()) < 20_000
+    restored = RLPDBuffers(25, 8, torch.Generator().manual_seed(0),
+                           scratch_dir=str(tmp_path / "replay2") if scratch else None)
     restored.load(tmp_path / "buffers")
+    more = transitions(3, seed=3)  # continues writing at the same slots
+    buffers.add(more)
+    restored.add(more)
     for a, b in ((buffers.demo, restored.demo), (buffers.online, restored.online)):
         assert len(a) == len(b)
-        assert (a[:] == b[:]).all()
+        assert (a.storage[:len(a)] == b.storage[:len(b)]).all()
 
 
 def test_agent_checkpoint_round_trip_keeps_temperature_and_optimizers():
