@@ -1,19 +1,20 @@
-"""Synchronous human-in-the-loop RLPD training in simulation (acting and learning in one
-process, reproducible under a seed).
+"""Human-in-the-loop RLPD training in simulation.
 
 Per env step: the acting policy (a copy of the actor, refreshed every ``publish_interval``
-steps) proposes an action; the :class:`~pakt_env.operators.InterventionMonitor` decides whether
-the simulated operator takes over; the transition stores the executed action (the interface's
-``intervene_action`` when the operator acted) and goes to the online buffer, and to the demo
-buffer too when it was an intervention. After ``training_starts`` online transitions, every env
-step makes ``updates_per_step`` RLPD gradient steps. Evaluation every ``eval_period`` gradient
-steps (``eval_rollouts`` deterministic rollouts, no interventions, ground-truth success). The
-policy observes the state vector (``obs="state"``) or the two wrist images and the state
-(``obs="pixels"``; replay buffers then live on disk as memmaps under ``<out>/replay``). The
-training reward is the ground-truth test or, with ``classifier``, the learned classifier on
-the wrist images. Checkpoints (agent,
-optimizers, temperature, both buffers, counters, RNG states) are written atomically and a run
-resumes from its last one.
+steps) proposes an action; the operator session's
+:class:`~pakt_env.operators.InterventionMonitor` decides whether the simulated operator takes
+over; the transition stores the executed action (the interface's ``intervene_action`` when the
+operator acted) and goes to the online buffer, and to the demo buffer too when it was an
+intervention. After ``training_starts`` online transitions, every env step makes
+``updates_per_step`` RLPD gradient steps. ``mode="sync"`` acts in this process (reproducible
+under a seed); ``mode="async"`` acts in its own process (:mod:`pakt_rl.acting`). Evaluation
+every ``eval_period`` gradient steps (``eval_rollouts`` deterministic rollouts, no
+interventions, ground-truth success). The policy observes the state vector (``obs="state"``)
+or the two wrist images and the state (``obs="pixels"``; replay buffers then live on disk as
+memmaps under ``<out>/replay``). The training reward is the ground-truth test or, with
+``classifier``, the learned classifier on the wrist images. Checkpoints (agent, optimizers,
+temperature, both buffers, counters, RNG states) are written atomically and a run resumes
+from its last one.
 """
 
 from __future__ import annotations
