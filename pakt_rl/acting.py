@@ -21,9 +21,8 @@ from torchrl.data import Composite, Unbounded
 from torchrl.envs import GymWrapper
 from torchrl.envs.libs.gym import default_info_dict_reader
 
-from pakt_env.envs import PaktEnv
 from pakt_env.operators import InterventionRule
-from pakt_rl.data import ObservationFields, OperatorSession
+from pakt_rl.data import ObservationFields, OperatorSession, training_env
 from pakt_rl.encoders import FrozenEncoder
 
 INFO_KEYS = ("success", "intervention", "executed_action")
@@ -54,10 +53,11 @@ class FieldsObservation(gym.Wrapper):
 
 
 def make_acting_env(task: str, controller: str, operator: str, obs: str, image_size: int, seed: int,
-                    rule: dict | None) -> GymWrapper:
-    """The acting side's TorchRL env: PaktEnv -> operator session (interventions decided by
-    ``rule``, an :class:`InterventionRule` as a dict; None: no interventions) -> stored fields."""
-    env = PaktEnv(task, controller=controller, obs_mode=obs, image_size=image_size)
+                    rule: dict | None, classifier: str | None = None) -> GymWrapper:
+    """The acting side's TorchRL env: the training env (reward from ``classifier`` if given) ->
+    operator session (interventions decided by ``rule``, an :class:`InterventionRule` as a dict;
+    None: no interventions) -> stored fields."""
+    env = training_env(task, controller, obs, image_size, classifier)
     session = OperatorSession(env, operator, seed=seed, rule=InterventionRule(**rule) if rule is not None else None)
     wrapped = GymWrapper(FieldsObservation(session, ObservationFields(env.task, pixels=obs == "pixels"), image_size))
     spec = Composite(success=Unbounded(shape=(), dtype=torch.bool), intervention=Unbounded(shape=(), dtype=torch.bool),

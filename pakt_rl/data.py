@@ -57,6 +57,21 @@ class StateEncoder:
         return (raw / self.scale).astype(np.float32)
 
 
+def training_env(task: str, controller: str, obs: str, image_size: int, classifier: str | None = None) -> PaktEnv:
+    """The env a training run acts in: observations as the policy needs them, or, with a
+    ``classifier`` file, pixels whose wrist images give the learned reward
+    (``sigmoid(f) > threshold``)."""
+    if not classifier:
+        return PaktEnv(task, controller=controller, obs_mode=obs, image_size=image_size)
+    from pakt_rl.classifier import ClassifierReward, load_classifier
+
+    model, meta = load_classifier(classifier)
+    if obs == "pixels" and meta["image_size"] != image_size:
+        raise ValueError(f"classifier was trained on {meta['image_size']} px images, policy uses {image_size}")
+    return PaktEnv(task, controller=controller, obs_mode="pixels", image_size=meta["image_size"],
+                   reward_fn=ClassifierReward(model, meta["threshold"]))
+
+
 class ObservationFields:
     """Env observation dict -> the stored observation fields: ``observation`` (12,) float32 and,
     when ``pixels``, ``pixels`` (2, S, S, 3) uint8 (``wrist_1``, ``wrist_2``)."""

@@ -36,7 +36,8 @@ from pakt_env.operators import InterventionRule
 from pakt_env.tasks import get_task
 from pakt_rl.agent import RLPDAgent, RLPDConfig
 from pakt_rl.buffers import RLPDBuffers
-from pakt_rl.data import ObservationFields, OperatorSession, load_demos, record_demos, save_demos, transition
+from pakt_rl.data import (ObservationFields, OperatorSession, load_demos, record_demos, save_demos, training_env,
+                          transition)
 from pakt_rl.policy import Policy
 
 OBS = ("state", "pixels")
@@ -134,16 +135,7 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
-        if cfg.classifier:  # reward from the learned classifier on the wrist images
-            from pakt_rl.classifier import ClassifierReward, load_classifier
-
-            model, meta = load_classifier(cfg.classifier)
-            if cfg.pixels and meta["image_size"] != cfg.image_size:
-                raise ValueError(f"classifier was trained on {meta['image_size']} px images, policy uses {cfg.image_size}")
-            self.env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode="pixels", image_size=meta["image_size"],
-                               reward_fn=ClassifierReward(model, meta["threshold"]))
-        else:
-            self.env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode=cfg.obs, image_size=cfg.image_size)
+        self.env = training_env(cfg.task, cfg.controller, cfg.obs, cfg.image_size, cfg.classifier)
         self.eval_env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode=cfg.obs, image_size=cfg.image_size)
         self.session = OperatorSession(self.env, cfg.operator, seed=cfg.seed,
                                        rule=cfg.intervention_rule if cfg.interventions else None)
@@ -237,7 +229,8 @@ class Trainer:
 
         cfg = self.cfg
         make_env = partial(make_acting_env, cfg.task, cfg.controller, cfg.operator, cfg.obs, cfg.image_size,
-                           self._episode_seed(), asdict(cfg.intervention_rule) if cfg.interventions else None)
+                           self._episode_seed(), asdict(cfg.intervention_rule) if cfg.interventions else None,
+                           cfg.classifier)
         collector = AsyncCollector(make_env, acting_policy(self.agent.actor, self.agent.encoder),
                                    frames_per_batch=cfg.async_frames_per_batch, total_frames=-1,
                                    weight_sync_schemes={"policy": MultiProcessWeightSyncScheme()})

@@ -106,6 +106,11 @@ def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
     trainer = Trainer(tiny(tmp_path / "train", max_env_steps=60, classifier=str(run / "classifier.pt")))
     assert trainer.env.obs_mode == "pixels" and trainer.env.reward_fn is not None
     assert trainer.run(progress=False)["env_steps"] == 60
+    # The asynchronous acting side rewards from the classifier too.
+    from pakt_rl.acting import make_acting_env
+
+    acting = make_acting_env("peg", "pakt", "kinesthetic", "state", 128, 0, None, str(run / "classifier.pt"))
+    assert acting._env.unwrapped.reward_fn is not None and "pixels" not in acting.observation_spec.keys()
 
 
 def test_pixel_train_and_eval_cli(tmp_path):
