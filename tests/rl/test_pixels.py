@@ -58,6 +58,18 @@ def test_updates_train_each_network_own_embeddings_and_never_the_encoder():
     assert agent.actor.features is not agent.critic.features
 
 
+@pytest.mark.parametrize("image_features, encoded", [("raw", 2 * 2 * (8 + 8)), ("cached", 0)])
+def test_gradient_steps_encode_images_only_with_raw_features(image_features, encoded):
+    """Raw: every critic update crops and encodes the batch's images (obs and next obs, both
+    cameras), the actor reuses the last ones; cached: the encoder never runs in an update."""
+    agent = pixel_agent(image_features)
+    batch = agent.storable(pixel_transitions(8))
+    seen = []
+    agent.encoder.net.register_forward_hook(lambda module, inputs, out: seen.append(len(inputs[0])))
+    agent.update(lambda: batch)
+    assert sum(seen) == encoded
+
+
 def test_pixel_agent_learns_which_image_it_sees():
     """One-step bandit: the camera shows a dark or a bright image; reward 1 - (a - c)^2 with
     c = -0.5 (dark) or +0.5 (bright). The state carries no information, so the policy can
