@@ -1,0 +1,1 @@
+- +task=limit_fixture

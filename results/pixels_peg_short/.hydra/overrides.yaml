@@ -1,0 +1,8 @@
+- +task=peg
+- obs=pixels
+- agent.image_features=cached
+- max_env_steps=300
+- buffer_capacity=5000
+- final_eval_trials=5
+- eval_period=1000000
+- progress=false
