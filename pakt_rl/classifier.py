@@ -80,15 +80,17 @@ def collect_dataset(task: str, n_pos: int, n_neg: int, seed: int, image_size: in
 
 class SuccessClassifier(nn.Module):
     """Logit of success from the two wrist images (B, 2, S, S, 3) uint8, or from cached encoder
-    maps (B, 2, 512, h, w)."""
+    maps (B, 2, 512, h, w). Initial weights (and a random encoder) are drawn from ``seed``."""
 
-    def __init__(self, image_size: int = 128, encoder_weights: str | None = None, hidden: int = 256):
+    def __init__(self, image_size: int = 128, encoder_weights: str | None = None, hidden: int = 256, seed: int = 0):
         super().__init__()
-        self.encoder = FrozenEncoder(encoder_weights)
-        side = int(np.ceil(image_size / 32))
-        self.pool = nn.ModuleList([SpatialLearnedEmbeddings(512, side, side) for _ in CAMERAS])
-        self.head = nn.Sequential(nn.Linear(256 * len(CAMERAS), hidden), nn.LayerNorm(hidden), nn.Tanh(),
-                                  nn.Linear(hidden, 1))
+        with torch.random.fork_rng():
+            torch.manual_seed(seed)
+            self.encoder = FrozenEncoder(encoder_weights)
+            side = int(np.ceil(image_size / 32))
+            self.pool = nn.ModuleList([SpatialLearnedEmbeddings(512, side, side) for _ in CAMERAS])
+            self.head = nn.Sequential(nn.Linear(256 * len(CAMERAS), hidden), nn.LayerNorm(hidden), nn.Tanh(),
+                                      nn.Linear(hidden, 1))
         self.image_size = image_size
 
     @torch.no_grad()

@@ -81,7 +81,7 @@ def train_classifier_main(cfg: DictConfig) -> None:
     train = collect_dataset(task, cfg.num_positives, cfg.num_negatives, seed=cfg.seed, image_size=cfg.image_size)
     heldout = collect_dataset(task, cfg.heldout_positives, cfg.heldout_negatives, seed=cfg.seed + 1,
                               image_size=cfg.image_size)
-    model = SuccessClassifier(cfg.image_size, cfg.encoder_weights)
+    model = SuccessClassifier(cfg.image_size, cfg.encoder_weights, seed=cfg.seed)
     losses = train_classifier(model, train, cfg.iterations, cfg.batch_size, cfg.lr, seed=cfg.seed)
     report = {"task": task, "train": {"n": int(len(train["label"])), "positives": int(train["label"].sum()),
                                       "final_loss": losses[-1]},

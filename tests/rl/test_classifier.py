@@ -52,3 +52,14 @@ def test_save_and_load_round_trip(trained, tmp_path):
     x = torch.from_numpy(heldout["images"][:4])
     torch.testing.assert_close(loaded(x), model(x))
     assert meta["task"] == "ram" and meta["image_size"] == 64
+
+
+def test_classifier_initialization_is_seeded():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        a, b, c = SuccessClassifier(64, seed=3), SuccessClassifier(64, seed=3), SuccessClassifier(64, seed=4)
+    sa, sb, sc = a.state_dict(), b.state_dict(), c.state_dict()
+    assert all(torch.equal(sa[k], sb[k]) for k in sa)
+    assert not all(torch.equal(sa[k], sc[k]) for k in sa)
