@@ -24,6 +24,7 @@ from torchrl.envs.libs.gym import default_info_dict_reader
 from pakt_env.operators import InterventionRule
 from pakt_rl.data import ObservationFields, OperatorSession, training_env
 from pakt_rl.encoders import FrozenEncoder
+from pakt_rl.networks import pixel_observation
 
 INFO_KEYS = ("success", "intervention", "executed_action")
 
@@ -82,7 +83,7 @@ class ActingModule(nn.Module):
             observation, pixels = observation[None], None if pixels is None else pixels[None]
         obs = observation
         if self.encoder is not None:
-            obs = TensorDict({"state": observation, "maps": self.encoder.maps(pixels)}, batch_size=observation.shape[:1])
+            obs = pixel_observation(observation, self.encoder.maps(pixels))
         action = self.actor.act(obs)
         return action[0] if unbatched else action
 

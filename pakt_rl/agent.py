@@ -28,7 +28,8 @@ import torch
 from tensordict import TensorDict
 
 from pakt_rl.encoders import FrozenEncoder, random_crop
-from pakt_rl.networks import CriticEnsemble, Observation, PixelFeatures, StateFeatures, TanhGaussianActor
+from pakt_rl.networks import (CriticEnsemble, Observation, PixelFeatures, StateFeatures, TanhGaussianActor,
+                               pixel_observation)
 
 IMAGE_FEATURES = ("raw", "cached")
 
@@ -144,7 +145,7 @@ class RLPDAgent(torch.nn.Module):
                 flat = random_crop(pixels.flatten(0, 1), self.config.crop_padding, self.generator)
                 pixels = flat.view_as(pixels)
             maps = self.encoder.maps(pixels)
-        return TensorDict({"state": state, "maps": maps}, batch_size=state.shape[:1])
+        return pixel_observation(state, maps)
 
     # -- losses -------------------------------------------------------------------------
     def critic_loss(self, batch: TensorDict, obs: Observation | None = None) -> tuple[torch.Tensor, dict]:

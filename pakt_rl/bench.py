@@ -16,17 +16,16 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
+from pakt_env.envs.pakt_env import CAMERAS
 from pakt_env.io import atomic_write_json
 from pakt_rl.agent import RLPDAgent, RLPDConfig
-
-CAMERAS = 2
 
 
 def _batch(n: int, image_size: int | None, g: torch.Generator) -> TensorDict:
     def obs():
         fields = {"observation": torch.randn(n, 12, generator=g)}
         if image_size:
-            fields["pixels"] = torch.randint(0, 256, (n, CAMERAS, image_size, image_size, 3), generator=g,
+            fields["pixels"] = torch.randint(0, 256, (n, len(CAMERAS), image_size, image_size, 3), generator=g,
                                              dtype=torch.uint8)
         return fields
 
@@ -59,15 +58,15 @@ def main(argv: list[str] | None = None) -> dict:
     rates["state"] = gradient_steps_per_s(RLPDAgent(12, 6), _batch(n, None, g), args.steps, warmup=5)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # random encoder: fine for timing
-        raw = RLPDAgent(12, 6, RLPDConfig(image_features="raw"), cameras=CAMERAS, image_size=size)
-        cached = RLPDAgent(12, 6, RLPDConfig(image_features="cached"), cameras=CAMERAS, image_size=size)
+        raw = RLPDAgent(12, 6, RLPDConfig(image_features="raw"), cameras=len(CAMERAS), image_size=size)
+        cached = RLPDAgent(12, 6, RLPDConfig(image_features="cached"), cameras=len(CAMERAS), image_size=size)
     batch = _batch(n, size, g)
     rates["pixels_raw"] = gradient_steps_per_s(raw, batch, args.pixel_steps)
     stored = cached.storable(batch)
     rates["pixels_cached"] = gradient_steps_per_s(cached, stored, max(args.steps // 4, 1), warmup=2)
     t0 = time.perf_counter()
     cached.storable(batch[:64])
-    report["encode_ms_per_image"] = (time.perf_counter() - t0) / (64 * 2 * CAMERAS) * 1e3
+    report["encode_ms_per_image"] = (time.perf_counter() - t0) / (64 * 2 * len(CAMERAS)) * 1e3
     atomic_write_json(Path(args.out) / "agent.json", report)
     print(", ".join(f"{k}: {v:.2f} gradient steps/s" for k, v in rates.items())
           + f" (batch {n}, {report['torch_threads']} threads); frozen encoder {report['encode_ms_per_image']:.1f} ms/image")

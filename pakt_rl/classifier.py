@@ -23,13 +23,13 @@ import torch
 from torch import nn
 
 from pakt_env.envs import PaktEnv
+from pakt_env.envs.pakt_env import CAMERAS
 from pakt_env.io import atomic_write_bytes
 from pakt_env.operators import KinestheticOperator
 from pakt_env.tasks.base import NEAR_MISS_LABELS
 from pakt_env.wrappers import GuideMode
 from pakt_rl.encoders import FrozenEncoder, SpatialLearnedEmbeddings
 
-CAMERAS = ("wrist_1", "wrist_2")
 HOLD_STEPS = 10  # steps recorded after success with the part held seated
 
 
@@ -93,11 +93,8 @@ class SuccessClassifier(nn.Module):
                                       nn.Linear(hidden, 1))
         self.image_size = image_size
 
-    @torch.no_grad()
-    def encode(self, images: torch.Tensor, batch: int = 64) -> torch.Tensor:
-        maps = [self.encoder(images[i:i + batch].flatten(0, 1)) for i in range(0, len(images), batch)]
-        maps = torch.cat(maps)
-        return maps.view(len(images), len(CAMERAS), *maps.shape[1:])
+    def encode(self, images: torch.Tensor) -> torch.Tensor:
+        return self.encoder.maps(images, chunk=128)
 
     def logits_from_maps(self, maps: torch.Tensor) -> torch.Tensor:
         z = torch.cat([pool(maps[:, i]) for i, pool in enumerate(self.pool)], dim=-1)

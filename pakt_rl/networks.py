@@ -21,6 +21,11 @@ from pakt_rl.encoders import SpatialLearnedEmbeddings
 Observation = torch.Tensor | TensorDict  # (B, state_dim) or {"state": (B, d), "maps": (B, n_cam, C, h, w)}
 
 
+def pixel_observation(state: torch.Tensor, maps: torch.Tensor) -> TensorDict:
+    """The pixel networks' input: state (B, d) and frozen-encoder maps (B, n_cam, C, h, w)."""
+    return TensorDict({"state": state, "maps": maps}, batch_size=state.shape[:1])
+
+
 def mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int | None = None) -> nn.Sequential:
     """Linear -> LayerNorm -> tanh per hidden layer, then an optional linear head."""
     layers: list[nn.Module] = []
