@@ -1,1 +1,1 @@
-"""Hydra/YAML parameter files (data only); see pakt_env.config.load_config."""
+"""Hydra/YAML parameter files (data only), installed as ``pakt_env.conf``; see pakt_env.config."""

@@ -13,7 +13,7 @@ import yaml
 
 
 def _group_dir(group: str):
-    return resources.files("conf").joinpath(group)
+    return resources.files("pakt_env.conf").joinpath(group)
 
 
 def available(group: str) -> list[str]:

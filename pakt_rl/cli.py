@@ -7,9 +7,9 @@ Configs live in ``conf/``; the task is selected with ``+task=<name>`` and is req
 from __future__ import annotations
 
 import sys
+from importlib import resources
 from pathlib import Path
 
-import conf
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
@@ -21,7 +21,7 @@ from pakt_rl.agent import RLPDConfig
 from pakt_rl.data import record_demos, save_demos
 from pakt_rl.trainer import TrainConfig, Trainer, evaluate, load_policy
 
-CONF_DIR = str(Path(conf.__file__).parent)
+CONF_DIR = str(resources.files("pakt_env.conf"))
 
 
 def _require_task(cfg: DictConfig, command: str) -> str:

@@ -24,3 +24,17 @@ def random_configuration(model: PandaModel, rng: np.random.Generator) -> np.ndar
     lo, hi = model.q_lower, model.q_upper
     margin = 0.1 * (hi - lo)
     return rng.uniform(lo + margin, hi - margin)
+
+
+def pytest_sessionstart(session):
+    """``.ci/run`` sets PAKT_TEST_INSTALLED=1: then the packages must come from the installed
+    wheel, never from a source tree on ``sys.path`` (an editable install hides missing files)."""
+    import os
+
+    if os.environ.get("PAKT_TEST_INSTALLED"):
+        import pakt_env
+        import pakt_rl
+
+        for module in (pakt_env, pakt_rl):
+            if "site-packages" not in module.__file__:
+                raise pytest.UsageError(f"{module.__name__} imported from {module.__file__}, not the installed wheel")
