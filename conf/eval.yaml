@@ -1,7 +1,9 @@
 # pakt-eval +task=ram checkpoint=PATH trials=100
-# The controller is the one the checkpoint was trained with.
+# Controller, task parameters and observation mode are the checkpoint's own; a checkpoint of
+# another task (or of another obs mode, when obs is given) is refused.
 checkpoint: ???
 trials: 100
 seed: 123456
+obs: null               # null: the checkpoint's; "state" / "pixels": refuse a checkpoint of the other mode
 video: false            # save an mp4 of the first trial (needs .[examples])
 out: null               # default: <run dir>/eval.json

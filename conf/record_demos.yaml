@@ -1,5 +1,6 @@
 # pakt-record-demos +task=peg operator=kinesthetic num_demos=20
 defaults:
+  - robot: panda
   - controller: pakt
   - operator: kinesthetic
   - _self_
@@ -7,4 +8,4 @@ num_demos: 20
 obs: state              # "pixels" stores the wrist images too
 image_size: 128
 seed: 0
-out: null               # default: <run dir>/demos.pt
+out: null               # default: <run dir>/demos.safetensors

@@ -2,11 +2,15 @@
 #   pakt-train +task=busbar
 # Paper-scale values (pixels, 1M gradient steps, 200k buffer, evaluation every 2000 steps with 5
 # rollouts) are the defaults, for a GPU machine; see README for the short CPU run (obs=state).
+# Every key below and in the groups can be overridden (README "Configuration"); this file is
+# the only place its default is written (pakt_rl.config.TrainConfig declares the types).
 defaults:
   - agent: rlpd
+  - robot: panda
   - controller: pakt
   - operator: kinesthetic
-  - condition: pakt
+  - supervisor: default
+  - condition: pakt        # baseline | hybrid | pakt: sets controller and operator
   - _self_
 
 obs: pixels             # "pixels": wrist images + state (paper); "state": tcp_pose/tcp_vel only (fast CPU runs)
@@ -17,19 +21,20 @@ mode: sync              # sync: acting and learning in one process (reproducible
 async_frames_per_batch: 1
 seed: 0
 num_demos: 20
-demos_path: null        # default: <run dir>/demos.pt, recorded if missing
+demos_path: null        # default: <run dir>/demos.safetensors, recorded if missing
 max_env_steps: 1000000
 max_gradient_steps: 1000000
 batch_size: 256         # 128 demo + 128 online
 demo_fraction: 0.5
-buffer_capacity: 200000
+buffer_capacity: 200000 # per buffer (demo and online); pixel runs check the disk it needs at start
 training_starts: 100    # online transitions
 updates_per_step: 1
 publish_interval: 50    # env steps between actor publications to the acting side
 eval_period: 2000       # gradient steps
 eval_rollouts: 5
-checkpoint_period: 5000 # env steps
-interventions: true
+checkpoint_period: 5000 # env steps (SIGINT / SIGTERM also write one before exiting)
+interventions: true     # the simulated supervisor (conf/supervisor) takes over during training
 classifier: null        # path to a pakt-train-classifier classifier.pt: learned reward instead of ground truth
 final_eval_trials: 100
-progress: true
+progress: true          # tqdm progress bar
+out_dir: null           # null: Hydra's run directory

@@ -1,11 +1,18 @@
-"""Load the YAML parameter files in ``conf/`` without Hydra.
+"""The YAML parameter files in ``conf/`` (installed as ``pakt_env.conf``), without Hydra.
 
-``conf/`` is the single source of every parameter taken from the paper's tables; the Hydra CLIs
-compose the same files. ``load_config("controller/pakt")`` returns the parsed mapping.
+``conf/`` is the single source of every parameter and default: the paper's tables (robot,
+controller, task, agent) and the run settings. The Hydra CLIs compose the same files; library
+code loads them with :func:`load_config` and builds validated dataclasses with
+:func:`build_dataclass`, which turns an unknown key, a missing key or a wrong type into a
+``ValueError`` that names the key (``controller.stiffness``) and lists the valid ones.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import types
+import typing
+from collections.abc import Mapping
 from importlib import resources
 from typing import Any
 
@@ -38,3 +45,74 @@ def load_config(path: str) -> dict[str, Any]:
             raise ValueError(f"unknown config group {group!r}") from None
         raise ValueError(f"unknown {group} config {name!r}; available: {choices}")
     return yaml.safe_load(resource.read_text())
+
+
+def merge(base: Mapping[str, Any], overrides: Mapping[str, Any] | None, where: str) -> dict[str, Any]:
+    """``base`` with ``overrides`` merged in, recursively for nested mappings. Every override
+    key must exist in ``base``: a typo is an error, never a silently ignored setting."""
+    out = dict(base)
+    for key, value in (overrides or {}).items():
+        if key not in base:
+            raise ValueError(f"unknown key {where}.{key}; valid: {', '.join(sorted(base))}")
+        if isinstance(base[key], Mapping) and isinstance(value, Mapping):
+            out[key] = merge(base[key], value, f"{where}.{key}")
+        else:
+            out[key] = value
+    return out
+
+
+def _check_type(where: str, value: Any, annotation: Any) -> Any:
+    """``value`` checked against a scalar ``annotation`` (int, float, bool, str, optionals);
+    containers and arrays are left to the dataclass's own ``__post_init__`` checks."""
+    origin = typing.get_origin(annotation)
+    if origin in (typing.Union, types.UnionType):
+        options = typing.get_args(annotation)
+        if value is None and type(None) in options:
+            return None
+        errors = []
+        for option in (o for o in options if o is not type(None)):
+            try:
+                return _check_type(where, value, option)
+            except ValueError as err:
+                errors.append(str(err))
+        raise ValueError(errors[0] if errors else f"{where}: unexpected value {value!r}")
+    if annotation is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{where} must be true or false, got {value!r}")
+        return value
+    if annotation is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{where} must be an integer, got {value!r}")
+        return value
+    if annotation is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{where} must be a number, got {value!r}")
+        return float(value)
+    if annotation is str:
+        if not isinstance(value, str):
+            raise ValueError(f"{where} must be a string, got {value!r}")
+        return value
+    if dataclasses.is_dataclass(annotation) and isinstance(value, Mapping):
+        return build_dataclass(annotation, value, where)
+    return value
+
+
+T = typing.TypeVar("T")
+
+
+def build_dataclass(cls: type[T], values: Mapping[str, Any], where: str) -> T:
+    """``cls(**values)`` with every key checked: unknown and missing keys and scalar type
+    mismatches raise ``ValueError`` naming ``where.key``; nested dataclass fields are built
+    from nested mappings. Range checks stay in ``cls.__post_init__``."""
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        raise ValueError(f"unknown key {where}.{unknown[0]}; valid: {', '.join(sorted(fields))}")
+    required = [n for n, f in fields.items()
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+    missing = [n for n in required if n not in values]
+    if missing:
+        raise ValueError(f"missing key {where}.{missing[0]}")
+    kwargs = {k: _check_type(f"{where}.{k}", v, hints[k]) for k, v in values.items()}
+    return cls(**kwargs)

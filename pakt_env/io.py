@@ -1,9 +1,10 @@
-"""Atomic file output: write to a temporary file beside the target, then rename."""
+"""Atomic file output: write to a temporary file (or folder) beside the target, then rename."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,27 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def replace_dir(tmp: str | os.PathLike, path: str | os.PathLike) -> Path:
+    """Move the finished folder ``tmp`` to ``path``, replacing what was there. The previous
+    folder is kept as ``<path>.old`` until the new one is in place, so a crash at any moment
+    leaves a complete copy (see :func:`existing_dir`)."""
+    tmp, path = Path(tmp), Path(path)
+    old = path.with_name(path.name + ".old")
+    if path.exists():
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(path, old)
+    os.replace(tmp, path)
+    shutil.rmtree(old, ignore_errors=True)
+    return path
+
+
+def existing_dir(path: str | os.PathLike) -> Path | None:
+    """``path`` if it exists, else the ``<path>.old`` a crash inside :func:`replace_dir` left, else None."""
+    path = Path(path)
+    old = path.with_name(path.name + ".old")
+    return path if path.exists() else old if old.exists() else None
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:

@@ -21,10 +21,10 @@ from torchrl.data import Composite, Unbounded
 from torchrl.envs import GymWrapper
 from torchrl.envs.libs.gym import default_info_dict_reader
 
-from pakt_env.operators import InterventionRule
-from pakt_rl.data import ObservationFields, OperatorSession, training_env
+from pakt_rl.config import TrainConfig
 from pakt_rl.encoders import FrozenEncoder
 from pakt_rl.networks import pixel_observation
+from pakt_rl.transitions import ObservationFields
 
 INFO_KEYS = ("success", "intervention", "executed_action")
 
@@ -53,14 +53,15 @@ class FieldsObservation(gym.Wrapper):
         return self.fields.arrays(obs), reward, terminated, truncated, self._info(info)
 
 
-def make_acting_env(task: str, controller: str, operator: str, obs: str, image_size: int, seed: int,
-                    rule: dict | None, classifier: str | None = None) -> GymWrapper:
-    """The acting side's TorchRL env: the training env (reward from ``classifier`` if given) ->
-    operator session (interventions decided by ``rule``, an :class:`InterventionRule` as a dict;
-    None: no interventions) -> stored fields."""
-    env = training_env(task, controller, obs, image_size, classifier)
-    session = OperatorSession(env, operator, seed=seed, rule=InterventionRule(**rule) if rule is not None else None)
-    wrapped = GymWrapper(FieldsObservation(session, ObservationFields(env.task, pixels=obs == "pixels"), image_size))
+def make_acting_env(config: dict, seed: int) -> GymWrapper:
+    """The acting side's TorchRL env for a run's config (:meth:`TrainConfig.as_dict`, plain
+    data for the process boundary): the training env -> operator session -> stored fields."""
+    from pakt_rl.trainer import make_session, make_training_env
+
+    cfg = TrainConfig.from_mapping(config)
+    env = make_training_env(cfg)
+    session = make_session(cfg, env, seed)
+    wrapped = GymWrapper(FieldsObservation(session, ObservationFields(env.task, pixels=cfg.pixels), cfg.image_size))
     spec = Composite(success=Unbounded(shape=(), dtype=torch.bool), intervention=Unbounded(shape=(), dtype=torch.bool),
                      executed_action=Unbounded(shape=(6,), dtype=torch.float32))
     wrapped.set_info_dict_reader(default_info_dict_reader(list(INFO_KEYS), spec=spec))

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict
 
+from pakt_env.config import build_dataclass, load_config, merge
 from pakt_rl.encoders import FrozenEncoder, random_crop
 from pakt_rl.networks import (CriticEnsemble, Observation, PixelFeatures, StateFeatures, TanhGaussianActor,
                                pixel_observation)
@@ -36,38 +37,60 @@ IMAGE_FEATURES = ("raw", "cached")
 
 @dataclass(frozen=True)
 class RLPDConfig:
-    """Paper table "Actor, critic, and optimization details" (+ HIL-SERL defaults, switchable)."""
+    """RLPD settings (values: ``conf/agent/rlpd.yaml``, paper tables "Actor, critic, and
+    optimization details" and "Vision encoder and data augmentation details").
 
-    hidden: tuple[int, ...] = (256, 256)
-    n_critics: int = 2
-    gamma: float = 0.97
-    tau: float = 0.005
-    lr: float = 3e-4
-    init_temperature: float = 1e-2
-    target_entropy: float | None = None  # None: -|A| / 2
-    std_min: float = 1e-5
-    std_max: float = 5.0
-    critic_actor_ratio: int = 2
-    entropy_backup: bool = False
-    actor_critic_reduction: str = "mean"  # "mean" (HIL-SERL) or "min"
-    reward_bias: float = 0.0
-    # pixels only (paper table "Vision encoder and data augmentation details")
-    image_features: str = "raw"  # "raw": crop + frozen encoder per batch; "cached": maps at insertion
-    encoder_weights: str | None = None  # local ResNet-10 weights (.safetensors/.pt); None = random, warned
-    num_spatial_blocks: int = 8
-    bottleneck: int = 256
-    proprio_dim: int = 64
-    crop_padding: int = 4
+    ``hidden`` MLP widths; ``n_critics`` ensemble size; ``gamma`` discount; ``tau`` Polyak
+    factor; ``lr`` Adam step of all networks; ``init_temperature`` alpha at start;
+    ``target_entropy`` (None: ``-|A|/2``); ``std_min``/``std_max`` bounds of the actor's std;
+    ``critic_actor_ratio`` critic updates per actor update; ``entropy_backup`` subtracts
+    ``alpha log pi(a'|s')`` in the critic target (the paper's ``L_Q``) or not (HIL-SERL);
+    ``actor_critic_reduction`` ``mean`` (HIL-SERL) or ``min`` (SAC) over critics in the actor
+    loss; ``reward_bias`` added to every reward. Pixels only: ``image_features`` ``raw`` (crop +
+    frozen encoder per batch, the paper) or ``cached`` (maps stored once); ``encoder_weights``
+    local ResNet-10 file (None: random, warned); ``num_spatial_blocks``, ``bottleneck``,
+    ``proprio_dim`` feature sizes; ``crop_padding`` [px] of the random crop."""
+
+    hidden: tuple[int, ...]
+    n_critics: int
+    gamma: float
+    tau: float
+    lr: float
+    init_temperature: float
+    target_entropy: float | None
+    std_min: float
+    std_max: float
+    critic_actor_ratio: int
+    entropy_backup: bool
+    actor_critic_reduction: str
+    reward_bias: float
+    image_features: str
+    encoder_weights: str | None
+    num_spatial_blocks: int
+    bottleneck: int
+    proprio_dim: int
+    crop_padding: int
 
     def __post_init__(self):
+        hidden = tuple(self.hidden)
+        if not hidden or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in hidden):
+            raise ValueError(f"agent.hidden must be positive integer widths, got {self.hidden}")
+        object.__setattr__(self, "hidden", hidden)
         if self.image_features not in IMAGE_FEATURES:
-            raise ValueError(f"image_features must be one of {IMAGE_FEATURES}, got {self.image_features!r}")
+            raise ValueError(f"agent.image_features must be one of {IMAGE_FEATURES}, got {self.image_features!r}")
         if self.actor_critic_reduction not in ("mean", "min"):
-            raise ValueError(f"actor_critic_reduction must be 'mean' or 'min', got {self.actor_critic_reduction!r}")
+            raise ValueError(f"agent.actor_critic_reduction must be 'mean' or 'min', got {self.actor_critic_reduction!r}")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
-            raise ValueError("gamma must be in (0, 1) and tau in (0, 1]")
+            raise ValueError("agent.gamma must be in (0, 1) and agent.tau in (0, 1]")
         if self.critic_actor_ratio < 1 or self.n_critics < 2:
-            raise ValueError("critic_actor_ratio >= 1 and n_critics >= 2 required")
+            raise ValueError("agent.critic_actor_ratio >= 1 and agent.n_critics >= 2 required")
+        if not (self.lr > 0 and self.init_temperature > 0 and 0 < self.std_min < self.std_max):
+            raise ValueError("agent.lr and agent.init_temperature must be positive, 0 < agent.std_min < agent.std_max")
+
+    @classmethod
+    def load(cls, **overrides) -> RLPDConfig:
+        """``conf/agent/rlpd.yaml`` with keyword overrides (unknown keys and wrong types are errors)."""
+        return build_dataclass(cls, merge(load_config("agent/rlpd"), overrides, "agent"), "agent")
 
 
 def td_target(reward, terminated, next_q, next_log_prob, alpha, gamma, entropy_backup):
@@ -83,7 +106,7 @@ class RLPDAgent(torch.nn.Module):
     with ``cameras > 0`` also the frozen vision encoder shared by both. ``generator`` draws the
     crop offsets."""
 
-    def __init__(self, obs_dim: int, act_dim: int, config: RLPDConfig = RLPDConfig(), cameras: int = 0,
+    def __init__(self, obs_dim: int, act_dim: int, config: RLPDConfig, cameras: int = 0,
                  image_size: int = 128, generator: torch.Generator | None = None):
         super().__init__()
         self.config, self.obs_dim, self.act_dim = config, obs_dim, act_dim

@@ -58,8 +58,8 @@ def main(argv: list[str] | None = None) -> dict:
     rates["state"] = gradient_steps_per_s(RLPDAgent(12, 6), _batch(n, None, g), args.steps, warmup=5)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # random encoder: fine for timing
-        raw = RLPDAgent(12, 6, RLPDConfig(image_features="raw"), cameras=len(CAMERAS), image_size=size)
-        cached = RLPDAgent(12, 6, RLPDConfig(image_features="cached"), cameras=len(CAMERAS), image_size=size)
+        raw = RLPDAgent(12, 6, RLPDConfig.load(image_features="raw"), cameras=len(CAMERAS), image_size=size)
+        cached = RLPDAgent(12, 6, RLPDConfig.load(image_features="cached"), cameras=len(CAMERAS), image_size=size)
     batch = _batch(n, size, g)
     rates["pixels_raw"] = gradient_steps_per_s(raw, batch, args.pixel_steps)
     stored = cached.storable(batch)

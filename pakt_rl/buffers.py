@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 from pathlib import Path
 
 import torch
@@ -36,10 +34,10 @@ class RLPDBuffers:
     demo buffer, the rest from the online buffer (128 + 128 of 256 in the paper)."""
 
     def __init__(self, capacity: int, batch_size: int, generator: torch.Generator,
-                 demo_fraction: float = 0.5, scratch_dir: str | None = None):
+                 demo_fraction: float, scratch_dir: str | None = None):
         if not 0.0 < demo_fraction < 1.0:
             raise ValueError(f"demo_fraction must be in (0, 1), got {demo_fraction}")
-        self.batch_size = batch_size
+        self.batch_size, self.capacity = batch_size, capacity
         self.n_demo = int(round(batch_size * demo_fraction))
         self.n_online = batch_size - self.n_demo
         sub = (lambda name: str(Path(scratch_dir) / name)) if scratch_dir else (lambda name: None)
@@ -68,24 +66,22 @@ class RLPDBuffers:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the filled part of both buffers (not their whole capacity) and their write
-        cursors to ``path`` atomically (a crash leaves the previous copy)."""
+        cursors into the new folder ``path`` (TensorDict memmap layout: ``meta.json`` and one
+        raw ``.memmap`` file per field, no pickle; ``<name>.json`` holds length and cursor).
+        Callers make it atomic by writing into a temporary folder (the trainer's checkpoint)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}."))
-        try:
-            for name, buffer in (("demo", self.demo), ("online", self.online)):
-                n = len(buffer)
-                if n:
-                    buffer.storage[:n].memmap(tmp / name, copy_existing=True)  # storage order
-                atomic_write_json(tmp / f"{name}.json", {"len": n, "writer": buffer.writer.state_dict()})
-            old = path.with_name(path.name + ".old")
-            if path.exists():
-                os.replace(path, old)
-            os.replace(tmp, path)
-            shutil.rmtree(old, ignore_errors=True)
-        except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
-            raise
+        path.mkdir(parents=True, exist_ok=False)
+        for name, buffer in (("demo", self.demo), ("online", self.online)):
+            n = len(buffer)
+            if n:
+                buffer.storage[:n].memmap(path / name, copy_existing=True)  # storage order
+            atomic_write_json(path / f"{name}.json", {"len": n, "writer": buffer.writer.state_dict()})
+
+    def bytes_needed(self, example: TensorDict) -> int:
+        """Storage of both buffers at full capacity [bytes] for transitions like ``example``
+        (one stored transition, no batch dimension)."""
+        per = sum(v.element_size() * v.numel() for v in example.values(include_nested=True, leaves_only=True))
+        return 2 * self.capacity * per
 
     def load(self, path: str | os.PathLike) -> None:
         """Replace both buffers' contents by :meth:`save`'s (storage slots and cursors as they were)."""

@@ -37,12 +37,13 @@ def _frame(env: PaktEnv) -> np.ndarray:
     return np.stack([env._render_camera(cam, env.image_size) for cam in CAMERAS])
 
 
-def collect_dataset(task: str, n_pos: int, n_neg: int, seed: int, image_size: int = 128,
-                    rollout_fraction: float = 0.5) -> dict:
+def collect_dataset(task: str, n_pos: int, n_neg: int, seed: int, image_size: int,
+                    rollout_fraction: float = 0.5, task_params: dict | None = None) -> dict:
     """``images`` (N, 2, S, S, 3) uint8, ``label`` (N,) bool, ``kind`` (N,) index into
-    :data:`NEAR_MISS_LABELS` (the ground-truth state label)."""
+    :data:`NEAR_MISS_LABELS` (the ground-truth state label); ``task_params`` override the
+    task's ``conf/task`` parameters (reset ranges, episode length)."""
     rng = np.random.default_rng(seed)
-    env = PaktEnv(task, obs_mode="pixels", image_size=image_size)
+    env = PaktEnv(task, obs_mode="pixels", image_size=image_size, task_params=task_params)
     images, labels = [], []
 
     def add(status):

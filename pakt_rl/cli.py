@@ -1,13 +1,17 @@
 """Hydra command lines (the only Hydra mains): pakt-record-demos, pakt-train-classifier,
 pakt-train, pakt-eval.
 
-Configs live in ``conf/``; the task is selected with ``+task=<name>`` and is required.
+Configs live in ``conf/`` (installed as ``pakt_env.conf``); the task is selected with
+``+task=<name>`` and is required. A user error (unknown task, bad value, missing checkpoint)
+ends with one line on stderr and exit status 2, and leaves no empty run folder behind.
 """
 
 from __future__ import annotations
 
+import functools
+import logging
+import shutil
 import sys
-from importlib import resources
 from pathlib import Path
 
 import hydra
@@ -17,70 +21,115 @@ from omegaconf import DictConfig, OmegaConf
 
 from pakt_env.config import available
 from pakt_env.io import atomic_write_json
-from pakt_rl.agent import RLPDConfig
-from pakt_rl.data import record_demos, save_demos
-from pakt_rl.trainer import TrainConfig, Trainer, evaluate, load_policy
+from pakt_rl.config import CONF_DIR, TrainConfig, env_kwargs, operator_model
 
-CONF_DIR = str(resources.files("pakt_env.conf"))
+log = logging.getLogger("pakt")
 
 
-def _require_task(cfg: DictConfig, command: str) -> str:
-    task = cfg.get("task")
-    if task is None:
-        sys.exit(f"{command} needs a task: add +task=<name> with one of: {', '.join(available('task'))}")
-    return task["name"]
+class UserError(Exception):
+    """A problem with what the user asked for, reported as one line."""
+
+
+def _fmt(value, digits: int = 2, unit: str = "") -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}{unit}"
 
 
 def _run_dir() -> Path:
     return Path(HydraConfig.get().runtime.output_dir)
 
 
+def _remove_if_empty(run_dir: Path) -> None:
+    """Drop a run folder that holds nothing but Hydra's own files."""
+    if run_dir.is_dir() and all(p.name == ".hydra" or p.suffix == ".log" for p in run_dir.iterdir()):
+        shutil.rmtree(run_dir, ignore_errors=True)
+
+
+def command(name: str):
+    """Wrap a Hydra main: user errors become ``<name>: error: ...`` and exit status 2."""
+    def wrap(fn):
+        @functools.wraps(fn)
+        def main(cfg: DictConfig) -> None:
+            try:
+                fn(cfg)
+            except (UserError, ValueError, FileNotFoundError) as err:
+                _remove_if_empty(_run_dir())
+                print(f"{name}: error: {err}", file=sys.stderr)
+                sys.exit(2)
+        return main
+    return wrap
+
+
+def _task(cfg: DictConfig) -> str:
+    task = cfg.get("task")
+    if task is None:
+        raise UserError(f"a task is needed: add +task=<name> with one of: {', '.join(available('task'))}")
+    return task["name"]
+
+
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="record_demos")
+@command("pakt-record-demos")
 def record_demos_main(cfg: DictConfig) -> None:
-    task = _require_task(cfg, "pakt-record-demos")
-    demos = record_demos(task, cfg.operator.name, cfg.num_demos, seed=cfg.seed, controller=cfg.controller.name,
-                         obs=cfg.obs, image_size=cfg.image_size)
-    out = Path(cfg.out) if cfg.out else _run_dir() / "demos.pt"
+    from pakt_rl.demos import record_demos, save_demos
+
+    task = _task(cfg)
+    c = OmegaConf.to_container(cfg, resolve=True)
+    operator, model = c["operator"]["name"], operator_model(c["operator"])
+    kwargs = env_kwargs(c["task"], c["controller"], c["robot"], c["obs"], c["image_size"])
+    out = Path(cfg.out) if cfg.out else _run_dir() / "demos.safetensors"
+    log.info("recording %d %s demonstrations of %s with %s -> %s", cfg.num_demos, operator, task,
+             c["controller"]["name"], out)
+    demos = record_demos(kwargs, operator, cfg.num_demos, seed=cfg.seed, operator_model=model)
     save_demos(demos, out)
     times = [e["demo_time_s"] for e in demos["episodes"]]
-    print(f"{len(times)} demonstrations of {task} ({cfg.operator.name}, {cfg.controller.name}) in "
+    print(f"{len(times)} demonstrations of {task} ({operator}, {c['controller']['name']}) in "
           f"{demos['meta']['attempts']} attempts: total demonstration time {sum(times):.1f} s, "
           f"mean {np.mean(times):.2f} s -> {out}")
 
 
-def train_config(cfg: DictConfig, task: str, out_dir: Path) -> TrainConfig:
-    agent = OmegaConf.to_container(cfg.agent, resolve=True)
-    agent["hidden"] = tuple(agent["hidden"])
-    keys = ("obs", "image_size", "device", "mode", "async_frames_per_batch", "seed", "num_demos", "demos_path", "max_env_steps", "max_gradient_steps", "batch_size",
-            "demo_fraction", "buffer_capacity", "training_starts", "updates_per_step", "publish_interval",
-            "eval_period", "eval_rollouts", "checkpoint_period", "interventions", "classifier")
-    return TrainConfig(task=task, controller=cfg.controller.name, operator=cfg.operator.name,
-                       out_dir=str(out_dir), agent=RLPDConfig(**agent), **{k: cfg[k] for k in keys})
+def train_config(cfg: DictConfig, out_dir: Path) -> TrainConfig:
+    """The run's :class:`TrainConfig` from the composed config (every key reaches the run)."""
+    values = OmegaConf.to_container(cfg, resolve=True)
+    values["out_dir"] = values["out_dir"] or str(out_dir)
+    return TrainConfig.from_mapping(values)
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="train")
+@command("pakt-train")
 def train_main(cfg: DictConfig) -> None:
-    task = _require_task(cfg, "pakt-train")
-    out = _run_dir()
-    trainer = Trainer(train_config(cfg, task, out))
-    summary = trainer.run(progress=cfg.progress)
-    final = evaluate(trainer.eval_policy, trainer.eval_env, cfg.final_eval_trials, seed=999_000)
-    summary["final_eval"] = {"trials": cfg.final_eval_trials, **final}
+    from pakt_rl.trainer import Trainer, evaluate
+
+    _task(cfg)
+    run = train_config(cfg, _run_dir())
+    out = Path(run.out_dir)
+    atomic_write_json(out / "config.json", run.as_dict())
+    trainer = Trainer(run)
+    summary = trainer.run()
+    if "interrupted" in summary:
+        sys.exit(130 if summary["interrupted"] == "SIGINT" else 143)
+    log.info("final evaluation: %d trials without interventions", run.final_eval_trials)
+    final = evaluate(trainer.eval_policy, trainer.eval_env, run.final_eval_trials, seed=999_000)
+    summary["final_eval"] = {"trials": run.final_eval_trials, **final}
     atomic_write_json(out / "summary.json", summary)
-    print(f"{cfg.condition} on {task}: final success {final['success_rate']:.2f}, cycle time "
-          f"{final['cycle_time_s']} s, cumulative interventions {summary['cumulative_interventions']}, "
-          f"initial demonstration time {summary['initial_demo_time_s']:.1f} s -> {out}")
+    print(f"{run.condition} on {run.task_name}: final success {_fmt(final['success_rate'])}, cycle time "
+          f"{_fmt(final['cycle_time_s'], unit=' s')}, cumulative interventions {summary['cumulative_interventions']}, "
+          f"initial demonstration time {_fmt(summary['initial_demo_time_s'], 1, ' s')}, "
+          f"wall time {_fmt(summary['wall_s'], 0, ' s')} -> {out}")
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="classifier")
+@command("pakt-train-classifier")
 def train_classifier_main(cfg: DictConfig) -> None:
     from pakt_rl.classifier import SuccessClassifier, collect_dataset, evaluate_classifier, save_classifier, train_classifier
 
-    task = _require_task(cfg, "pakt-train-classifier")
+    task = _task(cfg)
+    task_params = OmegaConf.to_container(cfg.task, resolve=True)
     out = _run_dir()
-    train = collect_dataset(task, cfg.num_positives, cfg.num_negatives, seed=cfg.seed, image_size=cfg.image_size)
+    log.info("collecting %d + %d training frames and %d + %d held-out frames of %s", cfg.num_positives,
+             cfg.num_negatives, cfg.heldout_positives, cfg.heldout_negatives, task)
+    train = collect_dataset(task, cfg.num_positives, cfg.num_negatives, seed=cfg.seed, image_size=cfg.image_size,
+                            task_params=task_params)
     heldout = collect_dataset(task, cfg.heldout_positives, cfg.heldout_negatives, seed=cfg.seed + 1,
-                              image_size=cfg.image_size)
+                              image_size=cfg.image_size, task_params=task_params)
     model = SuccessClassifier(cfg.image_size, cfg.encoder_weights, seed=cfg.seed)
     losses = train_classifier(model, train, cfg.iterations, cfg.batch_size, cfg.lr, seed=cfg.seed)
     report = {"task": task, "train": {"n": int(len(train["label"])), "positives": int(train["label"].sum()),
@@ -96,31 +145,39 @@ def train_classifier_main(cfg: DictConfig) -> None:
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")
+@command("pakt-eval")
 def eval_main(cfg: DictConfig) -> None:
     from pakt_env.envs import PaktEnv
+    from pakt_rl.trainer import evaluate, load_policy
 
-    task = _require_task(cfg, "pakt-eval")
-    policy, run_cfg = load_policy(cfg.checkpoint)
-    controller = run_cfg["controller"]
-    env = PaktEnv(task, controller=controller, obs_mode=run_cfg["obs"], image_size=run_cfg["image_size"])
+    task = _task(cfg)
+    policy, run = load_policy(cfg.checkpoint)
+    if run.task_name != task:
+        raise UserError(f"{cfg.checkpoint} was trained on {run.task_name}, not {task}")
+    if cfg.obs is not None and cfg.obs != run.obs:
+        raise UserError(f"{cfg.checkpoint} was trained with obs={run.obs}, not obs={cfg.obs}")
+    env = PaktEnv(**run.env_kwargs())
+    log.info("evaluating %s (%s, obs=%s) over %d trials", cfg.checkpoint, run.controller["name"], run.obs, cfg.trials)
     result = evaluate(policy, env, cfg.trials, seed=cfg.seed)
-    report = {"task": task, "controller": controller, "checkpoint": str(cfg.checkpoint),
-              "trials": cfg.trials, **result, "trained_with": {k: run_cfg[k] for k in ("task", "controller", "operator")}}
+    report = {"task": task, "controller": run.controller["name"], "checkpoint": str(cfg.checkpoint),
+              "trials": cfg.trials, **result,
+              "trained_with": {"task": run.task_name, "controller": run.controller["name"],
+                               "operator": run.operator_name, "obs": run.obs}}
     out = Path(cfg.out) if cfg.out else _run_dir() / "eval.json"
     atomic_write_json(out, report)
     if cfg.video:
-        _video(policy, task, run_cfg, cfg.seed, out.with_suffix(".mp4"))
-    print(f"{task}: success rate {result['success_rate']:.2f} over {cfg.trials} trials, "
-          f"average cycle time of successes {result['cycle_time_s']} s -> {out}")
+        _video(policy, run, cfg.seed, out.with_suffix(".mp4"))
+    print(f"{task}: success rate {_fmt(result['success_rate'])} over {cfg.trials} trials, "
+          f"average cycle time of successes {_fmt(result['cycle_time_s'], unit=' s')} -> {out}")
 
 
-def _video(policy, task: str, run_cfg: dict, seed: int, path: Path) -> None:
+def _video(policy, run: TrainConfig, seed: int, path: Path) -> None:
     import imageio.v2 as imageio
 
     from pakt_env.envs import PaktEnv
+    from pakt_rl.trainer import evaluate
 
     frames: list = []
-    env = PaktEnv(task, controller=run_cfg["controller"], obs_mode=run_cfg["obs"], image_size=run_cfg["image_size"],
-                  render_mode="rgb_array")
+    env = PaktEnv(**run.env_kwargs(), render_mode="rgb_array")
     evaluate(policy, env, 1, seed, frames)
     imageio.mimsave(path, frames, fps=10)

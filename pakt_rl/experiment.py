@@ -18,17 +18,19 @@ from pathlib import Path
 import numpy as np
 
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
-from pakt_rl.trainer import TrainConfig, Trainer, column, evaluate, trailing_mean
+from pakt_rl.config import CONDITIONS, TrainConfig
+from pakt_rl.trainer import Trainer, column, evaluate, trailing_mean
 
-CONDITIONS = {"baseline": ("c5", "spacemouse"), "hybrid": ("pakt", "spacemouse"), "pakt": ("pakt", "kinesthetic")}
 
-
-def run_condition(task: str, condition: str, seed: int, env_steps: int, trials: int, out: Path, **overrides) -> dict:
-    controller, operator = CONDITIONS[condition]
-    cfg = TrainConfig(task=task, controller=controller, operator=operator, seed=seed, max_env_steps=env_steps,
-                      out_dir=str(out / f"{condition}_seed{seed}"), **overrides)
+def run_condition(task: str, condition: str, seed: int, env_steps: int, trials: int, out: Path,
+                  overrides: list[str] = ()) -> dict:
+    """One run of ``conf/condition/<condition>.yaml`` (state observations) with Hydra
+    ``overrides``, resumed if its folder holds a checkpoint."""
+    cfg = TrainConfig.compose(task, ["obs=state", f"condition={condition}", f"seed={seed}",
+                                     f"max_env_steps={env_steps}", "progress=false", *overrides],
+                              out_dir=str(out / f"{condition}_seed{seed}"))
     trainer = Trainer(cfg)
-    summary = trainer.run(progress=False)
+    summary = trainer.run()
     final = evaluate(trainer.eval_policy, trainer.eval_env, trials, seed=999_000)
     result = {**summary, "final_success_rate": final["success_rate"], "final_cycle_time_s": final["cycle_time_s"]}
     atomic_write_json(Path(cfg.out_dir) / "result.json", result)
@@ -85,6 +87,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--eval-period", type=int, default=2000)
     parser.add_argument("--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS))
     parser.add_argument("--num-demos", type=int, default=20)
+    parser.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="Hydra overrides for every run, e.g. supervisor.max_force=30 agent.lr=1e-4")
     parser.add_argument("--aggregate", action="store_true",
                         help="no training: build the table and curves from the runs' result.json files")
     parser.add_argument("--out", default="results/experiment")
@@ -94,8 +98,8 @@ def main(argv: list[str] | None = None) -> dict:
         results = {c: [json.loads((out / f"{c}_seed{s}" / "result.json").read_text()) for s in args.seeds]
                    for c in args.conditions}
     else:
-        results = {c: [run_condition(args.task, c, s, args.env_steps, args.trials, out, eval_period=args.eval_period,
-                                     num_demos=args.num_demos)
+        overrides = [f"eval_period={args.eval_period}", f"num_demos={args.num_demos}", *args.override]
+        results = {c: [run_condition(args.task, c, s, args.env_steps, args.trials, out, overrides)
                        for s in args.seeds] for c in args.conditions}
 
     def mean(c, key):
@@ -107,7 +111,7 @@ def main(argv: list[str] | None = None) -> dict:
              for c in args.conditions}
     fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
     letters = {"baseline": "B", "hybrid": "H", "pakt": "P"}
-    head = " | ".join(letters[c] for c in args.conditions)
+    head = " / ".join(letters[c] for c in args.conditions)
     md = [f"Task {args.task}, seeds {args.seeds}, {args.env_steps} env steps per run, final evaluation over {args.trials} trials (means over seeds).", "",
           f"| Task | Initial demonstration time [s] ({head}) | Success rate ({head}) | Average cycle time [s] ({head}) | Cumulative interventions ({head}) |",
           "|---|---|---|---|---|",

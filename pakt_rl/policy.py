@@ -13,7 +13,7 @@ import torch
 from tensordict import TensorDict
 
 from pakt_rl.agent import RLPDAgent
-from pakt_rl.data import ObservationFields
+from pakt_rl.transitions import ObservationFields
 
 
 class Policy:

@@ -13,8 +13,10 @@ interventions, ground-truth success). The policy observes the state vector (``ob
 or the two wrist images and the state (``obs="pixels"``; replay buffers then live on disk as
 memmaps under ``<out>/replay``). The training reward is the ground-truth test or, with
 ``classifier``, the learned classifier on the wrist images. Checkpoints (agent, optimizers,
-temperature, both buffers, counters, RNG states) are written atomically and a run resumes
-from its last one.
+temperature, both buffers, counters, RNG states, wall time) are written atomically every
+``checkpoint_period`` env steps and on SIGINT / SIGTERM; a rerun into the same folder resumes
+from the last one and cuts ``progress.csv`` and TensorBoard back to its step, so the logs hold
+one history.
 """
 
 from __future__ import annotations
@@ -22,86 +24,67 @@ from __future__ import annotations
 import copy
 import csv
 import io
+import logging
+import shutil
+import signal
+import tempfile
 import time
-from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from pakt_env.envs import PaktEnv
-from pakt_env.envs.pakt_env import CAMERAS
-from pakt_env.io import atomic_save_figure, atomic_write_bytes, atomic_write_json
-from pakt_env.operators import InterventionRule
+from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
+from pakt_env.io import atomic_save_figure, atomic_write_bytes, atomic_write_json, existing_dir, replace_dir
+from pakt_env.operators.session import OperatorSession
 from pakt_env.tasks import get_task
-from pakt_rl.agent import RLPDAgent, RLPDConfig
+from pakt_rl.agent import RLPDAgent
 from pakt_rl.buffers import RLPDBuffers
-from pakt_rl.data import (ObservationFields, OperatorSession, load_demos, record_demos, save_demos, training_env,
-                          transition)
+from pakt_rl.config import TrainConfig
+from pakt_rl.demos import load_demos, record_demos, save_demos
 from pakt_rl.policy import Policy
+from pakt_rl.transitions import ObservationFields, StateEncoder, transition
 
-OBS = ("state", "pixels")
-MODES = ("sync", "async")
+log = logging.getLogger(__name__)
 
 CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "cycle_time_s", "interventions",
               "cumulative_interventions", "intervention_rate", "eval_success_rate", "eval_cycle_time_s",
               "critic_loss", "actor_loss", "temperature", "wall_s")
-
-
-@dataclass
-class TrainConfig:
-    """One training run. ``condition`` fixes controller and operator (baseline: c5 +
-    spacemouse, hybrid: pakt + spacemouse, pakt: pakt + kinesthetic)."""
-
-    task: str = "peg"
-    controller: str = "pakt"
-    operator: str = "kinesthetic"
-    obs: str = "state"
-    image_size: int = 128  # pixels only
-    mode: str = "sync"  # "sync": acting and learning in one process; "async": acting in its own process
-    async_frames_per_batch: int = 1  # env steps per message from the acting process
-    device: str = "auto"  # "auto": cuda if available, else cpu
-    seed: int = 0
-    num_demos: int = 20
-    demos_path: str | None = None
-    max_env_steps: int = 1_000_000
-    max_gradient_steps: int = 1_000_000
-    batch_size: int = 256
-    demo_fraction: float = 0.5
-    buffer_capacity: int = 200_000
-    training_starts: int = 100
-    updates_per_step: int = 1
-    publish_interval: int = 50
-    eval_period: int = 2000
-    eval_rollouts: int = 5
-    checkpoint_period: int = 5000
-    interventions: bool = True
-    classifier: str | None = None  # success-classifier file: reward from the learned classifier
-    out_dir: str = "outputs/train"
-    agent: RLPDConfig = field(default_factory=RLPDConfig)
-    intervention_rule: InterventionRule = field(default_factory=InterventionRule)
-
-    def __post_init__(self):
-        if self.obs not in OBS:
-            raise ValueError(f"unknown obs {self.obs!r}; valid: {', '.join(OBS)}")
-        if self.mode not in MODES:
-            raise ValueError(f"unknown mode {self.mode!r}; valid: {', '.join(MODES)}")
-
-    @property
-    def pixels(self) -> bool:
-        return self.obs == "pixels"
-
-    @property
-    def torch_device(self) -> torch.device:
-        if self.device == "auto":
-            return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-        return torch.device(self.device)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 def make_agent(cfg: TrainConfig, generator: torch.Generator | None = None) -> RLPDAgent:
-    agent = RLPDAgent(12, 6, cfg.agent, cameras=len(CAMERAS) if cfg.pixels else 0, image_size=cfg.image_size,
-                      generator=generator)
+    """The run's agent: state size from :class:`StateEncoder`, action size from the env's
+    action space, cameras when ``obs=pixels``."""
+    agent = RLPDAgent(StateEncoder.size, ACTION_DIM, cfg.agent, cameras=len(CAMERAS) if cfg.pixels else 0,
+                      image_size=cfg.image_size, generator=generator)
     return agent.to(cfg.torch_device)
+
+
+def make_training_env(cfg: TrainConfig) -> PaktEnv:
+    """The env a training run acts in. With a ``classifier`` file the reward is the learned
+    classifier on the wrist images (``sigmoid(f) > threshold``), so the env renders them even
+    when the policy observes the state only (``obs=state``); the policy's fields stay as
+    ``obs`` says."""
+    if not cfg.classifier:
+        return PaktEnv(**cfg.env_kwargs())
+    from pakt_rl.classifier import ClassifierReward, load_classifier
+
+    model, meta = load_classifier(cfg.classifier)
+    if cfg.pixels and meta["image_size"] != cfg.image_size:
+        raise ValueError(f"classifier was trained on {meta['image_size']} px images, policy uses {cfg.image_size}")
+    if not cfg.pixels:
+        log.info("classifier reward: the env renders the wrist images for the classifier; the policy observes the state")
+    return PaktEnv(**{**cfg.env_kwargs("pixels"), "image_size": meta["image_size"]},
+                   reward_fn=ClassifierReward(model, meta["threshold"]))
+
+
+def make_session(cfg: TrainConfig, env: PaktEnv, seed: int) -> OperatorSession:
+    """The simulated operator on ``env``, intervening by the supervisor's rule when
+    ``interventions`` is on."""
+    return OperatorSession(env, cfg.operator_name, seed=seed, model=cfg.operator_model,
+                           rule=cfg.intervention_rule if cfg.interventions else None)
 
 
 def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None) -> dict:
@@ -129,16 +112,17 @@ def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: lis
 
 class Trainer:
     def __init__(self, cfg: TrainConfig):
+        if cfg.out_dir is None:
+            raise ValueError("TrainConfig.out_dir must be set (the CLI sets it to Hydra's run directory)")
         self.cfg = cfg
         self.out = Path(cfg.out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
-        self.env = training_env(cfg.task, cfg.controller, cfg.obs, cfg.image_size, cfg.classifier)
-        self.eval_env = PaktEnv(cfg.task, controller=cfg.controller, obs_mode=cfg.obs, image_size=cfg.image_size)
-        self.session = OperatorSession(self.env, cfg.operator, seed=cfg.seed,
-                                       rule=cfg.intervention_rule if cfg.interventions else None)
+        self.env = make_training_env(cfg)
+        self.eval_env = PaktEnv(**cfg.env_kwargs())
+        self.session = make_session(cfg, self.env, cfg.seed)
         self.agent = make_agent(cfg, self.generator)
         self.acting_actor = copy.deepcopy(self.agent.actor).requires_grad_(False)
         fields = ObservationFields(self.env.task, pixels=cfg.pixels)
@@ -146,9 +130,10 @@ class Trainer:
         self.eval_policy = Policy(self.agent, fields)
         self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction,
                                    scratch_dir=str(self.out / "replay") if cfg.pixels else None)
-        self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0}
+        self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "wall_s": 0.0}
         self.last = {}
         self.demo_time_s = None
+        self._stop_signal: int | None = None
 
     # -- persistence ----------------------------------------------------------------------
     @property
@@ -156,46 +141,82 @@ class Trainer:
         return self.out / "checkpoint"
 
     def save_checkpoint(self) -> None:
-        self.buffers.save(self.checkpoint_dir / "buffers")
-        state = {"agent": self.agent.state_dict_full(), "counters": self.counters,
-                 "demo_time_s": self.demo_time_s, "torch_rng": torch.get_rng_state(),
-                 "generator": self.generator.get_state(), "numpy_rng": self.rng.bit_generator.state,
-                 "config": asdict(self.cfg)}
-        buf = io.BytesIO()
-        torch.save(state, buf)
-        atomic_write_bytes(self.checkpoint_dir / "state.pt", buf.getvalue())
+        """Agent, optimizers, temperature, both buffers, counters and RNG states, written into a
+        temporary folder that then replaces ``checkpoint/`` (a crash leaves a complete one)."""
+        tmp = Path(tempfile.mkdtemp(dir=self.out, prefix=".checkpoint."))
+        try:
+            self.buffers.save(tmp / "buffers")
+            state = {"agent": self.agent.state_dict_full(), "counters": self.counters,
+                     "demo_time_s": self.demo_time_s, "torch_rng": torch.get_rng_state(),
+                     "generator": self.generator.get_state(), "numpy_rng": self.rng.bit_generator.state,
+                     "config": self.cfg.as_dict()}
+            buf = io.BytesIO()
+            torch.save(state, buf)
+            atomic_write_bytes(tmp / "state.pt", buf.getvalue())
+            replace_dir(tmp, self.checkpoint_dir)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
 
     def try_resume(self) -> bool:
-        path = self.checkpoint_dir / "state.pt"
-        if not path.exists():
+        folder = existing_dir(self.checkpoint_dir)
+        if folder is None:
             return False
-        state = torch.load(path, map_location="cpu", weights_only=False)
+        state = torch.load(folder / "state.pt", map_location="cpu", weights_only=True)
+        stored = TrainConfig.from_mapping(state["config"], "checkpoint config")
+        if (stored.task_name, stored.obs, stored.controller["name"]) != (self.cfg.task_name, self.cfg.obs,
+                                                                         self.cfg.controller["name"]):
+            raise ValueError(f"{folder} holds a {stored.task_name}/{stored.controller['name']}/obs={stored.obs} run; "
+                             f"this run is {self.cfg.task_name}/{self.cfg.controller['name']}/obs={self.cfg.obs}: "
+                             "use another run folder")
         self.agent.load_state_dict_full(state["agent"])
         self.acting_actor.load_state_dict(self.agent.actor.state_dict())
-        self.counters = state["counters"]
+        self.counters = {"wall_s": 0.0, **state["counters"]}
         self.demo_time_s = state["demo_time_s"]
         torch.set_rng_state(state["torch_rng"])
         self.generator.set_state(state["generator"])
         self.rng.bit_generator.state = state["numpy_rng"]
-        self.buffers.load(self.checkpoint_dir / "buffers")
+        self.buffers.load(folder / "buffers")
         return True
 
     # -- data -----------------------------------------------------------------------------
     def load_demonstrations(self) -> None:
         cfg = self.cfg
-        path = Path(cfg.demos_path) if cfg.demos_path else self.out / "demos.pt"
+        path = Path(cfg.demos_path) if cfg.demos_path else self.out / "demos.safetensors"
         if path.exists():
             demos = load_demos(path)
             meta = demos["meta"]
+            if meta["task"] != cfg.task_name:
+                raise ValueError(f"{path} holds {meta['task']} demonstrations; this run trains {cfg.task_name}")
             if meta["obs"] != cfg.obs or (cfg.pixels and meta["image_size"] != cfg.image_size):
                 raise ValueError(f"{path} holds obs={meta['obs']} demonstrations (image size {meta.get('image_size')}); "
                                  f"this run needs obs={cfg.obs}" + (f" at {cfg.image_size} px" if cfg.pixels else ""))
+            log.info("loaded %d demonstrations from %s", len(demos["episodes"]), path)
         else:
-            demos = record_demos(cfg.task, cfg.operator, cfg.num_demos, seed=cfg.seed, controller=cfg.controller,
-                                 obs=cfg.obs, image_size=cfg.image_size)
+            log.info("recording %d %s demonstrations (%s, %s) -> %s", cfg.num_demos, cfg.operator_name,
+                     cfg.task_name, cfg.controller["name"], path)
+            demos = record_demos(cfg.env_kwargs(), cfg.operator_name, cfg.num_demos, seed=cfg.seed,
+                                 operator_model=cfg.operator_model)
             save_demos(demos, path)
-        self.buffers.add_demo(self.agent.storable(demos["transitions"]))
+        stored = self.agent.storable(demos["transitions"])
+        self._check_disk(stored[0])
+        self.buffers.add_demo(stored)
         self.demo_time_s = float(sum(e["demo_time_s"] for e in demos["episodes"]))
+
+    def _check_disk(self, example) -> None:
+        """Pixel runs keep both buffers on disk: refuse to start when the free space under the
+        run folder cannot hold them at ``buffer_capacity``."""
+        if not self.cfg.pixels:
+            return
+        needed = self.buffers.bytes_needed(example)
+        free = shutil.disk_usage(self.out).free
+        log.info("pixel replay buffers: %.1f GB on disk at buffer_capacity=%d (%.1f GB free under %s)",
+                 needed / 1e9, self.cfg.buffer_capacity, free / 1e9, self.out)
+        if needed > free:
+            fits = int(self.cfg.buffer_capacity * free / needed)
+            raise ValueError(f"pixel replay buffers need {needed / 1e9:.1f} GB at buffer_capacity="
+                             f"{self.cfg.buffer_capacity}, {free / 1e9:.1f} GB are free under {self.out}: "
+                             f"set buffer_capacity<={fits} or free disk space")
 
     # -- acting ---------------------------------------------------------------------------
     def _episode_seed(self) -> int:
@@ -228,9 +249,7 @@ class Trainer:
         from pakt_rl.acting import acting_policy, collected_transitions, episode_flags, make_acting_env
 
         cfg = self.cfg
-        make_env = partial(make_acting_env, cfg.task, cfg.controller, cfg.operator, cfg.obs, cfg.image_size,
-                           self._episode_seed(), asdict(cfg.intervention_rule) if cfg.interventions else None,
-                           cfg.classifier)
+        make_env = partial(make_acting_env, cfg.as_dict(), self._episode_seed())
         collector = AsyncCollector(make_env, acting_policy(self.agent.actor, self.agent.encoder),
                                    frames_per_batch=cfg.async_frames_per_batch, total_frames=-1,
                                    weight_sync_schemes={"policy": MultiProcessWeightSyncScheme()})
@@ -245,77 +264,112 @@ class Trainer:
             collector.shutdown()
 
     # -- loop -----------------------------------------------------------------------------
-    def run(self, progress: bool = True) -> dict:
+    def _open_log(self, resumed: bool):
+        """``progress.csv`` as a writer. On resume the rows written after the checkpoint (by the
+        run that was killed) are dropped, so the file holds one history."""
+        path = self.out / "progress.csv"
+        rows = []
+        if resumed and path.exists():
+            rows = [r for r in csv.DictReader(path.open()) if int(r["env_step"]) <= self.counters["env_step"]]
+        tmp = path.with_name(f".{path.name}.tmp")
+        with tmp.open("w", newline="") as f:
+            writer = csv.DictWriter(f, CSV_FIELDS)
+            writer.writeheader()
+            writer.writerows(rows)
+        tmp.replace(path)
+        csv_file = path.open("a", newline="")
+        return csv_file, csv.DictWriter(csv_file, CSV_FIELDS)
+
+    def _on_signal(self, signum, frame) -> None:
+        self._stop_signal = signum
+
+    def run(self) -> dict:
+        """Train until ``max_env_steps`` / ``max_gradient_steps`` (resuming from the run
+        folder's checkpoint if there is one). SIGINT / SIGTERM stop at the next env step with a
+        checkpoint; the summary then has ``interrupted`` set to the signal's name."""
         from torch.utils.tensorboard import SummaryWriter
         from tqdm import tqdm
 
         cfg = self.cfg
         resumed = self.try_resume()
-        if not resumed:
+        if resumed:
+            log.info("resuming from step %d (checkpoint in %s)", self.counters["env_step"], self.checkpoint_dir)
+        else:
             self.load_demonstrations()
-        writer = SummaryWriter(str(self.out / "tensorboard"))
-        csv_path = self.out / "progress.csv"
-        new_csv = not csv_path.exists() or not resumed
-        csv_file = csv_path.open("w" if new_csv else "a", newline="")
-        log = csv.DictWriter(csv_file, CSV_FIELDS)
-        if new_csv:
-            log.writeheader()
-        bar = tqdm(total=cfg.max_env_steps, initial=self.counters["env_step"], disable=not progress,
-                   desc=f"{cfg.task}/{cfg.controller}/{cfg.operator}")
-        t0 = time.perf_counter()
+        log.info("training %s/%s/%s, obs=%s, %d env steps (the first steps compile the controller kernels "
+                 "unless cached)", cfg.task_name, cfg.controller["name"], cfg.operator_name, cfg.obs, cfg.max_env_steps)
+        # purge_step drops TensorBoard events a killed run wrote after its checkpoint.
+        writer = SummaryWriter(str(self.out / "tensorboard"), purge_step=self.counters["env_step"] if resumed else None)
+        csv_file, progress_log = self._open_log(resumed)
+        previous = {s: signal.signal(s, self._on_signal) for s in STOP_SIGNALS}
+        bar = tqdm(total=cfg.max_env_steps, initial=self.counters["env_step"], disable=not cfg.progress,
+                   desc=f"{cfg.task_name}/{cfg.controller['name']}/{cfg.operator_name}")
+        t0, wall0 = time.perf_counter(), self.counters["wall_s"]
         steps = self._async_steps() if cfg.mode == "async" else self._sync_steps()
         ep_steps = ep_interventions = 0
         last_eval_step = self.agent.gradient_steps
-        while self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps:
-            step, success, done = next(steps)
-            intervened = bool(step["intervention"][0])
-            self.buffers.add(self.agent.storable(step))
-            self.counters["env_step"] += 1
-            ep_steps += 1
-            ep_interventions += int(intervened)
-            self.counters["cumulative_interventions"] += int(intervened)
-            bar.update(1)
-            if len(self.buffers.online) >= cfg.training_starts:
-                for _ in range(cfg.updates_per_step):
-                    self.last = self.agent.update(self.buffers.sample)
-            if self.counters["env_step"] % cfg.publish_interval == 0:
-                self.publish()
-            row = None
-            if done:
-                self.counters["episode"] += 1
-                row = {"episode": self.counters["episode"], "success": int(success),
-                       "cycle_time_s": ep_steps * self.env.robot.policy_dt if success else "",
-                       "interventions": ep_interventions, "intervention_rate": ep_interventions / ep_steps}
-                ep_steps = ep_interventions = 0
-            if self.agent.gradient_steps - last_eval_step >= cfg.eval_period:
-                last_eval_step = self.agent.gradient_steps
-                ev = evaluate(self.eval_policy, self.eval_env, cfg.eval_rollouts, seed=10_000 + self.agent.gradient_steps)
-                row = row or {}
-                row.update(eval_success_rate=ev["success_rate"], eval_cycle_time_s=ev["cycle_time_s"] or "")
-                writer.add_scalar("eval/success_rate", ev["success_rate"], self.agent.gradient_steps)
-            if row is not None:
-                row.update(env_step=self.counters["env_step"], gradient_step=self.agent.gradient_steps,
-                           cumulative_interventions=self.counters["cumulative_interventions"],
-                           wall_s=round(time.perf_counter() - t0, 1),
-                           **{k: self.last.get(k, "") for k in ("critic_loss", "actor_loss", "temperature")})
-                log.writerow(row)
-                csv_file.flush()
-                for key in ("success", "intervention_rate", "cumulative_interventions", "critic_loss", "temperature"):
-                    if row.get(key, "") != "":
-                        writer.add_scalar(f"train/{key}", row[key], self.counters["env_step"])
-            if self.counters["env_step"] % cfg.checkpoint_period == 0:
-                self.save_checkpoint()
-        steps.close()
-        bar.close()
-        csv_file.close()
-        writer.close()
+        try:
+            while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
+                   and self._stop_signal is None):
+                step, success, done = next(steps)
+                intervened = bool(step["intervention"][0])
+                self.buffers.add(self.agent.storable(step))
+                self.counters["env_step"] += 1
+                ep_steps += 1
+                ep_interventions += int(intervened)
+                self.counters["cumulative_interventions"] += int(intervened)
+                bar.update(1)
+                if len(self.buffers.online) >= cfg.training_starts:
+                    for _ in range(cfg.updates_per_step):
+                        self.last = self.agent.update(self.buffers.sample)
+                if self.counters["env_step"] % cfg.publish_interval == 0:
+                    self.publish()
+                self.counters["wall_s"] = wall0 + time.perf_counter() - t0
+                row = None
+                if done:
+                    self.counters["episode"] += 1
+                    row = {"episode": self.counters["episode"], "success": int(success),
+                           "cycle_time_s": ep_steps * self.env.robot.policy_dt if success else "",
+                           "interventions": ep_interventions, "intervention_rate": ep_interventions / ep_steps}
+                    ep_steps = ep_interventions = 0
+                if self.agent.gradient_steps - last_eval_step >= cfg.eval_period:
+                    last_eval_step = self.agent.gradient_steps
+                    ev = evaluate(self.eval_policy, self.eval_env, cfg.eval_rollouts,
+                                  seed=10_000 + self.agent.gradient_steps)
+                    row = row or {}
+                    row.update(eval_success_rate=ev["success_rate"], eval_cycle_time_s=ev["cycle_time_s"] or "")
+                if row is not None:
+                    row.update(env_step=self.counters["env_step"], gradient_step=self.agent.gradient_steps,
+                               cumulative_interventions=self.counters["cumulative_interventions"],
+                               wall_s=round(self.counters["wall_s"], 1),
+                               **{k: self.last.get(k, "") for k in ("critic_loss", "actor_loss", "temperature")})
+                    progress_log.writerow(row)
+                    csv_file.flush()
+                    for key in ("success", "intervention_rate", "cumulative_interventions", "eval_success_rate",
+                                "eval_cycle_time_s", "critic_loss", "temperature"):
+                        if row.get(key, "") != "":
+                            writer.add_scalar(f"{'eval' if key.startswith('eval') else 'train'}/{key}", row[key],
+                                              self.counters["env_step"])
+                if self.counters["env_step"] % cfg.checkpoint_period == 0:
+                    self.save_checkpoint()
+        finally:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+            steps.close()
+            bar.close()
+            csv_file.close()
+            writer.close()
         self.save_checkpoint()
         summary = {"env_steps": self.counters["env_step"], "gradient_steps": self.agent.gradient_steps,
                    "episodes": self.counters["episode"], "initial_demo_time_s": self.demo_time_s,
                    "cumulative_interventions": self.counters["cumulative_interventions"],
-                   "wall_s": time.perf_counter() - t0}
+                   "wall_s": round(self.counters["wall_s"], 1)}
+        if self._stop_signal is not None:
+            summary["interrupted"] = signal.Signals(self._stop_signal).name
+            log.warning("stopped by %s at step %d; checkpoint written, rerun the same command to resume",
+                        summary["interrupted"], self.counters["env_step"])
         atomic_write_json(self.out / "summary.json", summary)
-        plot_curves(csv_path, self.out / "training_curves.png")
+        plot_curves(self.out / "progress.csv", self.out / "training_curves.png")
         return summary
 
 
@@ -335,42 +389,50 @@ def trailing_mean(vals: np.ndarray, window: int) -> np.ndarray:
 
 
 def plot_curves(csv_path: Path, png_path: Path, window: int = 10) -> None:
-    """Success, cycle time and intervention rate over env steps (moving average over episodes)."""
+    """Success rate, cycle time and intervention rate over env steps: training episodes
+    (points and a trailing mean over ``window`` episodes, with the operator's help) beside the
+    deterministic evaluations without interventions."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = [r for r in csv.DictReader(csv_path.open()) if r["episode"]]
-    steps = np.array([float(r["env_step"]) for r in rows])
-    fig, axes = plt.subplots(1, 3, figsize=(14, 3.5))
-    if not rows:
+    rows = list(csv.DictReader(csv_path.open()))
+    episodes = [r for r in rows if r["episode"]]
+    evals = [r for r in rows if r["eval_success_rate"]]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
+    if not episodes:
         fig.suptitle("no finished episode yet")
-    for ax, key, label in zip(axes, ("success", "cycle_time_s", "intervention_rate"),
-                              ("success (train episodes)", "cycle time of successes [s]", "intervention rate")):
-        vals = column(rows, key)
-        smooth = trailing_mean(vals, window)
-        ax.plot(steps, vals, ".", alpha=0.3)
-        ax.plot(steps, smooth)
-        ax.set(xlabel="env step", title=label)
+    ep_steps = np.array([float(r["env_step"]) for r in episodes])
+    ev_steps = np.array([float(r["env_step"]) for r in evals])
+    panels = (("success", "eval_success_rate", "success rate"),
+              ("cycle_time_s", "eval_cycle_time_s", "cycle time of successes [s]"),
+              ("intervention_rate", None, "intervention rate (train episodes)"))
+    for ax, (train_key, eval_key, title) in zip(axes, panels):
+        vals = column(episodes, train_key)
+        ax.plot(ep_steps, vals, ".", alpha=0.25, color="C0", label="train episode")
+        ax.plot(ep_steps, trailing_mean(vals, window), color="C0", label=f"train, mean of {window} episodes")
+        if eval_key and evals:
+            ax.plot(ev_steps, column(evals, eval_key), "o-", color="C3", label="evaluation (no interventions)")
+        ax.set(xlabel="env step", title=title)
+        ax.legend(fontsize=7, loc="best")
     fig.tight_layout()
     atomic_save_figure(fig, png_path, dpi=100)
     plt.close(fig)
 
 
-def load_policy(checkpoint: str | Path) -> tuple[Policy, dict]:
-    """The trained policy and the run's config (a dict) from a checkpoint folder or its
-    ``state.pt``."""
+def load_policy(checkpoint: str | Path) -> tuple[Policy, TrainConfig]:
+    """The trained policy and the run's config from a checkpoint folder or its ``state.pt``."""
     path = Path(checkpoint)
     if path.is_dir():
         path = path / "state.pt"
-    if not path.exists():
-        raise FileNotFoundError(f"no checkpoint at {path}")
-    state = torch.load(path, map_location="cpu", weights_only=False)
-    run = state["config"]
-    cfg = TrainConfig(**{**run, "agent": RLPDConfig(**{**run["agent"], "hidden": tuple(run["agent"]["hidden"])}),
-                         "intervention_rule": InterventionRule(**run["intervention_rule"])})
+    if not path.is_file():
+        raise FileNotFoundError(f"no checkpoint at {path} (give a run's checkpoint/ folder or its state.pt)")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        cfg = TrainConfig.from_mapping(state["config"], "checkpoint config")
+    except (KeyError, RuntimeError, EOFError, ValueError) as err:
+        raise ValueError(f"{path} is not a PAKT checkpoint of this version ({err})") from None
     agent = make_agent(cfg)
     agent.load_state_dict_full(state["agent"])
-    return Policy(agent, ObservationFields(get_task(cfg.task), pixels=cfg.pixels)), run
-
+    return Policy(agent, ObservationFields(get_task(cfg.task_name, cfg.task), pixels=cfg.pixels)), cfg

@@ -7,7 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from pakt_env.config import available, load_config
+from collections.abc import Mapping
+
+from pakt_env.config import available, build_dataclass, load_config, merge
 from pakt_env.robot.params import as_vector
 
 LAWS = ("c1", "c2", "hilserl")
@@ -94,11 +96,14 @@ class ControllerParams:
         return self.clip["negative"] if self.clip else np.full(6, np.inf)
 
     @classmethod
-    def load(cls, name: str) -> ControllerParams:
-        """``conf/controller/<name>.yaml``: pakt (C1), c2, c3, c4, c5."""
-        key = "pakt" if name == "c1" else name
-        if key not in available("controller"):
+    def load(cls, name: str, overrides: Mapping[str, Any] | None = None) -> ControllerParams:
+        """``conf/controller/<name>.yaml`` (pakt = C1, c2, c3, c4, c5) with ``overrides`` merged
+        in, e.g. ``{"stiffness": [...]}``; unknown keys and wrong types are errors."""
+        if name not in available("controller"):
             raise ValueError(
                 f"unknown controller {name!r}; available: {', '.join(available('controller'))}"
             )
-        return cls(**load_config(f"controller/{key}"))
+        values = merge(load_config(f"controller/{name}"), overrides, "controller")
+        if values["name"] != name:
+            raise ValueError(f"controller.name {values['name']!r} does not match the controller {name!r}")
+        return build_dataclass(cls, values, "controller")

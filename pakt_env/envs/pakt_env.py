@@ -33,6 +33,14 @@ label), ``intervention``, ``intervene_action``, ``ext_wrench_estimate`` (observe
 ``saturation`` (ticks of this step on the reference velocity / acceleration / jerk limit),
 ``action_clipped`` (components of the action outside [-1, 1], clipped).
 
+Configuration: ``task``, ``controller`` and the robot are the names of ``conf/`` files
+(``conf/task/<task>.yaml``, ``conf/controller/<controller>.yaml``, ``conf/robot/panda.yaml``);
+``task_params``, ``controller_params`` and ``robot_params`` override any of their keys (unknown
+keys and wrong types raise ``ValueError``). Every keyword is plain data, so ``env.spec``
+round-trips through ``gym.make(env.spec)``. The registered ids state the paper's episode length
+as ``max_episode_steps``; the env also truncates itself at ``task.episode_length``, so pass
+``max_episode_steps`` to ``gym.make`` when you lengthen episodes with ``task_params``.
+
 Reset (``reset(seed=...)``): the robot is placed directly (no motion, a few ms) at the task's
 reset pose above the insertion site, offset uniformly by +-``reset_xy_range`` in x, y and
 +-``reset_yaw_range`` in yaw from the env's seeded generator; the part is already grasped.
@@ -42,7 +50,8 @@ reset pose above the insertion site, offset uniformly by +-``reset_xy_range`` in
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import gymnasium as gym
 import mujoco
@@ -50,7 +59,6 @@ import numpy as np
 
 from pakt_env.backends.mujoco_plant import MujocoPanda
 from pakt_env.control.lie import body_delta, euler_zyx
-from pakt_env.control.limits import MotionLimits
 from pakt_env.control.params import ControllerParams
 from pakt_env.control.stack import ControlStack
 from pakt_env.robot import PandaModel, RobotParams
@@ -61,6 +69,7 @@ from pakt_env.tasks.geometry import look_at_quat
 OBS_MODES = ("pixels", "state")
 RENDER_MODES = (None, "rgb_array", "human")
 CAMERAS = ("wrist_1", "wrist_2")
+ACTION_DIM = 6  # body-frame delta [dx, dy, dz, rx, ry, rz]
 HAND_BODY = "panda_hand"
 
 
@@ -79,7 +88,9 @@ class PaktEnv(gym.Env):
         reward_fn: Callable[[dict], bool] | None = None,
         gravity_by_robot: bool = False,
         physics_timestep: float = 5e-4,
-        robot: RobotParams | None = None,
+        task_params: Mapping[str, Any] | None = None,
+        controller_params: Mapping[str, Any] | None = None,
+        robot_params: Mapping[str, Any] | None = None,
     ):
         if obs_mode not in OBS_MODES:
             raise ValueError(f"unknown obs_mode {obs_mode!r}; valid: {', '.join(OBS_MODES)}")
@@ -87,18 +98,17 @@ class PaktEnv(gym.Env):
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {RENDER_MODES}")
         if not (isinstance(image_size, int) and 16 <= image_size <= 1024):
             raise ValueError(f"image_size must be an int in [16, 1024], got {image_size!r}")
-        self.task = get_task(task)
+        self.task = get_task(task, task_params)
         self.obs_mode, self.render_mode, self.image_size = obs_mode, render_mode, image_size
         self.reward_fn = reward_fn
-        self.robot = robot or RobotParams.load()
+        self.robot = RobotParams.load(**(robot_params or {}))
         self.plant = MujocoPanda(self.robot, timestep=physics_timestep, gravity_by_robot=gravity_by_robot,
                                  scene=self._build_scene)
         self.model = PandaModel(self.robot, payload=self.task.payload)
-        limits = MotionLimits.from_groups(**self.task.config["reference_limits"])
-        self.stack = ControlStack(ControllerParams.load(controller), limits, robot=self.robot,
-                                  model=self.model, gravity_by_robot=gravity_by_robot)
+        self.stack = ControlStack(ControllerParams.load(controller, controller_params), self.task.motion_limits,
+                                  robot=self.robot, model=self.model, gravity_by_robot=gravity_by_robot)
         self.action_scale = self.task.action_scale
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (6,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
         spaces = {
             "tcp_pose": gym.spaces.Box(-np.inf, np.inf, (6,), np.float32),
             "tcp_vel": gym.spaces.Box(-np.inf, np.inf, (6,), np.float32),

@@ -9,27 +9,35 @@ estimated external force, i.e. what a human supervisor sees and feels.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from pakt_env.config import build_dataclass, load_config, merge
 from pakt_env.operators.simulated import InsertionPath
 from pakt_env.tasks.base import InsertionTask
 
 
 @dataclass(frozen=True)
 class InterventionRule:
-    """Thresholds: ``corridor`` [m] around the path; ``stall_steps`` steps without
-    ``min_progress`` [m] toward the goal; ``max_force`` [N] on the estimated contact force;
-    hand back within ``corridor * handback_fraction`` of the path once the part has entered the
-    hole, and not before ``min_takeover_steps`` steps (a human correction lasts about a second)."""
+    """Thresholds (values: ``conf/supervisor/default.yaml``): ``corridor`` [m] around the path;
+    ``stall_steps`` steps without ``min_progress`` [m] toward the goal; ``max_force`` [N] on the
+    estimated contact force; hand back within ``corridor * handback_fraction`` of the path once
+    the part has entered the hole, and not before ``min_takeover_steps`` steps."""
 
-    corridor: float = 0.015
-    stall_steps: int = 20
-    min_progress: float = 0.001
-    max_force: float = 20.0
-    handback_fraction: float = 0.3
-    min_takeover_steps: int = 10
+    corridor: float
+    stall_steps: int
+    min_progress: float
+    max_force: float
+    handback_fraction: float
+    min_takeover_steps: int
+
+    @classmethod
+    def load(cls, name: str = "default", overrides: Mapping[str, Any] | None = None) -> InterventionRule:
+        """``conf/supervisor/<name>.yaml`` with overrides (unknown keys and wrong types are errors)."""
+        return build_dataclass(cls, merge(load_config(f"supervisor/{name}"), overrides, "supervisor"), "supervisor")
 
 
 def _segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
@@ -41,8 +49,8 @@ def _segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
 class InterventionMonitor:
     """Tracks one episode; :meth:`update` returns whether the operator intervenes this step."""
 
-    def __init__(self, task: InsertionTask, rule: InterventionRule = InterventionRule()):
-        self.rule = rule
+    def __init__(self, task: InsertionTask, rule: InterventionRule | None = None):
+        self.rule = rule or InterventionRule.load()
         self.path = InsertionPath(task)
         self.intervening = False
         self.reason: str | None = None

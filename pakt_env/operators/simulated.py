@@ -9,18 +9,21 @@ and differ only in the interface, as in the paper's hybrid-vs-PAKT comparison:
 * :class:`SpaceMouseOperator` deflects a 6-D device toward the same path at 10 Hz: proportional
   gains, a mechanical deadzone, a reaction delay and hand noise.
 
-Parameters are fixed from first principles before any comparison (see :class:`HandModel` and
-:class:`SpaceMouseModel`) and never tuned toward the paper's numbers.
+Parameters are fixed from first principles before any comparison (``conf/operator/*.yaml``,
+:class:`HandModel`, :class:`SpaceMouseModel`) and never tuned toward the paper's numbers.
 """
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 
+from pakt_env.config import build_dataclass, load_config, merge
 from pakt_env.control.lie import body_delta, log3
 from pakt_env.operators.devices import apply_deadzone
 from pakt_env.tasks.base import InsertionTask
@@ -72,52 +75,62 @@ class InsertionPath:
 
 @dataclass(frozen=True)
 class HandModel:
-    """A human hand guiding a robot. Arm endpoint stiffness of a relaxed-to-moderately
-    co-contracted arm is 200-1000 N/m (Mussa-Ivaldi et al. 1985; Burdet et al. 2001): 400 N/m;
-    damping for a ~1.5 kg effective hand/forearm mass near critical: 2 * sqrt(400 * 1.5) ~ 50
-    N s/m. Comfortable sustained guiding forces are 10-20 N: saturation 15 N, 1.5 Nm.
-    Visuo-motor reaction time ~150 ms. Physiological tremor: 8-12 Hz, a few tenths of a newton."""
+    """A human hand guiding a robot (values and sources: ``conf/operator/kinesthetic.yaml``).
+    Translational and rotational spring-damper toward a delayed view of the path target, force
+    and torque saturation, tremor as three sines per axis in ``tremor_band``. Units N, Nm, m,
+    rad, s, Hz."""
 
-    stiffness: float = 400.0  # [N/m]
-    damping: float = 50.0  # [N s/m]
-    rot_stiffness: float = 15.0  # [Nm/rad]
-    rot_damping: float = 0.5  # [Nm s/rad]
-    max_force: float = 15.0  # [N]
-    max_torque: float = 1.5  # [Nm]
-    reaction_delay: float = 0.15  # [s]
-    tremor_force: float = 0.3  # [N] amplitude per axis
-    tremor_torque: float = 0.01  # [Nm] amplitude per axis
-    tremor_band: tuple[float, float] = (8.0, 12.0)  # [Hz]
+    stiffness: float  # [N/m]
+    damping: float  # [N s/m]
+    rot_stiffness: float  # [Nm/rad]
+    rot_damping: float  # [Nm s/rad]
+    max_force: float  # [N]
+    max_torque: float  # [Nm]
+    reaction_delay: float  # [s]
+    tremor_force: float  # [N] amplitude per axis
+    tremor_torque: float  # [Nm] amplitude per axis
+    tremor_band: tuple[float, float]  # [Hz]
+
+    @classmethod
+    def load(cls, overrides: Mapping[str, Any] | None = None) -> HandModel:
+        """``conf/operator/kinesthetic.yaml``'s ``hand`` with overrides."""
+        return build_dataclass(cls, merge(load_config("operator/kinesthetic")["hand"], overrides, "operator.hand"),
+                               "operator.hand")
 
 
 @dataclass(frozen=True)
 class SpaceMouseModel:
-    """An operator on a 3Dconnexion SpaceMouse. The device's mechanical deadzone ~5 % of full
-    deflection; proportional control with gain 0.5 per normalized unit of error (stable with one
-    policy step of delay: poles of z^2 - z + 0.5 inside the unit circle); reaction delay one
-    step (100 ms, predictive visual tracking); hand noise 3 % of full deflection."""
+    """An operator on a 3Dconnexion SpaceMouse (values and sources:
+    ``conf/operator/spacemouse.yaml``): proportional ``gain`` per normalized unit of error,
+    mechanical ``deadzone``, ``reaction_delay_steps`` policy steps of delay, hand ``noise``,
+    visual ``acuity`` ``(m, rad)`` below which errors are not corrected, and a minimum
+    ``nudge`` past the deadzone."""
 
-    gain: float = 0.5
-    deadzone: float = 0.05
-    reaction_delay_steps: int = 1
-    noise: float = 0.03
-    # Visual acuity at the wrist cameras' range: errors below 0.1 mm / 2 mrad are not corrected;
-    # larger ones get at least a nudge just past the deadzone (people pulse the cap).
-    acuity: tuple[float, float] = (1e-4, 2e-3)  # [m, rad]
-    nudge: float = 0.03
+    gain: float
+    deadzone: float
+    reaction_delay_steps: int
+    noise: float
+    acuity: tuple[float, float]  # [m, rad]
+    nudge: float
+
+    @classmethod
+    def load(cls, overrides: Mapping[str, Any] | None = None) -> SpaceMouseModel:
+        """``conf/operator/spacemouse.yaml``'s ``device`` with overrides."""
+        return build_dataclass(cls, merge(load_config("operator/spacemouse")["device"], overrides,
+                                          "operator.device"), "operator.device")
 
 
 class KinestheticOperator:
     """Guides a :class:`~pakt_env.envs.PaktEnv` by hand. Use :meth:`engage` / :meth:`release`
     through a GuideMode wrapper; while engaged the hand wrench is applied every tick."""
 
-    def __init__(self, env, hand: HandModel = HandModel(), seed: int = 0):
+    def __init__(self, env, hand: HandModel | None = None, seed: int = 0):
         self.env = env.unwrapped
-        self.hand = hand
+        self.hand = hand or HandModel.load()
         self.path = InsertionPath(self.env.task)
         self.rng = np.random.default_rng(seed)
         dt = self.env.robot.control_dt
-        self._history: deque = deque(maxlen=max(1, int(round(hand.reaction_delay / dt))))
+        self._history: deque = deque(maxlen=max(1, int(round(self.hand.reaction_delay / dt))))
         self._vel = np.zeros(6)
         self._tremor = None
 
@@ -161,13 +174,13 @@ class SpaceMouseOperator:
     """A simulated SpaceMouse (an :class:`~pakt_env.operators.devices.InputDevice`): ``read()``
     is called once per env step and returns the device deflection toward the path."""
 
-    def __init__(self, env, model: SpaceMouseModel = SpaceMouseModel(), seed: int = 0, active: bool = True):
+    def __init__(self, env, model: SpaceMouseModel | None = None, seed: int = 0, active: bool = True):
         self.env = env.unwrapped
-        self.model = model
+        self.model = model or SpaceMouseModel.load()
         self.path = InsertionPath(self.env.task)
         self.rng = np.random.default_rng(seed)
         self.active = active
-        self._history: deque = deque(maxlen=model.reaction_delay_steps + 1)
+        self._history: deque = deque(maxlen=self.model.reaction_delay_steps + 1)
 
     def reset(self) -> None:
         self.path.reset()

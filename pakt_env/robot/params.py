@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pakt_env.config import load_config
+from pakt_env.config import build_dataclass, load_config, merge
 
 
 def as_vector(name: str, value, size: int, *, positive: bool = False) -> np.ndarray:
@@ -68,5 +68,6 @@ class RobotParams:
 
     @classmethod
     def load(cls, name: str = "panda", **overrides) -> RobotParams:
-        """Parameters of ``conf/robot/<name>.yaml`` with keyword overrides."""
-        return cls(**{**load_config(f"robot/{name}"), **overrides})
+        """Parameters of ``conf/robot/<name>.yaml`` with keyword overrides (unknown keys and
+        wrong types are errors)."""
+        return build_dataclass(cls, merge(load_config(f"robot/{name}"), overrides, "robot"), "robot")

@@ -17,14 +17,16 @@ negatives for the success classifier:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from pakt_env.config import load_config
+from pakt_env.config import build_dataclass, load_config, merge
 from pakt_env.control.lie import exp3
+from pakt_env.control.limits import MotionLimits
 from pakt_env.tasks.geometry import Box, Hole, add_fixture, add_part
 
 #: TCP orientation at the nominal pose: tool z pointing down, tool x along base x.
@@ -50,6 +52,50 @@ class TaskStatus:
 
 
 @dataclass(frozen=True)
+class TaskParams:
+    """The paper's per-task parameters (``conf/task/<name>.yaml``, tables "Task-specific
+    configuration" and "Task-specific reference-generator limits"): ``episode_length`` [10 Hz
+    steps], ``action_scale`` ``(m, rad)`` per unit action, ``reset_xy_range`` [m] and
+    ``reset_yaw_range`` [rad] (uniform +-), ``reference_limits`` (see
+    :meth:`MotionLimits.from_groups`)."""
+
+    name: str
+    episode_length: int
+    action_scale: tuple[float, float]
+    reset_xy_range: float
+    reset_yaw_range: float
+    reference_limits: dict[str, Any]
+
+    def __post_init__(self):
+        if self.episode_length < 1:
+            raise ValueError(f"task.episode_length must be >= 1, got {self.episode_length}")
+        scale = np.asarray(self.action_scale, dtype=float)
+        if scale.shape != (2,) or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+            raise ValueError(f"task.action_scale must be two positive numbers [m, rad], got {self.action_scale}")
+        object.__setattr__(self, "action_scale", (float(scale[0]), float(scale[1])))
+        for key in ("reset_xy_range", "reset_yaw_range"):
+            if not 0.0 <= getattr(self, key) < np.inf:
+                raise ValueError(f"task.{key} must be finite and >= 0, got {getattr(self, key)}")
+        self.motion_limits  # validates the limit groups
+
+    @property
+    def motion_limits(self) -> MotionLimits:
+        """The reference generator's limits for this task."""
+        try:
+            return MotionLimits.from_groups(**self.reference_limits)
+        except TypeError as err:
+            raise ValueError(f"task.reference_limits: {err}") from None
+
+    @classmethod
+    def load(cls, name: str, overrides: Mapping[str, Any] | None = None) -> TaskParams:
+        """``conf/task/<name>.yaml`` with ``overrides`` merged in (unknown keys are errors)."""
+        values = merge(load_config(f"task/{name}"), overrides, "task")
+        if values["name"] != name:
+            raise ValueError(f"task.name {values['name']!r} does not match the task {name!r}")
+        return build_dataclass(cls, values, "task")
+
+
+@dataclass(frozen=True)
 class InsertionTask:
     """One insertion task. Lengths in m, site in world coordinates (top centre of the slab)."""
 
@@ -65,34 +111,42 @@ class InsertionTask:
     success_depth: float
     approach_height: float
     play: float = 0.0
-    config: dict[str, Any] = field(default_factory=dict)
+    params: TaskParams | None = None  # None: conf/task/<name>.yaml
 
     def __post_init__(self):
         if len(self.pins) != len(self.pin_holes):
             raise ValueError(f"{self.name}: pins and pin_holes differ in length")
-        if not self.config:
-            object.__setattr__(self, "config", load_config(f"task/{self.name}"))
+        if self.params is None:
+            object.__setattr__(self, "params", TaskParams.load(self.name))
         if self.success_depth > self.slab_thickness:
             raise ValueError(f"{self.name}: success_depth exceeds the hole depth")
+
+    def configured(self, overrides: Mapping[str, Any] | None) -> InsertionTask:
+        """This task with ``overrides`` of its ``conf/task`` parameters (e.g. ``{"episode_length": 50}``)."""
+        return replace(self, params=TaskParams.load(self.name, overrides)) if overrides else self
 
     # -- paper parameters ---------------------------------------------------------------
     @property
     def episode_length(self) -> int:
-        return int(self.config["episode_length"])
+        return self.params.episode_length
 
     @property
     def action_scale(self) -> np.ndarray:
         """Per-component scale (6,) of a unit action: ``[m] * 3 + [rad] * 3``."""
-        t, r = self.config["action_scale"]
+        t, r = self.params.action_scale
         return np.array([t] * 3 + [r] * 3, dtype=float)
 
     @property
     def reset_xy_range(self) -> float:
-        return float(self.config["reset_xy_range"])
+        return self.params.reset_xy_range
 
     @property
     def reset_yaw_range(self) -> float:
-        return float(self.config["reset_yaw_range"])
+        return self.params.reset_yaw_range
+
+    @property
+    def motion_limits(self) -> MotionLimits:
+        return self.params.motion_limits
 
     # -- geometry -------------------------------------------------------------------------
     def build_scene(self, spec: mujoco.MjSpec, tcp_body: str) -> None:

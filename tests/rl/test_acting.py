@@ -4,13 +4,15 @@ multiprocess weight-sync scheme)."""
 import numpy as np
 import torch
 
-from pakt_rl.trainer import TrainConfig, Trainer
+from pakt_rl.demos import load_demos
+from pakt_rl.trainer import Trainer
+from tests.rl.helpers import train_config
 
 
 def async_config(tmp_path, **kw):
-    cfg = dict(task="peg", mode="async", num_demos=1, max_env_steps=80, training_starts=20, eval_period=10**9,
-               checkpoint_period=10**6, batch_size=16, buffer_capacity=500, publish_interval=10, out_dir=str(tmp_path))
-    return TrainConfig(**{**cfg, **kw})
+    cfg = dict(obs="state", mode="async", num_demos=1, max_env_steps=80, training_starts=20, eval_period=10**9,
+               checkpoint_period=10**6, batch_size=16, buffer_capacity=500, publish_interval=10, progress=False)
+    return train_config(tmp_path, **{**cfg, **kw})
 
 
 def test_the_acting_process_switches_to_published_weights(tmp_path):
@@ -36,12 +38,12 @@ def test_the_acting_process_switches_to_published_weights(tmp_path):
 
 def test_async_training_stores_interventions_in_both_buffers(tmp_path):
     trainer = Trainer(async_config(tmp_path))
-    summary = trainer.run(progress=False)
+    summary = trainer.run()
     online = trainer.buffers.online[:]
     corrective = online["intervention"]
     assert summary["env_steps"] == 80 and len(online) == 80 and summary["gradient_steps"] > 0
     assert corrective.any() and trainer.counters["cumulative_interventions"] == int(corrective.sum())
-    demos = len(torch.load(tmp_path / "demos.pt", weights_only=False)["transitions"])
+    demos = len(load_demos(tmp_path / "demos.safetensors")["transitions"])
     assert len(trainer.buffers.demo) == demos + int(corrective.sum())
     assert online["action"].abs().max() <= 1.0
     # Consecutive stored steps chain: next observation of one step is the observation of the next.

@@ -39,7 +39,7 @@ def test_actor_loss_reduces_critics_by_mean_or_min():
     torch.manual_seed(0)
     batch = transitions(8)
     for reduction in ("mean", "min"):
-        agent = RLPDAgent(3, 2, RLPDConfig(hidden=(16,), actor_critic_reduction=reduction))
+        agent = RLPDAgent(3, 2, RLPDConfig.load(hidden=(16,), actor_critic_reduction=reduction))
         torch.manual_seed(1)
         loss, log_prob, _ = agent.actor_loss(batch)
         torch.manual_seed(1)
@@ -50,7 +50,7 @@ def test_actor_loss_reduces_critics_by_mean_or_min():
 
 
 def test_temperature_rises_when_entropy_is_below_target_and_falls_above():
-    agent = RLPDAgent(3, 2, RLPDConfig(hidden=(16,)))
+    agent = RLPDAgent(3, 2, RLPDConfig.load(hidden=(16,)))
     assert agent.alpha.item() == pytest.approx(1e-2) and agent.target_entropy == -1.0
     for log_prob, direction in ((torch.full((8,), 5.0), 1), (torch.full((8,), -5.0), -1)):
         before = agent.log_alpha.item()
@@ -62,7 +62,7 @@ def test_temperature_rises_when_entropy_is_below_target_and_falls_above():
 
 def test_update_keeps_critic_out_of_the_actor_step_and_polyak_averages_targets():
     torch.manual_seed(0)
-    agent = RLPDAgent(3, 2, RLPDConfig(hidden=(16,)))
+    agent = RLPDAgent(3, 2, RLPDConfig.load(hidden=(16,)))
     batch = transitions(32)
     critic_before = [p.clone() for p in agent.critic.parameters()]
     target_before = [p.clone() for p in agent.target_critic.parameters()]
@@ -75,7 +75,7 @@ def test_update_keeps_critic_out_of_the_actor_step_and_polyak_averages_targets()
 
 
 def test_batches_are_exactly_half_demo_half_online_and_interventions_go_to_both():
-    buffers = RLPDBuffers(1000, 256, torch.Generator().manual_seed(0))
+    buffers = RLPDBuffers(1000, 256, torch.Generator().manual_seed(0), 0.5)
     buffers.add_demo(transitions(50, seed=1))
     flags = torch.zeros(40, dtype=torch.bool)
     flags[:10] = True
@@ -92,14 +92,13 @@ def test_batches_are_exactly_half_demo_half_online_and_interventions_go_to_both(
 def test_buffer_save_and_resume_are_equal(tmp_path, scratch):
     g = torch.Generator().manual_seed(0)
     scratch_dir = str(tmp_path / "replay") if scratch else None
-    buffers = RLPDBuffers(25, 8, g, scratch_dir=scratch_dir)  # the online buffer wraps around
+    buffers = RLPDBuffers(25, 8, g, 0.5, scratch_dir=scratch_dir)  # the online buffer wraps around
     buffers.add_demo(transitions(20, seed=1))
     buffers.add(transitions(30, intervention=torch.rand(30, generator=g) > 0.5, seed=2))
     buffers.save(tmp_path / "buffers")
-    buffers.save(tmp_path / "buffers")  # overwriting an existing copy is atomic too
     # Only the filled part is written, not the capacity.
     assert sum(f.stat().st_size for f in (tmp_path / "buffers").rglob("*") if f.is_file()) < 20_000
-    restored = RLPDBuffers(25, 8, torch.Generator().manual_seed(0),
+    restored = RLPDBuffers(25, 8, torch.Generator().manual_seed(0), 0.5,
                            scratch_dir=str(tmp_path / "replay2") if scratch else None)
     restored.load(tmp_path / "buffers")
     more = transitions(3, seed=3)  # continues writing at the same slots
@@ -111,14 +110,14 @@ def test_buffer_save_and_resume_are_equal(tmp_path, scratch):
 
 
 def test_agent_checkpoint_round_trip_keeps_temperature_and_optimizers():
-    agent = RLPDAgent(3, 2, RLPDConfig(hidden=(16,)))
+    agent = RLPDAgent(3, 2, RLPDConfig.load(hidden=(16,)))
     batch = transitions(16)
     for _ in range(3):
         agent.update(lambda: batch)
     buf = io.BytesIO()
     torch.save(agent.state_dict_full(), buf)  # as a checkpoint file would
     buf.seek(0)
-    other = RLPDAgent(3, 2, RLPDConfig(hidden=(16,)))
+    other = RLPDAgent(3, 2, RLPDConfig.load(hidden=(16,)))
     other.load_state_dict_full(torch.load(buf))
     assert other.gradient_steps == 3 and other.alpha.item() == agent.alpha.item()
     torch.manual_seed(5)
@@ -131,7 +130,7 @@ def test_agent_checkpoint_round_trip_keeps_temperature_and_optimizers():
 def test_agent_learns_a_contextual_bandit():
     """Reward 1 - (a - 0.5 x)^2 per one-step episode: the policy must learn a = 0.5 x."""
     torch.manual_seed(0)
-    agent = RLPDAgent(1, 1, RLPDConfig(hidden=(64, 64), lr=1e-3))
+    agent = RLPDAgent(1, 1, RLPDConfig.load(hidden=(64, 64), lr=1e-3))
     g = torch.Generator().manual_seed(0)
 
     def batch(n=128):
@@ -151,7 +150,7 @@ def test_agent_learns_a_contextual_bandit():
 
 def test_state_encoder_maps_the_reset_spread_to_order_one():
     from pakt_env.envs import PaktEnv
-    from pakt_rl.data import StateEncoder
+    from pakt_rl.transitions import StateEncoder
 
     env = PaktEnv("peg", obs_mode="state")
     encode = StateEncoder(env.task)

@@ -16,7 +16,7 @@ def pixel_agent(image_features="raw", seed=0, **kw):
     torch.manual_seed(seed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # random encoder warning
-        return RLPDAgent(3, 2, RLPDConfig(hidden=(32,), image_features=image_features, bottleneck=16,
+        return RLPDAgent(3, 2, RLPDConfig.load(hidden=(32,), image_features=image_features, bottleneck=16,
                                           proprio_dim=8, **kw), cameras=2, image_size=S)
 
 
@@ -99,15 +99,16 @@ def test_pixel_agent_learns_which_image_it_sees():
 
 @pytest.mark.parametrize("image_features", ["raw", "cached"])
 def test_pixel_training_stores_images_on_disk_and_resumes(tmp_path, image_features):
-    from pakt_rl.trainer import TrainConfig, Trainer, load_policy
+    from pakt_rl.trainer import Trainer, load_policy
+    from tests.rl.helpers import train_config
 
-    cfg = dict(task="peg", obs="pixels", image_size=S, num_demos=1, max_env_steps=40, training_starts=20,
-               eval_period=10**9, checkpoint_period=40, batch_size=8, buffer_capacity=500, out_dir=str(tmp_path),
-               agent=RLPDConfig(hidden=(32,), image_features=image_features, bottleneck=16, proprio_dim=8))
+    cfg = dict(obs="pixels", image_size=S, num_demos=1, max_env_steps=40, training_starts=20, progress=False,
+               eval_period=10**9, checkpoint_period=40, batch_size=8, buffer_capacity=500, agent__hidden=[32],
+               agent__image_features=image_features, agent__bottleneck=16, agent__proprio_dim=8)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        first = Trainer(TrainConfig(**cfg))
-        first.run(progress=False)
+        first = Trainer(train_config(tmp_path, **cfg))
+        first.run()
         stored = first.buffers.online[:]
         key = "pixels" if image_features == "raw" else "maps"
         assert stored[key].dtype == (torch.uint8 if key == "pixels" else torch.float16)
@@ -115,11 +116,11 @@ def test_pixel_training_stores_images_on_disk_and_resumes(tmp_path, image_featur
         assert any((tmp_path / "replay").rglob("*.memmap"))  # disk-backed
         # The checkpoint's policy acts exactly as the trained one.
         policy, run = load_policy(tmp_path / "checkpoint")
-        assert run["obs"] == "pixels"
+        assert run.obs == "pixels"
         obs, _ = first.eval_env.reset(seed=3)
         torch.testing.assert_close(torch.from_numpy(policy(obs, deterministic=True)),
                                    torch.from_numpy(first.eval_policy(obs, deterministic=True)))
-        resumed = Trainer(TrainConfig(**{**cfg, "max_env_steps": 60}))
-        resumed.run(progress=False)
+        resumed = Trainer(train_config(tmp_path, **{**cfg, "max_env_steps": 60}))
+        resumed.run()
     assert resumed.counters["env_step"] == 60 and len(resumed.buffers.online) == 60
     assert torch.equal(resumed.buffers.online[:40][key], stored[key])

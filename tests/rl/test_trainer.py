@@ -7,25 +7,24 @@ import sys
 import numpy as np
 import torch
 
-from pakt_rl.trainer import TrainConfig, Trainer
+from pakt_rl.demos import load_demos
+from pakt_rl.trainer import Trainer
+from tests.rl.helpers import TINY, train_config
 
 
 def tiny(out_dir, **kw):
-    cfg = dict(task="peg", num_demos=2, max_env_steps=160, training_starts=50, eval_period=10**9,
-               checkpoint_period=80, batch_size=32, out_dir=str(out_dir), seed=0)
-    cfg.update(kw)
-    return TrainConfig(**cfg)
+    return train_config(out_dir, **{**TINY, **kw})
 
 
 def test_interventions_are_stored_with_the_operator_action_in_both_buffers(tmp_path):
     trainer = Trainer(tiny(tmp_path))
-    trainer.run(progress=False)
+    trainer.run()
     online = trainer.buffers.online[:]
     demo = trainer.buffers.demo[:]
     n_demo_transitions = sum(1 for _ in range(len(demo)))  # recorded demos + interventions
     corrective = online["intervention"]
     assert corrective.any() and not corrective.all()  # the operator took over and handed back
-    assert n_demo_transitions == len(torch.load(tmp_path / "demos.pt", weights_only=False)["transitions"]) + int(corrective.sum())
+    assert n_demo_transitions == len(load_demos(tmp_path / "demos.safetensors")["transitions"]) + int(corrective.sum())
     # Stored actions are normalized actions within the action space.
     assert online["action"].abs().max() <= 1.0
     assert trainer.counters["cumulative_interventions"] == int(corrective.sum())
@@ -33,7 +32,7 @@ def test_interventions_are_stored_with_the_operator_action_in_both_buffers(tmp_p
 
 def test_a_crashed_run_resumes_from_its_checkpoint(tmp_path):
     first = Trainer(tiny(tmp_path, max_env_steps=80))
-    first.run(progress=False)
+    first.run()
     steps, grads = first.counters["env_step"], first.agent.gradient_steps
     sizes = (len(first.buffers.demo), len(first.buffers.online))
     alpha = first.agent.alpha.item()
@@ -44,7 +43,7 @@ def test_a_crashed_run_resumes_from_its_checkpoint(tmp_path):
     assert resumed.agent.alpha.item() == alpha
     for a, b in zip(first.agent.parameters(), resumed.agent.parameters()):
         assert torch.equal(a, b)
-    summary = resumed.run(progress=False)
+    summary = resumed.run()
     assert summary["env_steps"] == 160 and summary["gradient_steps"] > grads
 
 
@@ -65,7 +64,7 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
                "training_starts=50", "batch_size=32", "eval_period=60", "eval_rollouts=1",
                "final_eval_trials=2", "progress=false", f"hydra.run.dir={run}", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
-    for name in ("summary.json", "progress.csv", "training_curves.png", "checkpoint/state.pt", "demos.pt"):
+    for name in ("summary.json", "progress.csv", "training_curves.png", "checkpoint/state.pt", "demos.safetensors", "config.json"):
         assert (run / name).exists(), name
     summary = json.loads((run / "summary.json").read_text())
     assert summary["env_steps"] == 120 and summary["final_eval"]["trials"] == 2
@@ -105,11 +104,11 @@ def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
     # ... and training can take its reward from it.
     trainer = Trainer(tiny(tmp_path / "train", max_env_steps=60, classifier=str(run / "classifier.pt")))
     assert trainer.env.obs_mode == "pixels" and trainer.env.reward_fn is not None
-    assert trainer.run(progress=False)["env_steps"] == 60
+    assert trainer.run()["env_steps"] == 60
     # The asynchronous acting side rewards from the classifier too.
     from pakt_rl.acting import make_acting_env
 
-    acting = make_acting_env("peg", "pakt", "kinesthetic", "state", 128, 0, None, str(run / "classifier.pt"))
+    acting = make_acting_env(tiny(tmp_path / "acting", classifier=str(run / "classifier.pt")).as_dict(), 0)
     assert acting._env.unwrapped.reward_fn is not None and "pixels" not in acting.observation_spec.keys()
 
 

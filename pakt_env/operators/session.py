@@ -1,0 +1,78 @@
+"""OperatorSession: a simulated operator attached to a PaktEnv through its real interface.
+
+Guide mode for ``kinesthetic`` (the hand model pushes the robot), the SpaceMouse wrapper for
+``spacemouse``. ``take_over()`` and ``hand_back()`` toggle who acts; with an intervention rule
+every step first asks the :class:`~pakt_env.operators.InterventionMonitor` and toggles
+accordingly. ``step`` adds ``info["executed_action"]``: the interface's ``intervene_action``
+when the operator acted, else the policy action. (A Gymnasium wrapper, hence not re-exported by
+``pakt_env.operators``, whose other modules need no Gymnasium.)
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+from pakt_env.operators.intervention import InterventionMonitor, InterventionRule
+from pakt_env.operators.simulated import HandModel, KinestheticOperator, SpaceMouseModel, SpaceMouseOperator
+from pakt_env.wrappers import GuideMode, SpaceMouseIntervention
+
+OPERATORS = ("kinesthetic", "spacemouse")
+
+
+class OperatorSession(gym.Wrapper):
+    """``operator``: ``kinesthetic`` or ``spacemouse``; ``model``: its :class:`HandModel` /
+    :class:`SpaceMouseModel` (None: ``conf/operator/<operator>.yaml``); ``rule``: when to
+    intervene (None: only on explicit :meth:`take_over`)."""
+
+    def __init__(self, env, operator: str, seed: int, rule: InterventionRule | None = None,
+                 model: HandModel | SpaceMouseModel | None = None):
+        if operator not in OPERATORS:
+            raise ValueError(f"unknown operator {operator!r}; valid: {', '.join(OPERATORS)}")
+        self.kind, self.robot_env = operator, env.unwrapped
+        if operator == "kinesthetic":
+            interface = GuideMode(env)
+            self.operator = KinestheticOperator(interface, hand=model, seed=seed)
+        else:
+            self.operator = SpaceMouseOperator(env, model=model, seed=seed, active=False)
+            interface = SpaceMouseIntervention(env, self.operator)
+        super().__init__(interface)
+        self.monitor = InterventionMonitor(self.robot_env.task, rule) if rule is not None else None
+        self.active = False
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self.hand_back()
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.operator.reset()
+        if self.monitor is not None:
+            self.monitor.reset(self.robot_env.plant.tcp_pose()[0])
+        return obs, info
+
+    def take_over(self) -> None:
+        if not self.active:
+            if self.kind == "kinesthetic":
+                self.operator.engage(self.env)
+            else:
+                self.operator.reset()
+                self.operator.active = True
+            self.active = True
+
+    def hand_back(self) -> None:
+        if self.active:
+            if self.kind == "kinesthetic":
+                self.operator.release(self.env)
+            else:
+                self.operator.active = False
+            self.active = False
+
+    def step(self, policy_action):
+        if self.monitor is not None:
+            p, R = self.robot_env.plant.tcp_pose()
+            if self.monitor.update(p, R, self.robot_env.stack.wrench_estimate):
+                self.take_over()
+            else:
+                self.hand_back()
+        obs, reward, terminated, truncated, info = self.env.step(policy_action)
+        info["executed_action"] = (info["intervene_action"] if info["intervention"]
+                                   else np.asarray(policy_action, np.float32))
+        return obs, reward, terminated, truncated, info

@@ -1,0 +1,178 @@
+"""One training run's configuration: ``conf/train.yaml`` and its groups, validated.
+
+Every default lives in ``conf/`` (Hydra); :class:`TrainConfig` only declares the fields, their
+types and their checks. The CLIs build it from their composed config
+(:meth:`TrainConfig.from_mapping`); library code and tests compose the same files with
+:meth:`TrainConfig.compose` (Hydra's compose API, the same overrides as on the command line)::
+
+    cfg = TrainConfig.compose("peg", ["obs=state", "controller.stiffness=[2000,2000,2000,200,200,200]"])
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from typing import Any
+
+import torch
+
+from pakt_env.config import available, build_dataclass
+from pakt_env.control.params import ControllerParams
+from pakt_env.operators import HandModel, InterventionRule, SpaceMouseModel
+from pakt_env.robot import RobotParams
+from pakt_env.tasks.base import TaskParams
+from pakt_rl.agent import RLPDConfig
+
+CONF_DIR = str(resources.files("pakt_env.conf"))
+OBS = ("state", "pixels")
+MODES = ("sync", "async")
+CONDITIONS = tuple(available("condition"))  # conf/condition/*.yaml
+OPERATOR_MODELS = {"kinesthetic": ("hand", HandModel), "spacemouse": ("device", SpaceMouseModel)}
+
+
+def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel:
+    """The simulated operator's model from a composed ``operator`` group
+    (``conf/operator/<name>.yaml``: ``name`` and ``hand`` or ``device``)."""
+    name = operator["name"]
+    if name not in OPERATOR_MODELS:
+        raise ValueError(f"unknown operator {name!r}; valid: {', '.join(OPERATOR_MODELS)}")
+    key, cls = OPERATOR_MODELS[name]
+    unknown = sorted(set(operator) - {"name", key})
+    if unknown:
+        raise ValueError(f"unknown key operator.{unknown[0]}; valid: name, {key}")
+    return cls.load(operator.get(key))
+
+
+def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Mapping[str, Any], obs_mode: str,
+               image_size: int) -> dict[str, Any]:
+    """Keyword arguments of :class:`~pakt_env.envs.PaktEnv` from composed ``task``,
+    ``controller`` and ``robot`` groups (plain data: they go in as overrides of their files)."""
+    return {"task": task["name"], "controller": controller["name"], "obs_mode": obs_mode, "image_size": image_size,
+            "task_params": dict(task), "controller_params": dict(controller), "robot_params": dict(robot)}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Fields of ``conf/train.yaml`` (documented there). The groups stay plain mappings (they
+    are stored in checkpoints and passed to the env as overrides) and are validated here by
+    building the objects they configure."""
+
+    task: dict[str, Any]
+    robot: dict[str, Any]
+    controller: dict[str, Any]
+    operator: dict[str, Any]
+    supervisor: dict[str, Any]
+    agent: RLPDConfig
+    condition: str
+    obs: str
+    image_size: int
+    device: str
+    mode: str
+    async_frames_per_batch: int
+    seed: int
+    num_demos: int
+    demos_path: str | None
+    max_env_steps: int
+    max_gradient_steps: int
+    batch_size: int
+    demo_fraction: float
+    buffer_capacity: int
+    training_starts: int
+    updates_per_step: int
+    publish_interval: int
+    eval_period: int
+    eval_rollouts: int
+    checkpoint_period: int
+    interventions: bool
+    classifier: str | None
+    final_eval_trials: int
+    progress: bool
+    out_dir: str | None
+
+    def __post_init__(self):
+        if self.obs not in OBS:
+            raise ValueError(f"unknown obs {self.obs!r}; valid: {', '.join(OBS)}")
+        if self.mode not in MODES:
+            raise ValueError(f"unknown mode {self.mode!r}; valid: {', '.join(MODES)}")
+        if self.condition not in CONDITIONS:
+            raise ValueError(f"unknown condition {self.condition!r}; valid: {', '.join(CONDITIONS)}")
+        for key in ("image_size", "num_demos", "max_env_steps", "max_gradient_steps", "batch_size",
+                    "buffer_capacity", "updates_per_step", "publish_interval", "eval_period", "eval_rollouts",
+                    "checkpoint_period", "async_frames_per_batch"):
+            if getattr(self, key) < 1:
+                raise ValueError(f"{key} must be >= 1, got {getattr(self, key)}")
+        if self.training_starts < 0 or self.final_eval_trials < 0:
+            raise ValueError("training_starts and final_eval_trials must be >= 0")
+        if not 0.0 < self.demo_fraction < 1.0:
+            raise ValueError(f"demo_fraction must be in (0, 1), got {self.demo_fraction}")
+        # Build every configured object once, so that a bad value fails here, not mid-run.
+        _ = (self.task_params, self.controller_params, self.robot_params, self.operator_model, self.intervention_rule)
+
+    # -- the configured objects ---------------------------------------------------------------
+    @property
+    def task_name(self) -> str:
+        return self.task["name"]
+
+    @property
+    def task_params(self) -> TaskParams:
+        return TaskParams.load(self.task_name, self.task)
+
+    @property
+    def controller_params(self) -> ControllerParams:
+        return ControllerParams.load(self.controller["name"], self.controller)
+
+    @property
+    def robot_params(self) -> RobotParams:
+        return RobotParams.load(**self.robot)
+
+    @property
+    def operator_name(self) -> str:
+        return self.operator["name"]
+
+    @property
+    def operator_model(self) -> HandModel | SpaceMouseModel:
+        return operator_model(self.operator)
+
+    @property
+    def intervention_rule(self) -> InterventionRule:
+        return InterventionRule.load(overrides=self.supervisor)
+
+    @property
+    def pixels(self) -> bool:
+        return self.obs == "pixels"
+
+    @property
+    def torch_device(self) -> torch.device:
+        if self.device == "auto":
+            return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+        return torch.device(self.device)
+
+    def env_kwargs(self, obs_mode: str | None = None) -> dict[str, Any]:
+        """Keyword arguments of :class:`~pakt_env.envs.PaktEnv` for this run."""
+        return env_kwargs(self.task, self.controller, self.robot, obs_mode or self.obs, self.image_size)
+
+    # -- construction -----------------------------------------------------------------------------
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], where: str = "config") -> TrainConfig:
+        """From a composed config (``OmegaConf.to_container``) or a checkpoint's stored config."""
+        return build_dataclass(cls, values, where)
+
+    @classmethod
+    def compose(cls, task: str, overrides: Sequence[str] = (), **fields) -> TrainConfig:
+        """Compose ``conf/train.yaml`` with ``+task=<task>`` and Hydra command-line
+        ``overrides``, then replace ``fields`` (e.g. ``out_dir=...``)."""
+        from hydra import compose, initialize_config_dir
+        from omegaconf import OmegaConf
+
+        with initialize_config_dir(version_base="1.3", config_dir=CONF_DIR, job_name="pakt"):
+            composed = compose("train", overrides=[f"+task={task}", *overrides])
+        cfg = cls.from_mapping(OmegaConf.to_container(composed, resolve=True))
+        return dataclasses.replace(cfg, **fields) if fields else cfg
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data (for checkpoints and ``config.json``)."""
+        out = dataclasses.asdict(self)
+        out["agent"]["hidden"] = list(out["agent"]["hidden"])
+        return out
