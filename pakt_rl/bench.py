@@ -16,20 +16,21 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from pakt_env.envs.pakt_env import CAMERAS
+from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
 from pakt_env.io import atomic_write_json
 from pakt_rl.agent import RLPDAgent, RLPDConfig
+from pakt_rl.transitions import StateEncoder
 
 
 def _batch(n: int, image_size: int | None, g: torch.Generator) -> TensorDict:
     def obs():
-        fields = {"observation": torch.randn(n, 12, generator=g)}
+        fields = {"observation": torch.randn(n, StateEncoder.size, generator=g)}
         if image_size:
             fields["pixels"] = torch.randint(0, 256, (n, len(CAMERAS), image_size, image_size, 3), generator=g,
                                              dtype=torch.uint8)
         return fields
 
-    return TensorDict({**obs(), "action": torch.rand(n, 6, generator=g) * 2 - 1, "reward": torch.zeros(n),
+    return TensorDict({**obs(), "action": torch.rand(n, ACTION_DIM, generator=g) * 2 - 1, "reward": torch.zeros(n),
                        "terminated": torch.zeros(n, dtype=torch.bool), "next": obs()}, batch_size=[n])
 
 
@@ -55,11 +56,12 @@ def main(argv: list[str] | None = None) -> dict:
     report = {"batch_size": n, "image_size": size, "torch_threads": torch.get_num_threads(),
               "device": "cpu", "gradient_steps_per_s": {}}
     rates = report["gradient_steps_per_s"]
-    rates["state"] = gradient_steps_per_s(RLPDAgent(12, 6), _batch(n, None, g), args.steps, warmup=5)
+    dims = (StateEncoder.size, ACTION_DIM)
+    rates["state"] = gradient_steps_per_s(RLPDAgent(*dims, RLPDConfig.load()), _batch(n, None, g), args.steps, warmup=5)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # random encoder: fine for timing
-        raw = RLPDAgent(12, 6, RLPDConfig.load(image_features="raw"), cameras=len(CAMERAS), image_size=size)
-        cached = RLPDAgent(12, 6, RLPDConfig.load(image_features="cached"), cameras=len(CAMERAS), image_size=size)
+        raw = RLPDAgent(*dims, RLPDConfig.load(image_features="raw"), cameras=len(CAMERAS), image_size=size)
+        cached = RLPDAgent(*dims, RLPDConfig.load(image_features="cached"), cameras=len(CAMERAS), image_size=size)
     batch = _batch(n, size, g)
     rates["pixels_raw"] = gradient_steps_per_s(raw, batch, args.pixel_steps)
     stored = cached.storable(batch)
