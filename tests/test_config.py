@@ -1,0 +1,144 @@
+"""Every configuration group reaches the object that uses it: an override composed exactly as
+on the command line changes behaviour; unknown keys and wrong types are errors naming the key."""
+
+import numpy as np
+import pytest
+from hydra.errors import ConfigCompositionException
+
+from pakt_env.envs import PaktEnv
+from pakt_rl.config import TrainConfig
+from pakt_rl.trainer import make_agent, make_session, make_training_env
+
+
+def compose(*overrides, task="peg"):
+    return TrainConfig.compose(task, ["obs=state", *overrides], out_dir="unused")
+
+
+def env_of(cfg: TrainConfig) -> PaktEnv:
+    return PaktEnv(**cfg.env_kwargs())
+
+
+def test_defaults_come_from_conf_only():
+    cfg = compose()
+    assert (cfg.controller["name"], cfg.operator_name, cfg.condition) == ("pakt", "kinesthetic", "pakt")
+    assert cfg.agent.gamma == 0.97 and cfg.agent.hidden == (256, 256) and cfg.batch_size == 256
+    baseline = compose("condition=baseline")
+    assert (baseline.controller["name"], baseline.operator_name) == ("c5", "spacemouse")
+
+
+def _static_offset(env: PaktEnv, force: float = 10.0) -> float:
+    """Steady TCP deflection [m] under a constant push along base x while holding a target."""
+    env.reset(seed=0)
+    p0 = env.plant.tcp_pose()[0].copy()
+    env.set_hand_wrench(np.array([force, 0, 0, 0, 0, 0]))
+    for _ in range(15):
+        env.step(np.zeros(6))
+    return float(env.plant.tcp_pose()[0][0] - p0[0])
+
+
+def test_controller_stiffness_override_changes_the_static_deflection():
+    stiff = _static_offset(env_of(compose()))
+    soft = _static_offset(env_of(compose("controller.stiffness=[1500,1500,1500,300,300,300]")))
+    assert stiff > 0 and soft / stiff == pytest.approx(2.0, rel=0.1)  # deflection ~ 1 / K
+
+
+def test_task_overrides_change_episode_length_action_scale_and_limits():
+    env = env_of(compose("task.episode_length=4", "task.action_scale=[0.002,0.02]"))
+    env.reset(seed=0)
+    p0 = env.plant.tcp_pose()[0].copy()
+    for k, action in enumerate([np.r_[1.0, np.zeros(5)]] + [np.zeros(6)] * 3):
+        _, _, _, truncated, _ = env.step(action)
+        assert truncated == (k == 3)
+    assert env.plant.tcp_pose()[0][0] - p0[0] == pytest.approx(0.002, abs=2e-4)  # one 2 mm action, not 10 mm
+
+    slow = env_of(compose("task.reference_limits.translation_velocity=[-0.01,0.01]"))
+    slow.reset(seed=0)
+    speeds = []
+    for _ in range(4):
+        slow.step(np.r_[1.0, np.zeros(5)])
+        speeds.append(abs(slow.stack.dyn.twist[0]))
+    assert 0.008 < max(speeds) < 0.0105  # the lowered velocity limit binds (default: 0.10 m/s)
+
+
+def test_robot_override_moves_the_tcp_frame():
+    env = env_of(compose("robot.tcp_offset=[0,0,0.05]"))
+    ref = env_of(compose())
+    env.reset(seed=0)
+    ref.reset(seed=0)
+    np.testing.assert_allclose(env.plant.tcp_pose()[0], ref.plant.tcp_pose()[0], atol=1e-4)  # same TCP pose
+    hand = env.plant.data.body("panda_hand").xpos
+    hand_ref = ref.plant.data.body("panda_hand").xpos
+    assert hand[2] - hand_ref[2] == pytest.approx(0.05, abs=1e-3)  # tool z points down: the hand is 5 cm higher
+
+
+def test_operator_model_override_reaches_the_simulated_hand():
+    def peak_force(*overrides):
+        cfg = compose("interventions=false", *overrides)
+        env = make_training_env(cfg)
+        session = make_session(cfg, env, seed=0)
+        session.reset(seed=0)
+        forces = []
+        wrench = session.operator.wrench
+        session.take_over()
+        env.set_hand_wrench(lambda plant: forces.append(w := wrench(plant)) or w)
+        for _ in range(5):
+            session.step(np.zeros(6))
+        return max(np.linalg.norm(f[:3]) for f in forces)
+
+    default, weak = peak_force(), peak_force("operator.hand.max_force=4.0")
+    assert default > 6.0 and weak <= 4.0 + 3 * 0.3  # saturation + tremor amplitude
+
+
+def test_spacemouse_gain_override_scales_the_device_reading():
+    def reading(*overrides):
+        cfg = compose("condition=hybrid", "interventions=false", "operator.device.noise=0.0", *overrides)
+        env = make_training_env(cfg)
+        session = make_session(cfg, env, seed=0)
+        session.reset(seed=0, options={"offset": (0.015, 0.0, 0.0)})
+        session.take_over()
+        session.operator.read()
+        return session.operator.read()
+
+    default, low = reading()[0], reading("operator.device.gain=0.25")[0]
+    assert default < -0.2 and default + 0.1 < low < 0.0  # toward -x by 15 mm; half the gain, a smaller push
+
+
+def test_supervisor_override_changes_when_the_operator_takes_over():
+    def first_takeover(*overrides):
+        cfg = compose("condition=hybrid", *overrides)
+        env = make_training_env(cfg)
+        session = make_session(cfg, env, seed=0)
+        session.reset(seed=0)
+        for k in range(40):  # a policy that does nothing stalls
+            _, _, _, _, info = session.step(np.zeros(6))
+            if info["intervention"]:
+                return k
+        return None
+
+    assert first_takeover() == 20 and first_takeover("supervisor.stall_steps=3") == 3
+
+
+def test_agent_override_reaches_the_networks_and_the_target():
+    cfg = compose("agent.hidden=[32,16]", "agent.gamma=0.5")
+    agent = make_agent(cfg)
+    widths = [m.out_features for m in agent.actor.modules() if hasattr(m, "out_features")]
+    assert widths[:2] == [32, 16] and agent.config.gamma == 0.5
+
+
+@pytest.mark.parametrize("override, match", [
+    ("+controller.stifness=[1,1,1,1,1,1]", "unknown key controller.stifness"),
+    ("+task.episode_lenght=3", "unknown key task.episode_lenght"),
+    ("+supervisor.corridr=0.1", "unknown key supervisor.corridr"),
+    ("max_env_steps=abc", "max_env_steps must be an integer"),
+    ("task.episode_length=0", "episode_length must be >= 1"),
+    ("agent.image_features=jpeg", "image_features must be one of"),
+    ("controller.stiffness=[1,2]", "stiffness must have shape"),
+])
+def test_bad_values_are_errors_that_name_the_key(override, match):
+    with pytest.raises(ValueError, match=match):
+        compose(override)
+
+
+def test_hydra_rejects_a_misspelt_key_without_plus():
+    with pytest.raises(ConfigCompositionException):
+        compose("controller.stifness=[1,1,1,1,1,1]")
