@@ -141,3 +141,51 @@ def test_gymnasium_module_syntax_registers_the_ids_without_importing_pakt_env():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-1500:]
     assert out.stdout.strip().endswith("busbar")
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_spec_states_the_episode_length_and_round_trips_every_kwarg(env_id):
+    task = ENV_IDS[env_id]
+    assert gym.spec(env_id).max_episode_steps == get_task(task).episode_length
+    kwargs = dict(controller="c5", obs_mode="state", image_size=64, gravity_by_robot=True, physics_timestep=1e-3,
+                  task_params={"episode_length": 7}, controller_params={"stiffness": [2000.0] * 3 + [200.0] * 3},
+                  robot_params={"nullspace_stiffness": 5.0})
+    env = gym.make(env_id, **kwargs)
+    again = gym.make(gym.envs.registration.EnvSpec.from_json(env.spec.to_json()))  # plain data only
+    for e in (env, again):
+        u = e.unwrapped
+        assert u.task.episode_length == 7 and u.stack.params.name == "c5"
+        assert u.stack.params.stiffness[0] == 2000.0 and u.robot.nullspace_stiffness == 5.0
+        assert u.plant.model.opt.timestep == 1e-3 and u.stack.gravity_by_robot
+    a, b = env.reset(seed=3)[0], again.reset(seed=3)[0]
+    np.testing.assert_array_equal(a["tcp_pose"], b["tcp_pose"])
+
+
+def test_make_vec_async_is_seeded_and_deterministic():
+    def rollout():
+        envs = gym.make_vec("PAKT-Peg-v0", num_envs=2, vectorization_mode="async", obs_mode="state")
+        try:
+            obs, _ = envs.reset(seed=5)
+            poses = [obs["tcp_pose"]]
+            rng = np.random.default_rng(0)
+            for _ in range(3):
+                obs, reward, terminated, truncated, _ = envs.step(rng.uniform(-1, 1, (2, 6)).astype(np.float32))
+                poses.append(obs["tcp_pose"])
+            return np.array(poses)
+        finally:
+            envs.close()
+
+    first, second = rollout(), rollout()
+    assert first.shape == (4, 2, 6)
+    np.testing.assert_array_equal(first, second)
+    assert not np.allclose(first[0, 0], first[0, 1])  # seeds 5 and 6: different resets
+
+
+def test_torchrl_gym_env_passes_check_env_specs():
+    from torchrl.envs import GymEnv
+    from torchrl.envs.utils import check_env_specs
+
+    env = GymEnv("PAKT-Peg-v0", obs_mode="state")
+    check_env_specs(env, seed=0)
+    td = env.rollout(3)
+    assert td["next", "tcp_pose"].shape == (3, 6)
