@@ -29,7 +29,7 @@ operator = KinestheticOperator(env, seed=args.seed)
 obs, info = env.reset(seed=args.seed)
 operator.engage(env)  # press the dead-man and start pushing
 poses, actions, wrenches = [obs["tcp_pose"]], [], []
-for step in range(env.unwrapped.task.episode_length):
+for step in range(env.unwrapped.task.episode_length):  # noqa: B007 (reported after the loop)
     obs, reward, terminated, truncated, info = env.step(np.zeros(6))  # the action is ignored
     poses.append(obs["tcp_pose"])
     actions.append(info["intervene_action"])

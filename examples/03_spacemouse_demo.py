@@ -23,7 +23,7 @@ env = SpaceMouseIntervention(base, device)
 obs, info = env.reset(seed=args.seed)
 device.reset()
 interventions = 0
-for step in range(base.task.episode_length):
+for step in range(base.task.episode_length):  # noqa: B007 (reported after the loop)
     obs, reward, terminated, truncated, info = env.step(np.zeros(6))  # a zero "policy"
     interventions += info["intervention"]
     if terminated or truncated:

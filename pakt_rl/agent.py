@@ -29,8 +29,14 @@ from tensordict import TensorDict
 
 from pakt_env.config import build_dataclass, load_config, merge
 from pakt_rl.encoders import FrozenEncoder, random_crop
-from pakt_rl.networks import (CriticEnsemble, Observation, PixelFeatures, StateFeatures, TanhGaussianActor,
-                               pixel_observation)
+from pakt_rl.networks import (
+    CriticEnsemble,
+    Observation,
+    PixelFeatures,
+    StateFeatures,
+    TanhGaussianActor,
+    pixel_observation,
+)
 
 IMAGE_FEATURES = ("raw", "cached")
 
@@ -79,7 +85,8 @@ class RLPDConfig:
         if self.image_features not in IMAGE_FEATURES:
             raise ValueError(f"agent.image_features must be one of {IMAGE_FEATURES}, got {self.image_features!r}")
         if self.actor_critic_reduction not in ("mean", "min"):
-            raise ValueError(f"agent.actor_critic_reduction must be 'mean' or 'min', got {self.actor_critic_reduction!r}")
+            raise ValueError("agent.actor_critic_reduction must be 'mean' or 'min', "
+                             f"got {self.actor_critic_reduction!r}")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
             raise ValueError("agent.gamma must be in (0, 1) and agent.tau in (0, 1]")
         if self.critic_actor_ratio < 1 or self.n_critics < 2:

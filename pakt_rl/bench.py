@@ -71,7 +71,8 @@ def main(argv: list[str] | None = None) -> dict:
     report["encode_ms_per_image"] = (time.perf_counter() - t0) / (64 * 2 * len(CAMERAS)) * 1e3
     atomic_write_json(Path(args.out) / "agent.json", report)
     print(", ".join(f"{k}: {v:.2f} gradient steps/s" for k, v in rates.items())
-          + f" (batch {n}, {report['torch_threads']} threads); frozen encoder {report['encode_ms_per_image']:.1f} ms/image")
+          + f" (batch {n}, {report['torch_threads']} threads); "
+          f"frozen encoder {report['encode_ms_per_image']:.1f} ms/image")
     return report
 
 

@@ -67,10 +67,13 @@ def collect_dataset(task: str, n_pos: int, n_neg: int, seed: int, image_size: in
         op.release(guide)
         episode += 1
     # (b) placed states: balance the classes toward the requested counts
-    kinds = ["incomplete", "asymmetric", "misaligned", "free"] + (["wrong_slot"] if len(env.task.holes) > len(env.task.pins) else [])
+    kinds = ["incomplete", "asymmetric", "misaligned", "free"]
+    if len(env.task.holes) > len(env.task.pins):
+        kinds.append("wrong_slot")
     while sum(1 for x in labels if x == 0) < n_pos or sum(1 for x in labels if x != 0) < n_neg:
         need_pos = sum(1 for x in labels if x == 0) < n_pos
-        kind = "success" if need_pos and (rng.random() < 0.5 or sum(1 for x in labels if x != 0) >= n_neg) else kinds[rng.integers(len(kinds))]
+        enough_neg = sum(1 for x in labels if x != 0) >= n_neg
+        kind = "success" if need_pos and (rng.random() < 0.5 or enough_neg) else kinds[rng.integers(len(kinds))]
         p, R = env.task.sample_pose(kind, rng)
         env.plant.reset(env.model.inverse_kinematics(p, R, env.robot.home_q))
         add(env.task.evaluate(env.plant.model, env.plant.data))
@@ -170,5 +173,6 @@ def load_classifier(path: str | Path, encoder_weights: str | None = None) -> tup
     model = SuccessClassifier(blob["meta"]["image_size"], weights)
     missing, unexpected = model.load_state_dict(blob["state"], strict=False)
     if unexpected or any(not k.startswith("encoder.") for k in missing) or (missing and not weights):
-        raise ValueError(f"{path}: classifier state does not match (missing {missing[:3]}, unexpected {unexpected[:3]})")
+        raise ValueError(f"{path}: classifier state does not match "
+                         f"(missing {missing[:3]}, unexpected {unexpected[:3]})")
     return model.eval(), blob["meta"]

@@ -119,7 +119,13 @@ def train_main(cfg: DictConfig) -> None:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="classifier")
 @command("pakt-train-classifier")
 def train_classifier_main(cfg: DictConfig) -> None:
-    from pakt_rl.classifier import SuccessClassifier, collect_dataset, evaluate_classifier, save_classifier, train_classifier
+    from pakt_rl.classifier import (
+        SuccessClassifier,
+        collect_dataset,
+        evaluate_classifier,
+        save_classifier,
+        train_classifier,
+    )
 
     task = _task(cfg)
     task_params = OmegaConf.to_container(cfg.task, resolve=True)

@@ -73,7 +73,8 @@ def convert_flax_params(params: dict) -> dict[str, torch.Tensor]:
         if value.ndim == 4:  # (kh, kw, in, out) -> (out, in, kh, kw)
             value = value.transpose(3, 2, 0, 1)
         if tuple(value.shape) != tuple(reference[ours].shape):
-            raise ValueError(f"{'/'.join(flax_key)}: shape {value.shape} does not fit {ours} {tuple(reference[ours].shape)}")
+            raise ValueError(f"{'/'.join(flax_key)}: shape {value.shape} does not fit "
+                             f"{ours} {tuple(reference[ours].shape)}")
         state[ours] = torch.from_numpy(np.ascontiguousarray(value))
     return state
 

@@ -136,7 +136,8 @@ class FrozenEncoder(nn.Module):
             load_encoder_weights(self.net, weights)
         else:
             warnings.warn("vision encoder is RANDOMLY initialized: no pretrained weights file was given "
-                          "(pass encoder_weights: a local .safetensors or .pt file, see pakt-convert-resnet10)", stacklevel=2)
+                          "(pass encoder_weights: a local .safetensors or .pt file, see pakt-convert-resnet10)",
+                          stacklevel=2)
         self.net.requires_grad_(False).eval()
         self.out_channels = self.net.out_channels
 

@@ -106,14 +106,17 @@ def main(argv: list[str] | None = None) -> dict:
         vals = [r[key] for r in results[c] if r[key] is not None]
         return float(np.mean(vals)) if vals else None
 
-    table = {c: {"initial_demo_time_s": mean(c, "initial_demo_time_s"), "success_rate": mean(c, "final_success_rate"),
-                 "cycle_time_s": mean(c, "final_cycle_time_s"), "cumulative_interventions": mean(c, "cumulative_interventions")}
+    table = {c: {"initial_demo_time_s": mean(c, "initial_demo_time_s"),
+                 "success_rate": mean(c, "final_success_rate"), "cycle_time_s": mean(c, "final_cycle_time_s"),
+                 "cumulative_interventions": mean(c, "cumulative_interventions")}
              for c in args.conditions}
     fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
     letters = {"baseline": "B", "hybrid": "H", "pakt": "P"}
     head = " / ".join(letters[c] for c in args.conditions)
-    md = [f"Task {args.task}, seeds {args.seeds}, {args.env_steps} env steps per run, final evaluation over {args.trials} trials (means over seeds).", "",
-          f"| Task | Initial demonstration time [s] ({head}) | Success rate ({head}) | Average cycle time [s] ({head}) | Cumulative interventions ({head}) |",
+    md = [f"Task {args.task}, seeds {args.seeds}, {args.env_steps} env steps per run, final evaluation over "
+          f"{args.trials} trials (means over seeds).", "",
+          f"| Task | Initial demonstration time [s] ({head}) | Success rate ({head}) | "
+          f"Average cycle time [s] ({head}) | Cumulative interventions ({head}) |",
           "|---|---|---|---|---|",
           f"| {args.task} | " + " | ".join(" / ".join(fmt(table[c][k], f) for c in args.conditions) for k, f in (
               ("initial_demo_time_s", "{:.1f}"), ("success_rate", "{:.2f}"), ("cycle_time_s", "{:.2f}"),

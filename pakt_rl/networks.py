@@ -11,6 +11,8 @@ proprioception layer (64, LayerNorm, tanh). The frozen ResNet runs outside the n
 
 from __future__ import annotations
 
+import math
+
 import torch
 from tensordict import TensorDict
 from torch import nn
@@ -74,7 +76,7 @@ class TanhGaussianActor(nn.Module):
         self.body = mlp(features.out_dim, hidden)
         self.mean = nn.Linear(hidden[-1], act_dim)
         self.log_std = nn.Linear(hidden[-1], act_dim)
-        self.log_std_min, self.log_std_max = float(torch.log(torch.tensor(std_min))), float(torch.log(torch.tensor(std_max)))
+        self.log_std_min, self.log_std_max = math.log(std_min), math.log(std_max)
 
     def distribution(self, obs: Observation) -> TanhNormal:
         h = self.body(self.features(obs))

@@ -75,7 +75,8 @@ def make_training_env(cfg: TrainConfig) -> PaktEnv:
     if cfg.pixels and meta["image_size"] != cfg.image_size:
         raise ValueError(f"classifier was trained on {meta['image_size']} px images, policy uses {cfg.image_size}")
     if not cfg.pixels:
-        log.info("classifier reward: the env renders the wrist images for the classifier; the policy observes the state")
+        log.info("classifier reward: the env renders the wrist images for the classifier; "
+                 "the policy observes the state")
     return PaktEnv(**{**cfg.env_kwargs("pixels"), "image_size": meta["image_size"]},
                    reward_fn=ClassifierReward(model, meta["threshold"]))
 
@@ -97,7 +98,7 @@ def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: lis
         record = frames is not None and i == 0
         if record:
             frames.append(env.render())
-        for step in range(env.task.episode_length):
+        for step in range(env.task.episode_length):  # noqa: B007 (the step count is the cycle time)
             obs, _, terminated, truncated, info = env.step(policy(obs, deterministic=True))
             if record:
                 frames.append(env.render())
@@ -189,8 +190,9 @@ class Trainer:
             if meta["task"] != cfg.task_name:
                 raise ValueError(f"{path} holds {meta['task']} demonstrations; this run trains {cfg.task_name}")
             if meta["obs"] != cfg.obs or (cfg.pixels and meta["image_size"] != cfg.image_size):
-                raise ValueError(f"{path} holds obs={meta['obs']} demonstrations (image size {meta.get('image_size')}); "
-                                 f"this run needs obs={cfg.obs}" + (f" at {cfg.image_size} px" if cfg.pixels else ""))
+                need = f"obs={cfg.obs}" + (f" at {cfg.image_size} px" if cfg.pixels else "")
+                raise ValueError(f"{path} holds obs={meta['obs']} demonstrations "
+                                 f"(image size {meta.get('image_size')}); this run needs {need}")
             log.info("loaded %d demonstrations from %s", len(demos["episodes"]), path)
         else:
             log.info("recording %d %s demonstrations (%s, %s) -> %s", cfg.num_demos, cfg.operator_name,
@@ -231,8 +233,9 @@ class Trainer:
         while True:
             next_obs, reward, terminated, truncated, info = self.session.step(self.policy.act(observed))
             next_observed = self.policy.observe(next_obs)
-            yield (torch.stack([transition(observed, info["executed_action"], reward, terminated, truncated,
-                                           info["intervention"], next_observed)]), info["success"], terminated or truncated)
+            step = transition(observed, info["executed_action"], reward, terminated, truncated,
+                              info["intervention"], next_observed)
+            yield torch.stack([step]), info["success"], terminated or truncated
             observed = next_observed
             if terminated or truncated:
                 obs, _ = self.session.reset(seed=self._episode_seed())

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np

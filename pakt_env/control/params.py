@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-
-from collections.abc import Mapping
 
 from pakt_env.config import available, build_dataclass, load_config, merge
 from pakt_env.robot.params import as_vector

@@ -3,7 +3,8 @@
 Take over when the policy leaves a corridor around the approach-align-insert path, stalls
 (no progress toward the goal for a while), or pushes too hard on the environment; hand back
 once the correction is done: the part aligned and started into the hole, on the path, after at
-least ``min_takeover_steps``; the policy then finishes the insertion itself. Decisions are made once per 10 Hz step from the measured TCP pose and the
+least ``min_takeover_steps``; the policy then finishes the insertion itself. Decisions are made
+once per 10 Hz step from the measured TCP pose and the
 estimated external force, i.e. what a human supervisor sees and feels.
 """
 

@@ -76,7 +76,7 @@ class TaskParams:
         for key in ("reset_xy_range", "reset_yaw_range"):
             if not 0.0 <= getattr(self, key) < np.inf:
                 raise ValueError(f"task.{key} must be finite and >= 0, got {getattr(self, key)}")
-        self.motion_limits  # validates the limit groups
+        _ = self.motion_limits  # validates the limit groups
 
     @property
     def motion_limits(self) -> MotionLimits:

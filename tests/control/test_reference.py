@@ -41,10 +41,11 @@ def test_random_steps_and_ramps_stay_within_limits(task, rng):
         p_d = rng.uniform(-0.1, 0.1, 3)
         R_d = exp3(rng.uniform(-0.4, 0.4, 3))
         if trial % 2 == 0:  # step
-            fn = lambda k: (p_d, R_d, zero, zero)  # noqa: E731
+            fn = lambda k, p_d=p_d, R_d=R_d: (p_d, R_d, zero, zero)  # noqa: E731
         else:  # ramp with a desired twist beyond the limits
             v_d = np.r_[rng.uniform(-0.3, 0.3, 3), rng.uniform(-0.5, 0.5, 3)]
-            fn = lambda k: (p_d + v_d[:3] * k * DT, exp3(v_d[3:] * k * DT) @ R_d, v_d, zero)  # noqa: E731
+            fn = lambda k, p_d=p_d, R_d=R_d, v_d=v_d: (  # noqa: E731
+                p_d + v_d[:3] * k * DT, exp3(v_d[3:] * k * DT) @ R_d, v_d, zero)
         v, a, p = _run(gen, fn, 800)
         _assert_within(lim, v, a)
         np.testing.assert_allclose(np.diff(p, axis=0) / DT, v[1:, :3], atol=1e-9)

@@ -45,12 +45,10 @@ def test_one_action_moves_by_its_delta(delta):
     step(stack, backend, n=15)
     p, R = backend.tcp_pose()
     moved = np.r_[R0.T @ (p - p0), log3(R0.T @ R)]
-    scale = np.linalg.norm(delta[:3]) + 0.05 * np.linalg.norm(delta[3:])
     err_t = np.linalg.norm(moved[:3] - delta[:3])
     err_r = np.linalg.norm(moved[3:] - delta[3:])
     assert err_t < 0.1 * max(np.linalg.norm(delta[:3]), 1e-3), (moved, delta)
     assert err_r < 0.1 * max(np.linalg.norm(delta[3:]), 2e-3), (moved, delta)
-    assert scale > 0
 
 
 @pytest.mark.parametrize("controller", ["pakt", "c2", "c3", "c5"])

@@ -137,7 +137,8 @@ def test_gymnasium_module_syntax_registers_the_ids_without_importing_pakt_env():
     import subprocess
     import sys
 
-    code = "import gymnasium as gym; e = gym.make('pakt_env:PAKT-Busbar-v0', obs_mode='state'); print(e.unwrapped.task.name)"
+    code = ("import gymnasium as gym; e = gym.make('pakt_env:PAKT-Busbar-v0', obs_mode='state'); "
+            "print(e.unwrapped.task.name)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-1500:]
     assert out.stdout.strip().endswith("busbar")

@@ -31,7 +31,8 @@ def test_intervention_rule_takes_over_and_hands_back():
     from pakt_env.tasks import get_task
 
     task = get_task("peg")
-    monitor = InterventionMonitor(task, InterventionRule.load(overrides=dict(corridor=0.01, stall_steps=5, max_force=20.0, min_takeover_steps=2)))
+    rule = InterventionRule.load(overrides=dict(corridor=0.01, stall_steps=5, max_force=20.0, min_takeover_steps=2))
+    monitor = InterventionMonitor(task, rule)
     p0, R = task.reset_tcp_pose(0.02, 0.0, 0.0)
     monitor.reset(p0)
     no_force = np.zeros(6)

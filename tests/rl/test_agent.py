@@ -69,7 +69,7 @@ def test_update_keeps_critic_out_of_the_actor_step_and_polyak_averages_targets()
     calls = []
     agent.update(lambda: (calls.append(1), batch)[1])
     assert len(calls) == 2  # critic-to-actor ratio 2
-    for p0, t0, p, t in zip(critic_before, target_before, agent.critic.parameters(), agent.target_critic.parameters()):
+    for t0, p, t in zip(target_before, agent.critic.parameters(), agent.target_critic.parameters()):
         torch.testing.assert_close(t, t0 + 0.005 * (p.detach() - t0))  # tau = 0.005
     assert any(not torch.equal(p0, p) for p0, p in zip(critic_before, agent.critic.parameters()))
 

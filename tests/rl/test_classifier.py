@@ -5,8 +5,15 @@ import numpy as np
 import pytest
 import torch
 
-from pakt_rl.classifier import (ClassifierReward, SuccessClassifier, collect_dataset, evaluate_classifier,
-                                load_classifier, save_classifier, train_classifier)
+from pakt_rl.classifier import (
+    ClassifierReward,
+    SuccessClassifier,
+    collect_dataset,
+    evaluate_classifier,
+    load_classifier,
+    save_classifier,
+    train_classifier,
+)
 
 pytestmark = pytest.mark.filterwarnings("ignore:vision encoder is RANDOMLY initialized")
 

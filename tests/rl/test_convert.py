@@ -18,7 +18,8 @@ WIDTHS = (64, 128, 256, 512)
 def flax_tree(seed=0):
     rng = np.random.default_rng(seed)
     conv = lambda k, cin, cout: rng.normal(0, np.sqrt(2 / (k * k * cin)), (k, k, cin, cout)).astype(np.float32)  # noqa: E731
-    norm = lambda c: {"scale": rng.normal(1, 0.1, c).astype(np.float32), "bias": rng.normal(0, 0.1, c).astype(np.float32)}  # noqa: E731
+    norm = lambda c: {"scale": rng.normal(1, 0.1, c).astype(np.float32),  # noqa: E731
+                      "bias": rng.normal(0, 0.1, c).astype(np.float32)}
     tree = {"conv_init": {"kernel": conv(7, 3, 64)}, "norm_init": norm(64)}
     cin = 64
     for i, w in enumerate(WIDTHS):

@@ -1,7 +1,14 @@
 import pytest
 import torch
 
-from pakt_rl.encoders import FrozenEncoder, ResNet10, SpatialLearnedEmbeddings, load_encoder_weights, random_crop, same_padding
+from pakt_rl.encoders import (
+    FrozenEncoder,
+    ResNet10,
+    SpatialLearnedEmbeddings,
+    load_encoder_weights,
+    random_crop,
+    same_padding,
+)
 
 
 def test_flax_same_padding_is_asymmetric_for_stride_two():

@@ -18,15 +18,30 @@ def tiny(out_dir, **kw):
 
 def test_interventions_are_stored_with_the_operator_action_in_both_buffers(tmp_path):
     trainer = Trainer(tiny(tmp_path))
+    steps = []  # (policy action, intervened, operator action) per env step, as the session saw them
+    session_step = trainer.session.step
+
+    def recording_step(action):
+        out = session_step(action)
+        steps.append((np.asarray(action, np.float32).copy(), out[4]["intervention"], out[4]["intervene_action"].copy()))
+        return out
+
+    trainer.session.step = recording_step
     trainer.run()
-    online = trainer.buffers.online[:]
-    demo = trainer.buffers.demo[:]
-    n_demo_transitions = sum(1 for _ in range(len(demo)))  # recorded demos + interventions
+    online = trainer.buffers.online[:]  # insertion order: capacity exceeds the run
     corrective = online["intervention"]
     assert corrective.any() and not corrective.all()  # the operator took over and handed back
-    assert n_demo_transitions == len(load_demos(tmp_path / "demos.safetensors")["transitions"]) + int(corrective.sum())
-    # Stored actions are normalized actions within the action space.
-    assert online["action"].abs().max() <= 1.0
+    assert len(steps) == len(online) == 160
+    for (policy_action, intervened, operator_action), stored, flag in zip(steps, online["action"], corrective):
+        assert bool(flag) == intervened
+        expected = operator_action if intervened else policy_action
+        np.testing.assert_array_equal(stored.numpy(), expected)  # the operator's action, not the policy's
+    assert any(i and not np.allclose(p, o) for p, i, o in steps)  # the two differ where it matters
+    # Interventions also go to the demo buffer, after the recorded demonstrations.
+    n_recorded = len(load_demos(tmp_path / "demos.safetensors")["transitions"])
+    demo = trainer.buffers.demo[:]
+    assert len(demo) == n_recorded + int(corrective.sum())
+    assert torch.equal(demo["action"][n_recorded:], online["action"][corrective])
     assert trainer.counters["cumulative_interventions"] == int(corrective.sum())
 
 
@@ -48,8 +63,8 @@ def test_a_crashed_run_resumes_from_its_checkpoint(tmp_path):
 
 
 def _cli(*args, cwd):
-    out = subprocess.run([sys.executable, "-c", "import sys; from pakt_rl.cli import " + args[0] + " as m; sys.argv[0]='x'; m()",
-                          *args[1:]], cwd=cwd, capture_output=True, text=True, timeout=900)
+    code = f"import sys; from pakt_rl.cli import {args[0]} as m; sys.argv[0] = 'x'; m()"
+    out = subprocess.run([sys.executable, "-c", code, *args[1:]], cwd=cwd, capture_output=True, text=True, timeout=900)
     return out
 
 
@@ -64,7 +79,8 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
                "training_starts=50", "batch_size=32", "eval_period=60", "eval_rollouts=1",
                "final_eval_trials=2", "progress=false", f"hydra.run.dir={run}", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
-    for name in ("summary.json", "progress.csv", "training_curves.png", "checkpoint/state.pt", "demos.safetensors", "config.json"):
+    for name in ("summary.json", "progress.csv", "training_curves.png", "checkpoint/state.pt", "demos.safetensors",
+                 "config.json"):
         assert (run / name).exists(), name
     summary = json.loads((run / "summary.json").read_text())
     assert summary["env_steps"] == 120 and summary["final_eval"]["trials"] == 2
@@ -78,6 +94,16 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
     assert report["trials"] == 2 and report["controller"] == "pakt" and 0.0 <= report["success_rate"] <= 1.0
     assert np.isfinite(report["success_rate"])
     assert (ev / "eval.mp4").stat().st_size > 1000
+    # User errors: one line, exit status 2, no traceback, no empty run folder left behind.
+    ckpt = f"checkpoint={run / 'checkpoint'}"
+    for args, message in ((("+task=ram", ckpt), "was trained on peg, not ram"),
+                          (("+task=peg", ckpt, "obs=pixels"), "obs=state, not obs=pixels"),
+                          (("+task=peg", f"checkpoint={tmp_path / 'nope'}"), "no checkpoint at"),
+                          (("+task=nope", ckpt), "Could not find 'task/nope'")):
+        bad = tmp_path / "bad"
+        out = _cli("eval_main", *args, f"hydra.run.dir={bad}", cwd=tmp_path)
+        assert out.returncode != 0 and message in out.stderr, out.stderr[-2000:]
+        assert "Traceback" not in out.stderr and not bad.exists()
 
 
 def test_experiment_script_writes_the_results_table(tmp_path):

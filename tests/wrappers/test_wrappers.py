@@ -79,13 +79,14 @@ def test_spacemouse_reading_replaces_the_action_only_while_deflected():
     env.reset(seed=1)
     ref.reset(seed=1)
     policy = np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])
-    for expected_action, intervened in ((policy, False), (np.array([0.5, 0, 0, 0, 0, 0]), True), (policy, False)):
+    device_action = np.array([0.5, 0, 0, 0, 0, 0])
+    for expected_action, intervened in ((policy, False), (device_action, True), (policy, False)):
         obs, _, terminated, truncated, info = env.step(policy)
         obs_ref, *_ = ref.step(expected_action)
         np.testing.assert_array_equal(obs["tcp_pose"], obs_ref["tcp_pose"])
         assert info["intervention"] == intervened and not terminated and not truncated
-    # the second step reported the device action
-    assert np.all(info["intervene_action"] == 0)
+        # The deflected step reports the device action, the others report none.
+        np.testing.assert_array_equal(info["intervene_action"], device_action if intervened else np.zeros(6))
 
 
 def test_devices():

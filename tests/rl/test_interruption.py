@@ -1,0 +1,82 @@
+"""Runs that survive people: SIGINT writes a checkpoint, SIGKILL loses only the steps since
+the last one, and a rerun of the same command continues one consistent history."""
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import torch
+
+from pakt_rl.demos import load_demos
+
+ARGS = ["+task=peg", "obs=state", "num_demos=2", "max_env_steps=320", "checkpoint_period=100", "training_starts=40",
+        "batch_size=32", "eval_period=100", "eval_rollouts=1", "final_eval_trials=1", "progress=false"]
+
+
+def start(run):
+    code = "import sys; from pakt_rl.cli import train_main; sys.argv[0] = 'pakt-train'; train_main()"
+    return subprocess.Popen([sys.executable, "-c", code, *ARGS, f"hydra.run.dir={run}"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def rows(run):
+    path = run / "progress.csv"
+    return list(csv.DictReader(path.open())) if path.exists() else []
+
+
+def wait_for(proc, condition, timeout=300):
+    t0 = time.time()
+    while not condition():
+        assert proc.poll() is None, proc.stdout.read()[-3000:]
+        assert time.time() - t0 < timeout, "timed out"
+        time.sleep(0.05)
+
+
+def checkpoint_step(run) -> int:
+    return torch.load(run / "checkpoint" / "state.pt", weights_only=True)["counters"]["env_step"]
+
+
+def test_sigint_checkpoints_sigkill_resumes_and_the_log_keeps_one_history(tmp_path):
+    run = tmp_path / "run"
+    # 1. Ctrl-C before the first periodic checkpoint: the run stops with one.
+    proc = start(run)
+    wait_for(proc, lambda: any(int(r["env_step"]) > 50 for r in rows(run)))
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, out[-3000:]
+    interrupted_at = checkpoint_step(run)
+    assert 50 < interrupted_at < 100  # the SIGINT checkpoint, not a periodic one
+    assert json.loads((run / "summary.json").read_text())["interrupted"] == "SIGINT"
+
+    # 2. Resume, then kill -9 after the checkpoint at 200 but past it.
+    proc = start(run)
+    wait_for(proc, lambda: (run / "checkpoint" / "state.pt").exists() and checkpoint_step(run) == 200
+             and int(rows(run)[-1]["env_step"]) > 205)
+    proc.kill()
+    out, _ = proc.communicate(timeout=60)
+    assert f"resuming from step {interrupted_at}" in out
+    killed_rows = rows(run)
+    assert int(killed_rows[-1]["env_step"]) > checkpoint_step(run) == 200  # rows the next run must drop
+
+    # 3. The same command again finishes the run from step 200.
+    proc = start(run)
+    out, _ = proc.communicate(timeout=600)
+    assert proc.returncode == 0, out[-3000:]
+    assert "resuming from step 200" in out
+    log = rows(run)
+    steps = [int(r["env_step"]) for r in log]
+    assert steps == sorted(steps) and len(set(steps)) == len(steps)  # one history, no repeated steps
+    cumulative = [int(r["cumulative_interventions"]) for r in log]
+    assert cumulative == sorted(cumulative)
+    walls = [float(r["wall_s"]) for r in log]
+    assert walls == sorted(walls)
+    kept = [r for r in killed_rows if int(r["env_step"]) <= 200]
+    assert log[:len(kept)] == kept  # the history up to the checkpoint is untouched
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["env_steps"] == 320 and summary["wall_s"] >= walls[-1] - 1.0
+    # Nothing stored is lost: every env step is in the online buffer, the demonstrations load.
+    assert json.loads((run / "checkpoint" / "buffers" / "online.json").read_text())["len"] == 320
+    assert len(load_demos(run / "demos.safetensors")["episodes"]) == 2
