@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from pakt_env.config import available
 from pakt_env.io import atomic_write_json
 from pakt_rl.config import CONF_DIR, TrainConfig, env_kwargs, operator_model
+from pakt_rl.demos import DemonstrationError
 
 log = logging.getLogger("pakt")
 
@@ -39,9 +40,14 @@ def _run_dir() -> Path:
 
 
 def _remove_if_empty(run_dir: Path) -> None:
-    """Drop a run folder that holds nothing but Hydra's own files."""
+    """Drop a run folder that holds nothing but Hydra's own files (and Hydra's date folder
+    above it, ``outputs/<date>/<time>``, when that is left empty)."""
     if run_dir.is_dir() and all(p.name == ".hydra" or p.suffix == ".log" for p in run_dir.iterdir()):
         shutil.rmtree(run_dir, ignore_errors=True)
+        try:
+            run_dir.parent.rmdir()  # only if empty
+        except OSError:
+            pass
 
 
 def command(name: str):
@@ -51,7 +57,7 @@ def command(name: str):
         def main(cfg: DictConfig) -> None:
             try:
                 fn(cfg)
-            except (UserError, ValueError, FileNotFoundError) as err:
+            except (UserError, ValueError, FileNotFoundError, DemonstrationError) as err:
                 _remove_if_empty(_run_dir())
                 print(f"{name}: error: {err}", file=sys.stderr)
                 sys.exit(2)
