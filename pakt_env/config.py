@@ -33,10 +33,14 @@ def available(group: str) -> list[str]:
 
 
 def load_config(path: str) -> dict[str, Any]:
-    """Parse ``conf/<group>/<name>.yaml``; an unknown name lists the valid ones."""
+    """Parse ``conf/<group>/<name>.yaml`` (or a top-level ``conf/<name>.yaml`` such as
+    ``train``); an unknown name lists the valid ones."""
     group, _, name = path.rpartition("/")
     if not group:
-        raise ValueError(f"config path must be '<group>/<name>', got {path!r}")
+        resource = resources.files("pakt_env.conf").joinpath(f"{name}.yaml")
+        if not resource.is_file():
+            raise ValueError(f"unknown top-level config {name!r}")
+        return yaml.safe_load(resource.read_text())
     resource = _group_dir(group).joinpath(f"{name}.yaml")
     if not resource.is_file():
         try:

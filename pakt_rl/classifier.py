@@ -108,8 +108,8 @@ class SuccessClassifier(nn.Module):
         return self.logits_from_maps(self.encode(images))
 
 
-def train_classifier(model: SuccessClassifier, data: dict, iterations: int = 100, batch_size: int = 256,
-                     lr: float = 3e-4, seed: int = 0) -> list[float]:
+def train_classifier(model: SuccessClassifier, data: dict, iterations: int, batch_size: int, lr: float,
+                     seed: int) -> list[float]:
     """Adam on binary cross-entropy over cached encoder maps; returns the loss per iteration."""
     g = torch.Generator().manual_seed(seed)
     maps = model.encode(torch.from_numpy(data["images"]))
@@ -128,7 +128,7 @@ def train_classifier(model: SuccessClassifier, data: dict, iterations: int = 100
 
 
 @torch.no_grad()
-def evaluate_classifier(model: SuccessClassifier, data: dict, threshold: float = 0.85) -> dict:
+def evaluate_classifier(model: SuccessClassifier, data: dict, threshold: float) -> dict:
     """Precision and recall of ``sigmoid(f) > threshold`` against the ground truth, and the
     false-positive rate of each near-miss kind."""
     prob = torch.sigmoid(model(torch.from_numpy(data["images"]))).numpy()
@@ -148,7 +148,7 @@ class ClassifierReward:
     """``reward_fn`` for :class:`~pakt_env.envs.PaktEnv` in pixel mode: success iff
     ``sigmoid(f(o)) > threshold``."""
 
-    def __init__(self, model: SuccessClassifier, threshold: float = 0.85):
+    def __init__(self, model: SuccessClassifier, threshold: float):
         self.model, self.threshold = model.eval(), threshold
 
     @torch.no_grad()

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import torch
 
+from pakt_env.config import load_config
 from pakt_rl.classifier import (
     ClassifierReward,
     SuccessClassifier,
@@ -16,6 +17,7 @@ from pakt_rl.classifier import (
 )
 
 pytestmark = pytest.mark.filterwarnings("ignore:vision encoder is RANDOMLY initialized")
+CFG = load_config("classifier")  # conf/classifier.yaml: the paper's classifier settings
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +26,7 @@ def trained():
     heldout = collect_dataset("ram", 30, 60, seed=1, image_size=64)
     torch.manual_seed(0)
     model = SuccessClassifier(64)
-    losses = train_classifier(model, train, iterations=100)
+    losses = train_classifier(model, train, CFG['iterations'], CFG['batch_size'], CFG['lr'], seed=0)
     return model, train, heldout, losses
 
 
@@ -39,7 +41,7 @@ def test_dataset_has_both_classes_and_hard_negatives(trained):
 def test_classifier_learns_success_on_held_out_states(trained):
     model, _, heldout, losses = trained
     assert losses[-1] < 0.2 * losses[0]
-    report = evaluate_classifier(model, heldout, threshold=0.85)
+    report = evaluate_classifier(model, heldout, CFG['threshold'])
     assert report["precision"] >= 0.9 and report["recall"] >= 0.8, report
 
 
@@ -48,7 +50,7 @@ def test_reward_threshold_is_strictly_above_0_85(trained):
     obs = {"wrist_1": np.zeros((64, 64, 3), np.uint8), "wrist_2": np.zeros((64, 64, 3), np.uint8)}
     for logit, expected in ((np.log(0.85 / 0.15) - 1e-3, False), (np.log(0.85 / 0.15) + 1e-3, True)):
         model.logits_from_maps = lambda maps, v=logit: torch.full((maps.shape[0],), float(v))
-        assert ClassifierReward(model)(obs) is expected
+        assert ClassifierReward(model, CFG['threshold'])(obs) is expected
     del model.logits_from_maps
 
 
