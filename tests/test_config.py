@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from hydra.errors import ConfigCompositionException
 
+from pakt_env.control.stack import run_ticks
 from pakt_env.envs import PaktEnv
 from pakt_rl.config import TrainConfig
 from pakt_rl.trainer import make_agent, make_session, make_training_env
@@ -29,17 +30,18 @@ def test_defaults_come_from_conf_only():
 def _static_offset(env: PaktEnv, force: float = 10.0) -> float:
     """Steady TCP deflection [m] under a constant push along base x while holding a target."""
     env.reset(seed=0)
-    p0 = env.plant.tcp_pose()[0].copy()
+    p0, R0 = env.plant.tcp_pose()
+    env.stack.command_pose(p0, R0)
     env.set_hand_wrench(np.array([force, 0, 0, 0, 0, 0]))
-    for _ in range(15):
-        env.step(np.zeros(6))
+    run_ticks(env.stack, env.plant, 2000)
     return float(env.plant.tcp_pose()[0][0] - p0[0])
 
 
 def test_controller_stiffness_override_changes_the_static_deflection():
     stiff = _static_offset(env_of(compose()))
     soft = _static_offset(env_of(compose("controller.stiffness=[1500,1500,1500,300,300,300]")))
-    assert stiff > 0 and soft / stiff == pytest.approx(2.0, rel=0.1)  # deflection ~ 1 / K
+    assert stiff == pytest.approx(10.0 / 3000.0, rel=0.05)  # f / K
+    assert soft == pytest.approx(10.0 / 1500.0, rel=0.05)
 
 
 def test_task_overrides_change_episode_length_action_scale_and_limits():

@@ -2,12 +2,19 @@
 
 Policy mode (``sigma = 0``): an action is a body-frame delta ``T_a``; the target is
 ``T_pi = T_EE T_a`` with the TCP pose measured when the action arrives. The desired twist
-``xdot_pi = Log(T_pi T_EE^-1) / dt_policy`` (the twist that covers the remaining delta in one
-policy period; desired acceleration zero, as in the paper) is re-evaluated every tick with the
-measured pose. Formed once per action instead, the constant twist would carry the third-order
-filter ``3 xdot_pi / w`` past the target (one action followed by zero actions then moves the TCP
-about a third too far); per tick it vanishes at the target and the delta is reproduced
-(``tests/control/test_stack.py::test_one_action_moves_by_its_delta``).
+``xdot_pi = Log(T_pi T^-1) / dt_policy`` (the twist that covers the remaining delta in one
+policy period; desired acceleration zero, as in the paper) is re-evaluated every tick, with
+``T`` the reference generator's own pose (C1) where the paper writes the measured ``T_EE``. In
+free space the two agree (the TCP tracks the reference). In contact they do not: from the
+measured pose the twist stays ``e / dt`` for a blocked TCP and the third-order filter settles
+``3 xdot / w = e`` past the target (``w = 30``, ``dt = 0.1``), which doubles the static
+stiffness about ``T_pi``; from the reference pose the twist vanishes at the target, so the
+steady wrench against a blocked target is ``K e``
+(``tests/control/test_stack.py::test_static_stiffness_about_the_target_is_k``). Formed once
+per action instead, the constant twist would carry the filter ``3 xdot_pi / w`` past the target
+(one action followed by zero actions then moves the TCP about a third too far); per tick it
+vanishes at the target and the delta is reproduced
+(``tests/control/test_stack.py::test_one_action_moves_by_its_delta``). C2-C5 ignore the twist.
 Guide mode (``sigma = 1``): the observer's wrench estimate drives the admittance, whose pose,
 twist and acceleration replace the policy's. Entering or leaving guide mode resets reference and
 admittance to the measured pose with zero derivatives (bumpless transfer).
@@ -37,7 +44,7 @@ POLICY, GUIDE = 0, 1  # sigma
 
 @njit(cache=True)
 def _desired_twist(p_t, R_t, p, R, inv_dt, out):
-    """``out = Log(T_t T^-1) / dt`` (pose error at the TCP, base axes)."""
+    """``out = Log(T_t T^-1) / dt`` (pose error at the TCP point, base axes)."""
     out[:] = pose_error(p_t, R_t, p, R) * inv_dt
 
 
@@ -148,7 +155,9 @@ class ControlStack:
             adm.step(self.wrench_estimate, dyn.p, dyn.R)
             desired = (adm.p, adm.R, adm.v, adm.a)
         else:
-            _desired_twist(self.p_target, self.R_target, dyn.p, dyn.R, self._inv_policy_dt, self.v_target)
+            if self.reference is not None:  # C2-C5 track the raw target and ignore the twist
+                _desired_twist(self.p_target, self.R_target, self.reference.p, self.reference.R,
+                               self._inv_policy_dt, self.v_target)
             desired = (self.p_target, self.R_target, self.v_target, self._zero6)
         if self.reference is not None:
             ref = self.reference

@@ -89,9 +89,7 @@ def test_mass_scale_changes_the_plant_only(robot_params, model):
 def test_model_mismatch_is_seen_by_the_observer_and_rejected_by_the_impedance(robot_params):
     """A 10 % heavier plant: the observer reads the unmodelled gravity as an external wrench
     (as a real robot with a wrong payload would) and the stack holds a fixed target with the
-    static deflection f / (2K): the per-tick desired twist Log(T_pi T_EE^-1)/dt makes the
-    reference lead the target by the residual error (3 xdot / w = error at w = 30, dt = 0.1),
-    which doubles the static stiffness about T_pi. (Zero *actions* would instead creep: each
+    static deflection f / K of the paper's stiffness. (Zero *actions* would instead creep: each
     one re-targets the measured, sagged pose.)"""
     plant = MujocoPanda(robot_params, mass_scale=1.1)
     stack = ControlStack("pakt", "peg", robot=robot_params)
@@ -101,7 +99,7 @@ def test_model_mismatch_is_seen_by_the_observer_and_rejected_by_the_impedance(ro
     run_ticks(stack, plant, 3000)
     f_est = stack.wrench_estimate[:3]
     assert f_est[2] < -1.0  # extra weight pulls down
-    np.testing.assert_allclose(plant.tcp_pose()[0] - p0, f_est / (2 * 3000.0), atol=5e-5)
+    np.testing.assert_allclose(plant.tcp_pose()[0] - p0, f_est / 3000.0, atol=2e-5)
 
 
 def test_joint_friction_resists_motion(robot_params):

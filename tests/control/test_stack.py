@@ -51,6 +51,23 @@ def test_one_action_moves_by_its_delta(delta):
     assert err_r < 0.1 * max(np.linalg.norm(delta[3:]), 2e-3), (moved, delta)
 
 
+@pytest.mark.parametrize("axis, wrench, stiffness", [
+    (0, 10.0, 3000.0), (1, -10.0, 3000.0), (2, 10.0, 3000.0), (3, 1.0, 300.0), (4, -1.0, 300.0), (5, 1.0, 300.0)])
+def test_static_stiffness_about_the_target_is_k(axis, wrench, stiffness):
+    """Hold a fixed target and push the TCP with a constant wrench: the steady deflection is
+    wrench / K in every axis (the paper's K = 3000 N/m, 300 Nm/rad), within 5 %."""
+    backend, stack = make()
+    p0, R0 = backend.tcp_pose()
+    stack.command_pose(p0, R0)
+    w = np.zeros(6)
+    w[axis] = wrench
+    backend.set_tcp_wrench(w)
+    run_ticks(stack, backend, 3000)  # no new actions: each would re-target the deflected pose
+    p, R = backend.tcp_pose()
+    deflection = np.r_[p - p0, log3(R @ R0.T)][axis]  # base axes, as the wrench
+    assert deflection * stiffness / wrench == pytest.approx(1.0, rel=0.05)
+
+
 @pytest.mark.parametrize("controller", ["pakt", "c2", "c3", "c5"])
 @pytest.mark.parametrize("gravity_by_robot", [False, True])
 def test_zero_actions_hold_pose_under_gravity(controller, gravity_by_robot):
