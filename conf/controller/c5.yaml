@@ -1,6 +1,7 @@
 # C5 (HIL-SERL baseline): C3 with the pose error clipped per axis with signed asymmetric bounds.
-# Clip values: paper appendix table "Baseline-versus-ours comparison". The error is
-# e = desired - measured and is clipped to [-negative, +positive] per base axis.
+# Clip values: paper appendix table "Baseline-versus-ours comparison". As in serl_franka_controllers
+# the error is measured - desired, clipped to [-negative, +positive] per base axis: "positive"
+# (serl's clip_x ...) bounds the pull toward a target in -x, "negative" (clip_neg_x ...) toward +x.
 name: c5
 law: hilserl
 uses_reference_generator: false

@@ -33,6 +33,9 @@ class CartesianController:
     def torque(self, dyn: RobotDynamics, p, R, v, a) -> np.ndarray:
         raise NotImplementedError
 
+    def new_target(self) -> None:
+        """A new 10 Hz target has arrived (C3-C5 zero their integral, as serl does)."""
+
 
 class _DesignedDamping(CartesianController):
     """Laws with double-diagonalization damping; carry the modal basis between ticks."""
@@ -88,13 +91,16 @@ class HilSerlImpedance(CartesianController):
 
     def torque(self, dyn, p, R, v, a):
         prm = self.params
-        filter_target(self.p_filtered, self.R_filtered, p, R, prm.target_filter)
         tau, self.spring_wrench = hilserl_torque(
             dyn.q, dyn.dq, dyn.p, dyn.R, dyn.J, dyn.C, dyn.twist, self.p_filtered, self.R_filtered,
             self.stiffness, prm.damping, prm.clip_negative, prm.clip_positive, prm.integral_gain,
             self.error_integral, prm.integral_clamp, self.q_null, self.k_null, self.d_null,
         )
+        filter_target(self.p_filtered, self.R_filtered, p, R, prm.target_filter)  # after the torque, as serl
         return tau
+
+    def new_target(self) -> None:
+        self.error_integral[:] = 0.0
 
 
 _LAW_CLASSES = {"c1": PaktImpedance, "c2": DesignedDampingImpedance, "hilserl": HilSerlImpedance}

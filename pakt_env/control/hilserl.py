@@ -1,13 +1,17 @@
 """The HIL-SERL Cartesian impedance law (C3, C4, C5), as serl_franka_controllers implements it.
 
-Per tick: the target pose passes a first-order filter (``p_f += alpha (p_t - p_f)``, rotation
-along the geodesic by the same fraction); the orientation error is the vector part of the error
-quaternion (``sin(theta/2)`` times the axis, about half the angle) in base axes; the error
-``e = desired - measured`` is clipped per axis to ``[-clip_neg, +clip_pos]`` (C5); the integral
-adds the error every tick with no ``dt`` and is clamped (C4); the wrench is
-``f = K e - D J dq + K_i e_int``; the nullspace uses the kinematic projector
-``I - J^T pinv(J^T)`` with a damped pseudo-inverse. Coriolis is compensated; gravity is not
-(the robot adds it). The 1 Nm/tick torque-rate limit is the stack's safety layer.
+Per tick, in serl's order: the error is *measured minus desired*,
+``error = [p - p_f ; -R vec(q^-1 q_f)]`` (the rotation part is the vector part of the error
+quaternion, ``sin(theta/2)`` times the axis, about half the angle, in base axes), clipped per
+axis to ``[-clip_neg, +clip_pos]`` (C5: ``clip_pos_x`` bounds the pull toward a target in -x,
+``clip_neg_x`` toward one in +x); the integral adds the clipped error every tick with no ``dt``
+and is clamped (translation 0.1, rotation 0.3; C4) and is zeroed whenever a new target arrives;
+the wrench is ``f = -K error - D J dq - K_i error_int``; the nullspace uses the kinematic
+projector ``I - J^T pinv(J^T)`` with a damped pseudo-inverse; Coriolis is compensated, gravity
+is not (the robot adds it). After the torque, the filtered target moves a fraction ``alpha``
+toward the commanded one (``p_f += alpha (p_t - p_f)``, rotation along the geodesic). The
+1 Nm/tick torque-rate limit is the stack's safety layer. Not reproduced: serl also ramps the
+gains from zero through the same filter when the controller starts.
 """
 
 from __future__ import annotations
@@ -42,13 +46,13 @@ def quaternion_vector_error(p_d, R_d, p, R):
 def hilserl_torque(q, dq, p, R, J, C, twist, p_f, R_f, K, D, clip_neg, clip_pos,
                    k_i, e_int, int_clamp, q_null, k_null, d_null):
     """``(tau, f_spring)``: C3/C4/C5 joint torque (7,) without gravity and the spring wrench
-    ``K e`` (6,) after clipping; updates the integral ``e_int`` in place."""
-    e = quaternion_vector_error(p_f, R_f, p, R)
-    e = np.minimum(np.maximum(e, -clip_neg), clip_pos)
+    ``-K error`` (6,) after clipping; updates the integral ``e_int`` in place."""
+    error = -quaternion_vector_error(p_f, R_f, p, R)  # measured minus desired
+    error = np.minimum(np.maximum(error, -clip_neg), clip_pos)
     for i in range(6):
-        e_int[i] = min(max(e_int[i] + e[i], -int_clamp[i]), int_clamp[i])
-    f_spring = K * e
-    f = f_spring - D * twist + k_i * e_int
+        e_int[i] = min(max(e_int[i] + error[i], -int_clamp[i]), int_clamp[i])
+    f_spring = -K * error
+    f = f_spring - D * twist - k_i * e_int
     JT_pinv = np.linalg.solve(J @ J.T + PINV_DAMPING**2 * np.eye(6), J)  # (6, 7) = pinv(J^T)
     tau0 = k_null * (q_null - q) - d_null * dq
     tau_null = tau0 - J.T @ (JT_pinv @ tau0)

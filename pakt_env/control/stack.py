@@ -134,6 +134,7 @@ class ControlStack:
             raise ValueError("target rotation is not a rotation matrix")
         self.p_target[:] = p
         self.R_target[:, :] = R
+        self.controller.new_target()
 
     def engage_guide(self) -> None:
         """Dead-man pressed: guide mode, reference and admittance restart at the measured pose."""

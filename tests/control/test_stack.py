@@ -146,7 +146,8 @@ def test_c5_spring_wrench_never_exceeds_k_times_clip():
             stack.command_pose(p0, R0)
             run_ticks(stack, backend, 1500)
     springs = np.array(springs)
-    upper, lower = prm.stiffness * prm.clip_positive, -prm.stiffness * prm.clip_negative
+    # serl: error = measured - desired in [-clip_neg, +clip_pos], spring wrench = -K error
+    upper, lower = prm.stiffness * prm.clip_negative, -prm.stiffness * prm.clip_positive
     assert np.all(springs <= upper + 1e-9) and np.all(springs >= lower - 1e-9)
     np.testing.assert_allclose(springs.max(axis=0), upper, rtol=1e-6)  # the clip binds
     np.testing.assert_allclose(springs.min(axis=0), lower, rtol=1e-6)
