@@ -1,4 +1,4 @@
-"""RLPD agent (SAC-style) with the paper's settings and HIL-SERL's choices where it is silent.
+"""RLPD agent (SAC-style) with the paper's settings and losses, HIL-SERL's choices where it is silent.
 
 Per gradient step (``update``): ``critic_actor_ratio`` critic updates on fresh batches, then one
 actor and temperature update, then Polyak averaging of the target critics. Losses:

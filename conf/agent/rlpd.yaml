@@ -1,5 +1,5 @@
 # RLPD agent: paper tables "Shared policy and training details" and "Actor, critic, and
-# optimization details"; HIL-SERL's choices where the paper is silent (switchable).
+# optimization details" and the paper's losses; HIL-SERL's choices only where the paper is silent (switchable).
 hidden: [256, 256]
 n_critics: 2
 gamma: 0.97
@@ -10,8 +10,8 @@ target_entropy: null       # null: -|A| / 2
 std_min: 1.0e-5
 std_max: 5.0
 critic_actor_ratio: 2
-entropy_backup: false      # HIL-SERL: no entropy term in the critic backup
-actor_critic_reduction: mean  # HIL-SERL: mean over critics in the actor loss ("min" = SAC)
+entropy_backup: true       # the paper's L_Q: min_i Qbar_i(o', a') - alpha log pi(a'|o'); false = HIL-SERL (no entropy term)
+actor_critic_reduction: mean  # over critics in the actor loss; the paper is silent: HIL-SERL's mean ("min" = SAC)
 reward_bias: 0.0
 # Pixels: paper table "Vision encoder and data augmentation details".
 image_features: raw        # raw: uint8 images in the buffers, random crop + frozen ResNet-10 per batch (paper);
