@@ -11,3 +11,10 @@ reference_limits:              # signed [min, max] per axis group, base axes
   rotation_acceleration: [-1.8, 2.0]        # [rad/s^2]
   translation_jerk: 10000.0                 # [m/s^3], symmetric
   rotation_jerk: 10000.0                    # [rad/s^3], symmetric
+# Workspace safety box (not in the paper; HIL-SERL clips every commanded pose to a per-task box):
+# every policy target and the guide-mode admittance pose are clipped to it, for every controller.
+# About the goal (fully inserted) TCP pose, base axes: position offsets [m], then the rotation
+# vector of R R_goal^T [rad]. Reset spread +-2 cm / +-0.05 rad plus 2 cm / 0.15 rad of margin.
+workspace:
+  low: [-0.04, -0.04, -0.003, -0.1, -0.1, -0.2]
+  high: [0.04, 0.04, 0.07, 0.1, 0.1, 0.2]

@@ -18,8 +18,10 @@ vanishes at the target and the delta is reproduced
 Guide mode (``sigma = 1``): the observer's wrench estimate drives the admittance, whose pose,
 twist and acceleration replace the policy's. Entering or leaving guide mode resets reference and
 admittance to the measured pose with zero derivatives (bumpless transfer).
-C1 tracks the reference generator's output; C2-C5 track the raw desired pose. Every torque
-passes the safety layer. Gravity is added here unless the robot adds it itself.
+C1 tracks the reference generator's output; C2-C5 track the raw desired pose. Every policy
+target and, in guide mode, the admittance pose are clipped to the workspace box when one is
+given (:mod:`pakt_env.control.workspace`). Every torque passes the safety layer. Gravity is
+added here unless the robot adds it itself.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from pakt_env.control.observer import MomentumObserver
 from pakt_env.control.params import ControllerParams
 from pakt_env.control.reference import ReferenceGenerator
 from pakt_env.control.safety import TorqueSafetyLayer
+from pakt_env.control.workspace import WorkspaceBox
 from pakt_env.robot.model import PandaModel, RobotDynamics
 from pakt_env.robot.params import RobotParams
 
@@ -68,12 +71,15 @@ class ControlStack:
         robot: RobotParams | None = None,
         model: PandaModel | None = None,
         gravity_by_robot: bool = False,
+        workspace: WorkspaceBox | None = None,
     ):
         self.robot = robot or (model.params if model is not None else RobotParams.load())
         self.model = model or PandaModel(self.robot)
         self.params = ControllerParams.load(controller) if isinstance(controller, str) else controller
         self.limits = MotionLimits.for_task(limits) if isinstance(limits, str) else limits
         self.gravity_by_robot = gravity_by_robot
+        self.workspace = workspace
+        self.workspace_clips = 0  # clipped commands (policy) and ticks (guide) since take_workspace_clips
         dt = self.robot.control_dt
         self.controller = make_controller(self.params, self.robot)
         self.reference = (
@@ -106,6 +112,7 @@ class ControlStack:
         self._hold_measured()
         self.safety.reset(np.zeros(7) if self.gravity_by_robot else dyn.g)
         self.wrench_estimate[:] = 0.0
+        self.workspace_clips = 0
 
     def _hold_measured(self) -> None:
         dyn = self.dyn
@@ -134,6 +141,8 @@ class ControlStack:
             raise ValueError("target rotation is not a rotation matrix")
         self.p_target[:] = p
         self.R_target[:, :] = R
+        if self.workspace is not None and self.workspace.clip(self.p_target, self.R_target):
+            self.workspace_clips += 1
         self.controller.new_target()
 
     def engage_guide(self) -> None:
@@ -154,6 +163,11 @@ class ControlStack:
         if self.mode == GUIDE:
             adm = self.admittance
             adm.step(self.wrench_estimate, dyn.p, dyn.R)
+            if self.workspace is not None and self.workspace.clip(adm.p, adm.R):
+                wall = self.workspace.last_clipped
+                adm.v[wall] = 0.0  # the virtual pose stops at the wall: no twist or acceleration into it
+                adm.a[wall] = 0.0
+                self.workspace_clips += 1
             desired = (adm.p, adm.R, adm.v, adm.a)
         else:
             if self.reference is not None:  # C2-C5 track the raw target and ignore the twist
@@ -168,6 +182,11 @@ class ControlStack:
         gravity = self._no_gravity if self.gravity_by_robot else dyn.g
         self.last_torque = self.safety.apply(tau, dyn.dq, gravity)
         return self.last_torque
+
+    def take_workspace_clips(self) -> int:
+        """Clipped policy targets and guide-mode ticks since the last call."""
+        n, self.workspace_clips = self.workspace_clips, 0
+        return n
 
     def take_saturation(self) -> np.ndarray:
         """Ticks since the last call that hit the velocity, acceleration, jerk limit (3,)."""

@@ -31,7 +31,8 @@ success test unless a ``reward_fn(obs) -> bool`` (e.g. a learned classifier) is 
 label), ``intervention``, ``intervene_action``, ``ext_wrench_estimate`` (observer, TCP),
 ``contact_wrench`` (ground truth, part/robot vs environment, moments about the TCP),
 ``saturation`` (ticks of this step on the reference velocity / acceleration / jerk limit),
-``action_clipped`` (components of the action outside [-1, 1], clipped).
+``action_clipped`` (components of the action outside [-1, 1], clipped), ``workspace_clipped``
+(policy targets, or guide-mode ticks, of this step clipped to the task's workspace safety box).
 
 Configuration: ``task``, ``controller`` and the robot are the names of ``conf/`` files
 (``conf/task/<task>.yaml``, ``conf/controller/<controller>.yaml``, ``conf/robot/panda.yaml``);
@@ -106,7 +107,8 @@ class PaktEnv(gym.Env):
                                  scene=self._build_scene)
         self.model = PandaModel(self.robot, payload=self.task.payload)
         self.stack = ControlStack(ControllerParams.load(controller, controller_params), self.task.motion_limits,
-                                  robot=self.robot, model=self.model, gravity_by_robot=gravity_by_robot)
+                                  robot=self.robot, model=self.model, gravity_by_robot=gravity_by_robot,
+                                  workspace=self.task.workspace_box())
         self.action_scale = self.task.action_scale
         self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
         spaces = {
@@ -222,6 +224,7 @@ class PaktEnv(gym.Env):
             "saturation": {"velocity": int(saturation[0]), "acceleration": int(saturation[1]),
                            "jerk": int(saturation[2])},
             "action_clipped": clipped,
+            "workspace_clipped": self.stack.take_workspace_clips(),
         }
 
     # -- guidance (used by pakt_env.wrappers.GuideMode) ----------------------------------

@@ -27,6 +27,7 @@ import numpy as np
 from pakt_env.config import build_dataclass, load_config, merge
 from pakt_env.control.lie import exp3
 from pakt_env.control.limits import MotionLimits
+from pakt_env.control.workspace import WorkspaceBox
 from pakt_env.tasks.geometry import Box, Hole, add_fixture, add_part
 
 #: TCP orientation at the nominal pose: tool z pointing down, tool x along base x.
@@ -57,7 +58,8 @@ class TaskParams:
     configuration" and "Task-specific reference-generator limits"): ``episode_length`` [10 Hz
     steps], ``action_scale`` ``(m, rad)`` per unit action, ``reset_xy_range`` [m] and
     ``reset_yaw_range`` [rad] (uniform +-), ``reference_limits`` (see
-    :meth:`MotionLimits.from_groups`)."""
+    :meth:`MotionLimits.from_groups`), ``workspace`` (``low``, ``high``: the safety box about the
+    goal TCP pose, see :mod:`pakt_env.control.workspace`)."""
 
     name: str
     episode_length: int
@@ -65,6 +67,7 @@ class TaskParams:
     reset_xy_range: float
     reset_yaw_range: float
     reference_limits: dict[str, Any]
+    workspace: dict[str, Any]
 
     def __post_init__(self):
         if self.episode_length < 1:
@@ -77,6 +80,9 @@ class TaskParams:
             if not 0.0 <= getattr(self, key) < np.inf:
                 raise ValueError(f"task.{key} must be finite and >= 0, got {getattr(self, key)}")
         _ = self.motion_limits  # validates the limit groups
+        if set(self.workspace) != {"low", "high"}:
+            raise ValueError(f"task.workspace needs exactly the keys low and high, got {sorted(self.workspace)}")
+        WorkspaceBox(np.zeros(3), np.eye(3), self.workspace["low"], self.workspace["high"])  # validates
 
     @property
     def motion_limits(self) -> MotionLimits:
@@ -147,6 +153,11 @@ class InsertionTask:
     @property
     def motion_limits(self) -> MotionLimits:
         return self.params.motion_limits
+
+    def workspace_box(self) -> WorkspaceBox:
+        """The safety box about the goal TCP pose (``conf/task/<name>.yaml``, ``workspace``)."""
+        p, R = self.goal_tcp_pose()
+        return WorkspaceBox(p, R, self.params.workspace["low"], self.params.workspace["high"])
 
     # -- geometry -------------------------------------------------------------------------
     def build_scene(self, spec: mujoco.MjSpec, tcp_body: str) -> None:

@@ -21,10 +21,10 @@ def test_guide_mode_ignores_the_policy_and_moves_with_the_injected_force():
     env.engage()
     env.set_wrench(np.array([0.0, 5.0, 0.0, 0.0, 0.0, 0.0]))
     ys = []
-    for _ in range(12):
+    for _ in range(7):  # 0.05 m/s x 0.7 s: stays inside the workspace box (4 cm from the goal)
         obs, _, _, _, info = env.step(np.array([1.0, 1.0, 1.0, 0, 0, 0]))  # ignored
         ys.append(obs["tcp_pose"][1])
-        assert info["intervention"]
+        assert info["intervention"] and info["workspace_clipped"] == 0
     v = np.diff(ys[-5:]).mean() / 0.1
     assert v == pytest.approx(0.05, rel=0.05)
     # The stored action is the step's body-frame delta: tool y is world -y at the nominal pose.
