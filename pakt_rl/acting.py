@@ -26,7 +26,7 @@ from pakt_rl.encoders import FrozenEncoder
 from pakt_rl.networks import pixel_observation
 from pakt_rl.transitions import ObservationFields
 
-INFO_KEYS = ("success", "intervention", "executed_action")
+INFO_KEYS = ("success", "intervention", "takeover", "executed_action")
 
 
 class FieldsObservation(gym.Wrapper):
@@ -42,6 +42,7 @@ class FieldsObservation(gym.Wrapper):
     def _info(info: dict) -> dict:
         return {"success": np.asarray(bool(info.get("success", False))),
                 "intervention": np.asarray(bool(info.get("intervention", False))),
+                "takeover": np.asarray(bool(info.get("takeover", False))),
                 "executed_action": np.asarray(info.get("executed_action", np.zeros(6)), np.float32)}
 
     def reset(self, **kwargs):
@@ -53,16 +54,20 @@ class FieldsObservation(gym.Wrapper):
         return self.fields.arrays(obs), reward, terminated, truncated, self._info(info)
 
 
-def make_acting_env(config: dict, seed: int) -> GymWrapper:
+def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = None) -> GymWrapper:
     """The acting side's TorchRL env for a run's config (:meth:`TrainConfig.as_dict`, plain
-    data for the process boundary): the training env -> operator session -> stored fields."""
+    data for the process boundary): the training env -> operator session (its supervisor's time
+    budget from ``demo_mean_steps``) -> stored fields."""
     from pakt_rl.trainer import make_session, make_training_env
 
     cfg = TrainConfig.from_mapping(config)
     env = make_training_env(cfg)
     session = make_session(cfg, env, seed)
+    if demo_mean_steps is not None and session.monitor is not None:
+        session.monitor.set_demo_time(demo_mean_steps)
     wrapped = GymWrapper(FieldsObservation(session, ObservationFields(env.task, pixels=cfg.pixels), cfg.image_size))
     spec = Composite(success=Unbounded(shape=(), dtype=torch.bool), intervention=Unbounded(shape=(), dtype=torch.bool),
+                     takeover=Unbounded(shape=(), dtype=torch.bool),
                      executed_action=Unbounded(shape=(6,), dtype=torch.float32))
     wrapped.set_info_dict_reader(default_info_dict_reader(list(INFO_KEYS), spec=spec))
     wrapped.set_seed(seed)
@@ -110,6 +115,7 @@ def collected_transitions(data: TensorDict) -> TensorDict:
     }, batch_size=data.batch_size)
 
 
-def episode_flags(data: TensorDict) -> tuple[np.ndarray, np.ndarray]:
-    """Per collected step: episode done, and success."""
-    return data["next", "done"].reshape(-1).numpy(), data["next", "success"].reshape(-1).numpy()
+def episode_flags(data: TensorDict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per collected step: episode done, success, and whether an intervention event began."""
+    nxt = data["next"]
+    return nxt["done"].reshape(-1).numpy(), nxt["success"].reshape(-1).numpy(), nxt["takeover"].reshape(-1).numpy()

@@ -49,8 +49,8 @@ from pakt_rl.transitions import ObservationFields, StateEncoder, transition
 log = logging.getLogger(__name__)
 
 CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "cycle_time_s", "interventions",
-              "cumulative_interventions", "intervention_rate", "eval_success_rate", "eval_cycle_time_s",
-              "critic_loss", "actor_loss", "temperature", "wall_s")
+              "cumulative_interventions", "intervention_rate", "takeovers", "cumulative_takeovers",
+              "eval_success_rate", "eval_cycle_time_s", "critic_loss", "actor_loss", "temperature", "wall_s")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
@@ -131,9 +131,11 @@ class Trainer:
         self.eval_policy = Policy(self.agent, fields)
         self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction,
                                    scratch_dir=str(self.out / "replay") if cfg.pixels else None)
-        self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "wall_s": 0.0}
+        self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "cumulative_takeovers": 0,
+                         "wall_s": 0.0}
         self.last = {}
         self.demo_time_s = None
+        self.demo_mean_steps: float | None = None  # the operator's mean demonstration length: supervisor budget
         self._stop_signal: int | None = None
 
     # -- persistence ----------------------------------------------------------------------
@@ -148,7 +150,8 @@ class Trainer:
         try:
             self.buffers.save(tmp / "buffers")
             state = {"agent": self.agent.state_dict_full(), "counters": self.counters,
-                     "demo_time_s": self.demo_time_s, "torch_rng": torch.get_rng_state(),
+                     "demo_time_s": self.demo_time_s, "demo_mean_steps": self.demo_mean_steps,
+                     "torch_rng": torch.get_rng_state(),
                      "generator": self.generator.get_state(), "numpy_rng": self.rng.bit_generator.state,
                      "config": self.cfg.as_dict()}
             buf = io.BytesIO()
@@ -172,8 +175,9 @@ class Trainer:
                              "use another run folder")
         self.agent.load_state_dict_full(state["agent"])
         self.acting_actor.load_state_dict(self.agent.actor.state_dict())
-        self.counters = {"wall_s": 0.0, **state["counters"]}
+        self.counters = {"wall_s": 0.0, "cumulative_takeovers": 0, **state["counters"]}
         self.demo_time_s = state["demo_time_s"]
+        self._set_demo_time(state.get("demo_mean_steps"))
         torch.set_rng_state(state["torch_rng"])
         self.generator.set_state(state["generator"])
         self.rng.bit_generator.state = state["numpy_rng"]
@@ -204,6 +208,13 @@ class Trainer:
         self._check_disk(stored[0])
         self.buffers.add_demo(stored)
         self.demo_time_s = float(sum(e["demo_time_s"] for e in demos["episodes"]))
+        self._set_demo_time(float(np.mean([e["length"] for e in demos["episodes"]])))
+
+    def _set_demo_time(self, mean_steps: float | None) -> None:
+        """The supervisor's time budget is a multiple of the operator's own mean demonstration."""
+        self.demo_mean_steps = mean_steps
+        if mean_steps is not None and self.session.monitor is not None:
+            self.session.monitor.set_demo_time(mean_steps)
 
     def _check_disk(self, example) -> None:
         """Pixel runs keep both buffers on disk: refuse to start when the free space under the
@@ -225,8 +236,8 @@ class Trainer:
         return self.cfg.seed * 1_000_003 + self.counters["episode"]
 
     def _sync_steps(self):
-        """Acting in this process: yields (transition [1], success, done) per env step; the
-        acting actor is refreshed by :meth:`publish`."""
+        """Acting in this process: yields (transition [1], success, done, takeover) per env step;
+        the acting actor is refreshed by :meth:`publish`."""
         self.publish = lambda: self.acting_actor.load_state_dict(self.agent.actor.state_dict())
         obs, _ = self.session.reset(seed=self._episode_seed())
         observed = self.policy.observe(obs)
@@ -235,7 +246,7 @@ class Trainer:
             next_observed = self.policy.observe(next_obs)
             step = transition(observed, info["executed_action"], reward, terminated, truncated,
                               info["intervention"], next_observed)
-            yield torch.stack([step]), info["success"], terminated or truncated
+            yield torch.stack([step]), info["success"], terminated or truncated, info["takeover"]
             observed = next_observed
             if terminated or truncated:
                 obs, _ = self.session.reset(seed=self._episode_seed())
@@ -252,17 +263,17 @@ class Trainer:
         from pakt_rl.acting import acting_policy, collected_transitions, episode_flags, make_acting_env
 
         cfg = self.cfg
-        make_env = partial(make_acting_env, cfg.as_dict(), self._episode_seed())
+        make_env = partial(make_acting_env, cfg.as_dict(), self._episode_seed(), self.demo_mean_steps)
         collector = AsyncCollector(make_env, acting_policy(self.agent.actor, self.agent.encoder),
                                    frames_per_batch=cfg.async_frames_per_batch, total_frames=-1,
                                    weight_sync_schemes={"policy": MultiProcessWeightSyncScheme()})
         self.publish = collector.update_policy_weights_
         try:
             for data in collector:
-                done, success = episode_flags(data)
+                done, success, takeover = episode_flags(data)
                 steps = collected_transitions(data)
                 for i in range(len(steps)):
-                    yield steps[i:i + 1], bool(success[i]), bool(done[i])
+                    yield steps[i:i + 1], bool(success[i]), bool(done[i]), bool(takeover[i])
         finally:
             collector.shutdown()
 
@@ -309,18 +320,20 @@ class Trainer:
                    desc=f"{cfg.task_name}/{cfg.controller['name']}/{cfg.operator_name}")
         t0, wall0 = time.perf_counter(), self.counters["wall_s"]
         steps = self._async_steps() if cfg.mode == "async" else self._sync_steps()
-        ep_steps = ep_interventions = 0
+        ep_steps = ep_interventions = ep_takeovers = 0
         last_eval_step = self.agent.gradient_steps
         try:
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
                    and self._stop_signal is None):
-                step, success, done = next(steps)
+                step, success, done, takeover = next(steps)
                 intervened = bool(step["intervention"][0])
                 self.buffers.add(self.agent.storable(step))
                 self.counters["env_step"] += 1
                 ep_steps += 1
                 ep_interventions += int(intervened)
                 self.counters["cumulative_interventions"] += int(intervened)
+                ep_takeovers += int(takeover)
+                self.counters["cumulative_takeovers"] += int(takeover)
                 bar.update(1)
                 if len(self.buffers.online) >= cfg.training_starts:
                     for _ in range(cfg.updates_per_step):
@@ -333,8 +346,9 @@ class Trainer:
                     self.counters["episode"] += 1
                     row = {"episode": self.counters["episode"], "success": int(success),
                            "cycle_time_s": ep_steps * self.env.robot.policy_dt if success else "",
-                           "interventions": ep_interventions, "intervention_rate": ep_interventions / ep_steps}
-                    ep_steps = ep_interventions = 0
+                           "interventions": ep_interventions, "intervention_rate": ep_interventions / ep_steps,
+                           "takeovers": ep_takeovers}
+                    ep_steps = ep_interventions = ep_takeovers = 0
                 if self.agent.gradient_steps - last_eval_step >= cfg.eval_period:
                     last_eval_step = self.agent.gradient_steps
                     ev = evaluate(self.eval_policy, self.eval_env, cfg.eval_rollouts,
@@ -344,6 +358,7 @@ class Trainer:
                 if row is not None:
                     row.update(env_step=self.counters["env_step"], gradient_step=self.agent.gradient_steps,
                                cumulative_interventions=self.counters["cumulative_interventions"],
+                               cumulative_takeovers=self.counters["cumulative_takeovers"],
                                wall_s=round(self.counters["wall_s"], 1),
                                **{k: self.last.get(k, "") for k in ("critic_loss", "actor_loss", "temperature")})
                     progress_log.writerow(row)
@@ -366,6 +381,7 @@ class Trainer:
         summary = {"env_steps": self.counters["env_step"], "gradient_steps": self.agent.gradient_steps,
                    "episodes": self.counters["episode"], "initial_demo_time_s": self.demo_time_s,
                    "cumulative_interventions": self.counters["cumulative_interventions"],
+                   "cumulative_takeovers": self.counters["cumulative_takeovers"],
                    "wall_s": round(self.counters["wall_s"], 1)}
         if self._stop_signal is not None:
             summary["interrupted"] = signal.Signals(self._stop_signal).name

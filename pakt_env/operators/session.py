@@ -3,9 +3,13 @@
 Guide mode for ``kinesthetic`` (the hand model pushes the robot), the SpaceMouse wrapper for
 ``spacemouse``. ``take_over()`` and ``hand_back()`` toggle who acts; with an intervention rule
 every step first asks the :class:`~pakt_env.operators.InterventionMonitor` and toggles
-accordingly. ``step`` adds ``info["executed_action"]``: the interface's ``intervene_action``
-when the operator acted, else the policy action. (A Gymnasium wrapper, hence not re-exported by
-``pakt_env.operators``, whose other modules need no Gymnasium.)
+accordingly, from task state only (TCP pose and the ground-truth contact force, never the
+controller's estimate). While a SpaceMouse operator has taken over, a zero device reading holds
+the robot (a zero action) and still counts as an intervention step. ``step`` adds
+``info["executed_action"]`` (the interface's ``intervene_action`` when the operator acted, else
+the policy action) and ``info["takeover"]`` (an intervention event began at this step).
+(A Gymnasium wrapper, hence not re-exported by ``pakt_env.operators``, whose other modules
+need no Gymnasium.)
 """
 
 from __future__ import annotations
@@ -66,13 +70,22 @@ class OperatorSession(gym.Wrapper):
             self.active = False
 
     def step(self, policy_action):
+        takeover = False
         if self.monitor is not None:
-            p, R = self.robot_env.plant.tcp_pose()
-            if self.monitor.update(p, R, self.robot_env.stack.wrench_estimate):
+            plant = self.robot_env.plant
+            p, R = plant.tcp_pose()
+            was_active = self.active
+            if self.monitor.update(p, R, float(np.linalg.norm(plant.contact_wrench()[:3]))):
                 self.take_over()
             else:
                 self.hand_back()
-        obs, reward, terminated, truncated, info = self.env.step(policy_action)
+            takeover = self.active and not was_active
+        holding = self.active and self.kind == "spacemouse"
+        obs, reward, terminated, truncated, info = self.env.step(np.zeros(6) if holding else policy_action)
+        if holding and not info["intervention"]:  # zero reading: the operator holds the robot
+            info["intervention"] = True
+            info["intervene_action"] = np.zeros(6, np.float32)
+        info["takeover"] = takeover
         info["executed_action"] = (info["intervene_action"] if info["intervention"]
                                    else np.asarray(policy_action, np.float32))
         return obs, reward, terminated, truncated, info
