@@ -43,7 +43,7 @@ def gradient_steps_per_s(agent: RLPDAgent, batch: TensorDict, steps: int, warmup
     return steps / (time.perf_counter() - t0)
 
 
-def main(argv: list[str] | None = None) -> dict:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/agent")
     parser.add_argument("--steps", type=int, default=200, help="gradient steps timed (state, cached maps)")
@@ -73,7 +73,6 @@ def main(argv: list[str] | None = None) -> dict:
     print(", ".join(f"{k}: {v:.2f} gradient steps/s" for k, v in rates.items())
           + f" (batch {n}, {report['torch_threads']} threads); "
           f"frozen encoder {report['encode_ms_per_image']:.1f} ms/image")
-    return report
 
 
 if __name__ == "__main__":

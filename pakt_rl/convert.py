@@ -79,7 +79,7 @@ def convert_flax_params(params: dict) -> dict[str, torch.Tensor]:
     return state
 
 
-def main(argv: list[str] | None = None) -> Path:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("pickle", type=Path, help="HIL-SERL resnet10_params.pkl")
     parser.add_argument("--out", type=Path, default=Path("resnet10.safetensors"))
@@ -95,7 +95,6 @@ def main(argv: list[str] | None = None) -> Path:
     ResNet10().load_state_dict(state)  # strict: every key fits
     atomic_write_bytes(args.out, safetensors.torch.save(state))
     print(f"{len(state)} tensors ({sum(v.numel() for v in state.values()) / 1e6:.2f} M parameters) -> {args.out}")
-    return args.out
 
 
 if __name__ == "__main__":

@@ -78,7 +78,7 @@ def plot_curves(out: Path, conditions, seeds, env_steps: int) -> None:
     plt.close(fig)
 
 
-def main(argv: list[str] | None = None) -> dict:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="peg")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
@@ -126,7 +126,6 @@ def main(argv: list[str] | None = None) -> dict:
     print("\n".join(md))
 
     plot_curves(out, args.conditions, args.seeds, args.env_steps)
-    return table
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 write well-formed figures (the figures themselves are checked by the physics tests)."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -21,11 +22,16 @@ def run(*args, cwd=ROOT):
 def test_controller_benchmark_writes_json_table_and_plot(tmp_path):
     run("-m", "pakt_env.bench.controllers", "--out", str(tmp_path), "--controllers", "pakt", "c5", "--no-sweep")
     report = json.loads((tmp_path / "controller_comparison.json").read_text())
-    assert set(report["results"]) == {"pakt", "c5"}
-    for row in report["results"].values():
-        assert len(row["mean_abs_error_mm"]) == 3 and row["peak_force_N"] > 10.0
+    assert set(report["tracking"]) == set(report["contact"]) == {"pakt", "c5"}
+    for c in ("pakt", "c5"):
+        assert len(report["tracking"][c]["mean_abs_error_mm"]) == 3
+        cell = report["contact"][c]["spring"]["0.10"]
+        assert cell["stops"] == 5 and cell["impact_peak_N"]["min"] > 1.0  # every phase touched and stopped
+        assert cell["impact_peak_N"]["min"] <= cell["impact_peak_N"]["mean"] <= cell["impact_peak_N"]["max"]
+    # The same ramp for every controller: C1's impact speed is its -z velocity limit (0.09 m/s on peg).
+    assert report["contact"]["pakt"]["spring"]["0.10"]["impact_speed_m_s"]["max"] < 0.0905
     # C5 lags behind C1 (error clipping), as in the paper.
-    assert report["results"]["c5"]["mean_abs_error_mm"][0] > report["results"]["pakt"]["mean_abs_error_mm"][0]
+    assert report["tracking"]["c5"]["mean_abs_error_mm"][0] > report["tracking"]["pakt"]["mean_abs_error_mm"][0]
     assert "C5 (HIL-SERL)" in (tmp_path / "controller_comparison.md").read_text()
     assert (tmp_path / "controller_comparison.png").stat().st_size > 10_000
 
@@ -62,11 +68,14 @@ def test_random_rollout_video(tmp_path):
 
 
 def test_agent_benchmark_writes_its_rates(tmp_path):
-    from pakt_rl.bench import main
-
-    report = main(["--out", str(tmp_path), "--steps", "4", "--pixel-steps", "1", "--batch-size", "8",
-                   "--image-size", "32"])
+    """Through the installed console script: it must exit 0 (a main that returns a value makes
+    the script exit 1)."""
+    script = shutil.which("pakt-bench-agent")
+    assert script, "pakt-bench-agent is not installed"
+    out = subprocess.run([script, "--out", str(tmp_path), "--steps", "4", "--pixel-steps", "1", "--batch-size", "8",
+                          "--image-size", "32"], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    report = json.loads((tmp_path / "agent.json").read_text())
     rates = report["gradient_steps_per_s"]
-    assert json.loads((tmp_path / "agent.json").read_text())["gradient_steps_per_s"] == rates
     assert set(rates) == {"state", "pixels_raw", "pixels_cached"}
     assert all(np.isfinite(v) and v > 0 for v in rates.values()) and report["encode_ms_per_image"] > 0

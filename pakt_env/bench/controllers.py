@@ -3,11 +3,14 @@
 Tracking: the TCP follows a square in the xy-plane with a sinusoid in z, commanded as absolute
 poses at 10 Hz; we report the mean absolute error per axis between the commanded pose (the
 10 Hz sample the controller is tracking) and the TCP, and also against the continuous
-trajectory. Contact: the TCP moves in -z toward a rigid plate with full-scale actions
-(10 mm per 10 Hz step, composed with the measured pose); once the *estimated* external force
-exceeds 10 N — checked at 10 Hz only, as in the paper — the command holds the measured pose.
-We report the peak ground-truth contact force. Both experiments are also swept over the speed
-(tracking speed, approach step) to show how the orderings depend on it. Usage::
+trajectory, swept over the edge speed. Contact (the paper's protocol, :class:`ContactSpec`):
+the same absolute 10 Hz ramp ``z = z0 - v t`` for all five controllers toward a plate on a
+1.5e4 N/m spring (the headline) or a rigid plate (worst case); once the *estimated* force
+exceeds 10 N, checked at 10 Hz only as in the paper, the command holds the pose measured then
+("hold last target" as a sensitivity row). Each cell: 5 contact phases across one 10 Hz
+period, speeds 0.02, 0.05, 0.10, 0.15 m/s; impact speed, impact peak (first 20 ms of the
+ground-truth force), later peak and stop latency; two physics steps to show convergence.
+Usage::
 
     pakt-bench-controllers --out results/controllers
 """
@@ -67,16 +70,28 @@ class TrackingSpec:
 
 @dataclass(frozen=True)
 class ContactSpec:
-    """Plate ``gap`` [m] below the start TCP; approach step [m per 10 Hz step]; stop threshold
-    [N] on the estimated force; ``hold`` [s] after the stop; plate contact ``solref``;
-    physics ``timestep`` [s]."""
+    """The paper's contact protocol, the same command for every controller: an absolute 10 Hz
+    pose ramp ``z = z0 - speed t`` with fixed orientation toward a plate below the start TCP,
+    reached after ``approach_time`` [s] plus ``phase`` of one 10 Hz period (contact phases);
+    the stop as in the paper: at each 10 Hz step, once the *estimated* force exceeds
+    ``threshold`` [N], command the pose measured then and hold it (``stop="measured"``), or keep
+    the last ramp target (``stop="hold_target"``, a sensitivity row). The plate sits on a spring
+    of ``plate_stiffness`` [N/m] (``None``: rigid), damping ratio ``plate_damping_ratio``, mass
+    ``plate_mass`` [kg]; ``hold`` [s] after the stop; impact peak within ``impact_window`` [s] of
+    the first contact; physics ``timestep`` [s]; contact ``solref``."""
 
-    gap: float = 0.05
-    approach_step: float = 0.01
+    speed: float = 0.1
+    approach_time: float = 1.5
+    phase: float = 0.0
     threshold: float = 10.0
-    hold: float = 2.0
-    solref: tuple[float, float] = (0.002, 1.0)
+    stop: str = "measured"
+    plate_stiffness: float | None = 1.5e4
+    plate_damping_ratio: float = 0.2
+    plate_mass: float = 0.5
+    hold: float = 1.0
+    impact_window: float = 0.02
     timestep: float = 5e-4
+    solref: tuple[float, float] = (0.002, 1.0)
 
 
 def run_tracking(controller: str, spec: TrackingSpec, robot: RobotParams, task: str) -> dict:
@@ -114,53 +129,90 @@ def run_tracking(controller: str, spec: TrackingSpec, robot: RobotParams, task: 
     }
 
 
-def _plate_scene(z_top: float, x: float, solref):
-    def scene(spec: mujoco.MjSpec) -> None:
-        spec.worldbody.add_geom(
-            name="plate", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.15, 0.15, 0.01],
-            pos=[x, 0.0, z_top - 0.01], contype=ENV_CONTYPE, conaffinity=ENV_CONAFFINITY,
-            solref=list(solref),
-        )
+def _plate_scene(z_top: float, x: float, spec: ContactSpec):
+    """A 30 x 30 cm plate with its top at ``z_top``: fixed (rigid) or on a vertical spring."""
+    def scene(mj: mujoco.MjSpec) -> None:
+        if spec.plate_stiffness is None:
+            mj.worldbody.add_geom(name="plate", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.15, 0.15, 0.01],
+                                  pos=[x, 0.0, z_top - 0.01], contype=ENV_CONTYPE, conaffinity=ENV_CONAFFINITY,
+                                  solref=list(spec.solref))
+            return
+        body = mj.worldbody.add_body(name="plate", pos=[x, 0.0, z_top - 0.01], gravcomp=1.0)
+        damping = 2.0 * spec.plate_damping_ratio * np.sqrt(spec.plate_stiffness * spec.plate_mass)
+        body.add_joint(name="plate_spring", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1],
+                       stiffness=spec.plate_stiffness, damping=damping)
+        body.add_geom(name="plate", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.15, 0.15, 0.01], mass=spec.plate_mass,
+                      contype=ENV_CONTYPE, conaffinity=ENV_CONAFFINITY, solref=list(spec.solref))
     return scene
 
 
 def run_contact(controller: str, spec: ContactSpec, robot: RobotParams, task: str) -> dict:
+    """One contact: force traces and the protocol's figures (impact speed, impact and later
+    peak of the ground-truth force, stop latency from first contact to the stop command)."""
+    if spec.stop not in ("measured", "hold_target"):
+        raise ValueError(f"stop must be 'measured' or 'hold_target', got {spec.stop!r}")
     probe = MujocoPanda(robot)
-    p_home, _ = probe.tcp_pose()
-    # The fingertips are the lowest point of the hand; the plate sits `gap` below them.
-    z_top = p_home[2] - spec.gap
-    plant = MujocoPanda(robot, timestep=spec.timestep, scene=_plate_scene(z_top, p_home[0], spec.solref))
+    p_home, R_home = probe.tcp_pose()
+    gap = spec.speed * (spec.approach_time + spec.phase * robot.policy_dt)
+    z_top = p_home[2] - gap  # the fingertips are the lowest point of the hand
+    plant = MujocoPanda(robot, timestep=spec.timestep, scene=_plate_scene(z_top, p_home[0], spec))
     stack = ControlStack(controller, task, robot=robot)
     stack.reset(plant.read_state())
-    ticks = robot.ticks_per_action
-    times, force_true, force_est = [], [], []
-    stopped_at = None
-    n_steps = int(round((spec.gap / spec.approach_step * 3 + spec.hold) / robot.policy_dt))
+    dt, ticks = robot.control_dt, robot.ticks_per_action
+    times, force_true, force_est, tcp_z = [], [], [], []
+    stop_step, target = None, (p_home.copy(), R_home)
+    n_steps = int(round((spec.approach_time * 3 + spec.hold) / robot.policy_dt))
     for k in range(n_steps):
-        p, R = plant.tcp_pose()
-        if stopped_at is None and np.linalg.norm(stack.wrench_estimate[:3]) > spec.threshold:
-            stopped_at = k * robot.policy_dt
-        if stopped_at is None:
-            stack.command_pose(p + np.array([0.0, 0.0, -spec.approach_step]), R)
-        else:
-            stack.command_pose(p, R)  # zero action: hold the measured pose
+        if stop_step is None and np.linalg.norm(stack.wrench_estimate[:3]) > spec.threshold:
+            stop_step = k
+            if spec.stop == "measured":
+                target = plant.tcp_pose()
+        if stop_step is None:
+            target = (p_home - [0.0, 0.0, spec.speed * k * robot.policy_dt], R_home)
+        stack.command_pose(*target)
         for _ in range(ticks):
             plant.write_torque(stack.tick(plant.read_state()))
             plant.tick()
             times.append(plant.data.time)
             force_true.append(plant.contact_wrench()[2])
             force_est.append(stack.wrench_estimate[2])
-        if stopped_at is not None and k * robot.policy_dt > stopped_at + spec.hold:
+            tcp_z.append(plant.tcp_pose()[0][2])
+        if stop_step is not None and (k - stop_step) * robot.policy_dt >= spec.hold:
             break
-    force_true = np.array(force_true)
+    times, force_true, tcp_z = np.array(times), np.array(force_true), np.array(tcp_z)
+    touching = np.flatnonzero(force_true > 0.1)
+    if len(touching) == 0:
+        raise RuntimeError(f"{controller} never touched the plate at {spec.speed} m/s")
+    i_c = touching[0]
+    window = int(round(spec.impact_window / dt))
+    v_z = np.gradient(tcp_z, dt)
     return {
-        "time": np.array(times),
+        "time": times,
         "force": force_true,
         "force_estimate": np.array(force_est),
-        "peak_force_N": float(force_true.max()),
+        "impact_speed_m_s": float(-v_z[max(i_c - 1, 0)]),
+        "impact_peak_N": float(force_true[i_c:i_c + window].max()),
+        "later_peak_N": float(force_true[i_c + window:].max()) if len(force_true) > i_c + window else 0.0,
         "final_force_N": float(force_true[-1]),
-        "stop_time_s": stopped_at,
+        "stop_latency_s": None if stop_step is None else float(stop_step * robot.policy_dt - times[i_c] + dt),
     }
+
+
+CONTACT_SPEEDS = (0.02, 0.05, 0.10, 0.15)  # [m/s]; 0.15 exceeds C1's -z velocity limit (-0.09 m/s on peg)
+CONTACT_PHASES = 5  # contact phases spread over one 10 Hz period
+CONTACT_METRICS = ("impact_speed_m_s", "impact_peak_N", "later_peak_N", "stop_latency_s")
+
+
+def contact_cell(controller: str, robot: RobotParams, task: str, **spec) -> dict:
+    """One table cell: each metric's mean, min and max over the contact phases."""
+    runs = [run_contact(controller, ContactSpec(phase=i / CONTACT_PHASES, **spec), robot, task)
+            for i in range(CONTACT_PHASES)]
+    cell = {"stops": sum(r["stop_latency_s"] is not None for r in runs)}  # the estimate crossed the threshold
+    for m in CONTACT_METRICS:
+        vals = [r[m] for r in runs if r[m] is not None]
+        cell[m] = ({"mean": float(np.mean(vals)), "min": float(min(vals)), "max": float(max(vals))} if vals
+                   else None)
+    return cell
 
 
 def _lowpass(x: np.ndarray, cutoff_hz: float, rate_hz: float) -> np.ndarray:
@@ -185,29 +237,64 @@ def _plots(out, tracking: dict, contact: dict, rate_hz: float) -> None:
         ax.set(title=f"tracking error {'xyz'[i]} (7 Hz low-pass)", xlabel="t [s]", ylabel="[mm]")
     for c, res in contact.items():
         axes[3].plot(res["time"], res["force"], label=LABELS[c], lw=1)
-    axes[3].set(title="contact force (ground truth)", xlabel="t [s]", ylabel="F_z [N]")
+    axes[3].set(title="contact force (ground truth), spring plate, 0.1 m/s", xlabel="t [s]", ylabel="F_z [N]")
     axes[3].legend()
     fig.tight_layout()
     atomic_save_figure(fig, out / "controller_comparison.png", dpi=110)
     plt.close(fig)
 
 
-def markdown_table(summary: dict) -> str:
-    lines = [
-        "| Controller | tracking error x, y, z [mm] (sim) | paper | peak contact force [N] (sim) | paper |",
-        "|---|---|---|---|---|",
-    ]
-    for c, row in summary.items():
+def _cell(c: dict, metric: str, fmt: str = "{:.1f}") -> str:
+    m = c[metric]
+    if m is None:
+        return "no stop"
+    text = f"{fmt.format(m['mean'])} ({fmt.format(m['min'])}-{fmt.format(m['max'])})"
+    if metric == "stop_latency_s" and c["stops"] < CONTACT_PHASES:
+        text += f", {c['stops']}/{CONTACT_PHASES} stopped"
+    return text
+
+
+def tracking_table(tracking: dict) -> str:
+    lines = ["| Controller | tracking error x, y, z [mm] (sim) | paper |", "|---|---|---|"]
+    for c, row in tracking.items():
         err = ", ".join(f"{v:.1f}" for v in row["mean_abs_error_mm"])
-        paper_err, paper_f = PAPER[c]
-        lines.append(
-            f"| {LABELS[c]} | [{err}] | {paper_err} | {row['peak_force_N']:.1f} | {paper_f} |"
-        )
+        lines.append(f"| {LABELS[c]} | [{err}] | {PAPER[c][0]} |")
     return "\n".join(lines) + "\n"
 
 
+def contact_tables(contact: dict) -> str:
+    """Headline (spring plate, measured-pose stop) by speed, then the labelled extra rows."""
+    speeds = list(next(iter(contact.values()))["spring"])
+    out = ["Spring-mounted plate (1.5e4 N/m), stop at the measured pose: impact peak (first 20 ms) "
+           "and later peak of the ground-truth force [N], mean (min-max) over 5 contact phases.", "",
+           "| Controller | " + " | ".join(f"impact {v}" for v in speeds) + " | "
+           + " | ".join(f"later {v}" for v in speeds) + " | paper |",
+           "|---" * (2 * len(speeds) + 2) + "|"]
+    for c, cells in contact.items():
+        row = [_cell(cells["spring"][v], "impact_peak_N") for v in speeds]
+        row += [_cell(cells["spring"][v], "later_peak_N") for v in speeds]
+        out.append(f"| {LABELS[c]} | " + " | ".join(row) + f" | {PAPER[c][1]} |")
+    out += ["", "Impact speed [m/s] and stop latency [s] (first contact to the stop command), same runs:", "",
+            "| Controller | " + " | ".join(f"speed {v}" for v in speeds) + " | "
+            + " | ".join(f"latency {v}" for v in speeds) + " |", "|---" * (2 * len(speeds) + 1) + "|"]
+    for c, cells in contact.items():
+        row = [_cell(cells["spring"][v], "impact_speed_m_s", "{:.3f}") for v in speeds]
+        row += [_cell(cells["spring"][v], "stop_latency_s", "{:.2f}") for v in speeds]
+        out.append(f"| {LABELS[c]} | " + " | ".join(row) + " |")
+    out += ["", "Extra rows at 0.10 m/s: rigid plate (worst case), and \"hold last target\" instead of the "
+            "measured pose (spring plate); physics step 0.25 ms vs 0.5 ms (spring plate, phase 0):", "",
+            "| Controller | rigid: impact | rigid: later | hold target: impact | hold target: later | "
+            "0.5 ms: impact / later | 0.25 ms: impact / later |", "|---|---|---|---|---|---|---|"]
+    for c, cells in contact.items():
+        conv = cells["convergence"]
+        extra = [_cell(cells[row], metric) for row in ("rigid", "hold_target")
+                 for metric in ("impact_peak_N", "later_peak_N")]
+        extra += [f"{conv[k]['impact_peak_N']:.1f} / {conv[k]['later_peak_N']:.1f}" for k in conv]
+        out.append(f"| {LABELS[c]} | " + " | ".join(extra) + " |")
+    return "\n".join(out) + "\n"
+
+
 TRACKING_SPEEDS = (0.03, 0.06, 0.10)  # [m/s] along the square's edges
-APPROACH_STEPS = (0.002, 0.005, 0.01)  # [m per 10 Hz step] = 0.02, 0.05, 0.1 m/s
 
 
 def sweep_table(sweep: dict, key: str, fmt) -> str:
@@ -218,28 +305,41 @@ def sweep_table(sweep: dict, key: str, fmt) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv: list[str] | None = None) -> dict:
+def run_contact_protocol(controller: str, robot: RobotParams, task: str) -> dict:
+    """Every contact cell of one controller (see :func:`contact_tables`)."""
+    cells = {"spring": {f"{v:.2f}": contact_cell(controller, robot, task, speed=v) for v in CONTACT_SPEEDS},
+             "rigid": contact_cell(controller, robot, task, speed=0.1, plate_stiffness=None),
+             "hold_target": contact_cell(controller, robot, task, speed=0.1, stop="hold_target"),
+             "convergence": {}}
+    for timestep in (5e-4, 2.5e-4):
+        run = run_contact(controller, ContactSpec(speed=0.1, timestep=timestep), robot, task)
+        cells["convergence"][f"{timestep * 1e3:g} ms"] = {k: run[k] for k in ("impact_peak_N", "later_peak_N")}
+    return cells
+
+
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/controllers", help="output folder")
     parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS)
     parser.add_argument("--task", default="peg", help="task whose reference limits C1 uses")
     parser.add_argument("--no-plots", action="store_true")
-    parser.add_argument("--no-sweep", action="store_true", help="skip the speed sweeps")
+    parser.add_argument("--no-sweep", action="store_true",
+                        help="skip the tracking speed sweep and the extra contact cells")
     args = parser.parse_args(argv)
     out = Path(args.out)
     robot = RobotParams.load()
-    tspec, cspec = TrackingSpec(), ContactSpec()
-    tracking, contact, summary = {}, {}, {}
+    tspec = TrackingSpec()
+    tracking, traces, contact = {}, {}, {}
     for c in args.controllers:
         t0 = time.perf_counter()
         tracking[c] = run_tracking(c, tspec, robot, args.task)
-        contact[c] = run_contact(c, cspec, robot, args.task)
-        summary[c] = {
-            k: v for k, v in {**tracking[c], **contact[c]}.items() if not isinstance(v, np.ndarray)
-        }
-        print(f"{LABELS[c]:14s} tracking {np.round(summary[c]['mean_abs_error_mm'], 1)} mm, "
-              f"peak force {summary[c]['peak_force_N']:.1f} N ({time.perf_counter() - t0:.0f} s)")
-    tracking_sweep, contact_sweep = {}, {}
+        traces[c] = run_contact(c, ContactSpec(), robot, args.task)
+        contact[c] = (run_contact_protocol(c, robot, args.task) if not args.no_sweep else
+                      {"spring": {"0.10": contact_cell(c, robot, args.task, speed=0.1)}})
+        print(f"{LABELS[c]:14s} tracking {np.round(tracking[c]['mean_abs_error_mm'], 1)} mm, impact peak at "
+              f"0.1 m/s {contact[c]['spring']['0.10']['impact_peak_N']['mean']:.1f} N "
+              f"({time.perf_counter() - t0:.0f} s)")
+    tracking_sweep = {}
     if not args.no_sweep:
         for c in args.controllers:
             tracking_sweep[c] = {
@@ -247,32 +347,29 @@ def main(argv: list[str] | None = None) -> dict:
                     c, TrackingSpec(speed=v), robot, args.task)["mean_abs_error_mm"]}
                 for v in TRACKING_SPEEDS
             }
-            contact_sweep[c] = {
-                f"{s / robot.policy_dt:.2f} m/s": {"peak_force_N": run_contact(
-                    c, ContactSpec(approach_step=s), robot, args.task)["peak_force_N"]}
-                for s in APPROACH_STEPS
-            }
+    summary = {c: {k: v for k, v in tracking[c].items() if not isinstance(v, np.ndarray)} for c in tracking}
     report = {
         "tracking_spec": asdict(tspec),
-        "contact_spec": asdict(cspec),
+        "contact_spec": asdict(ContactSpec()),
+        "contact_speeds_m_s": list(CONTACT_SPEEDS),
+        "contact_phases": CONTACT_PHASES,
         "reference_limits_task": args.task,
-        "results": summary,
+        "tracking": summary,
+        "contact": contact,
         "paper": {c: {"mean_abs_error_mm": PAPER[c][0], "peak_force_N": PAPER[c][1]} for c in summary},
         "tracking_speed_sweep": tracking_sweep,
-        "contact_speed_sweep": contact_sweep,
     }
     atomic_write_json(out / "controller_comparison.json", report)
-    table = markdown_table(summary)
+    table = tracking_table(tracking)
     if tracking_sweep:
         table += "\nMean absolute tracking error [mm] (x, y, z) by edge speed:\n\n" + sweep_table(
             tracking_sweep, "mean_abs_error_mm", lambda e: ", ".join(f"{x:.1f}" for x in e))
-        table += "\nPeak contact force [N] by approach speed:\n\n" + sweep_table(
-            contact_sweep, "peak_force_N", lambda f: f"{f:.1f}")
+    if not args.no_sweep:
+        table += "\n" + contact_tables(contact)
     atomic_write_text(out / "controller_comparison.md", table)
     print(table)
     if not args.no_plots:
-        _plots(out, tracking, contact, robot.control_rate_hz)
-    return report
+        _plots(out, tracking, traces, robot.control_rate_hz)
 
 
 if __name__ == "__main__":

@@ -43,7 +43,7 @@ def _physics_steps_per_second(env: PaktEnv, n: int) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def main(argv: list[str] | None = None) -> dict:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/env")
     parser.add_argument("--steps", type=int, default=300)
@@ -66,7 +66,6 @@ def main(argv: list[str] | None = None) -> dict:
               f"x{row['pixel_vs_physics']:.1f} slower)")
         pixels.close()
     atomic_write_json(Path(args.out) / "env_throughput.json", report)
-    return report
 
 
 if __name__ == "__main__":

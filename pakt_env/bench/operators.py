@@ -97,7 +97,7 @@ def summarize(episodes: list[dict], dt: float) -> dict:
     return out
 
 
-def main(argv: list[str] | None = None) -> dict:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/operators")
     parser.add_argument("--episodes", type=int, default=20)
@@ -121,7 +121,6 @@ def main(argv: list[str] | None = None) -> dict:
     out = Path(args.out)
     atomic_write_json(out / "operators.json", report)
     atomic_write_text(out / "operators.md", "\n".join(lines) + "\n")
-    return report
 
 
 if __name__ == "__main__":

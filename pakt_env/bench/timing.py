@@ -99,7 +99,7 @@ def measure(n_ticks: int, controller: str = "pakt", seed: int = 0) -> dict:
     }
 
 
-def main(argv: list[str] | None = None) -> dict:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/timing")
     parser.add_argument("--ticks", type=int, default=100_000)
@@ -128,7 +128,6 @@ def main(argv: list[str] | None = None) -> dict:
     fig.tight_layout()
     atomic_save_figure(fig, out / "tick_time_histogram.png", dpi=110)
     plt.close(fig)
-    return result
 
 
 if __name__ == "__main__":

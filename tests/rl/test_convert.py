@@ -86,7 +86,8 @@ def test_conversion_command_writes_safetensors_the_encoder_loads(tmp_path):
     tree = flax_tree(seed=2)
     with (tmp_path / "resnet10_params.pkl").open("wb") as f:
         pickle.dump(tree, f)
-    out = main([str(tmp_path / "resnet10_params.pkl"), "--out", str(tmp_path / "r10.safetensors")])
+    out = tmp_path / "r10.safetensors"
+    main([str(tmp_path / "resnet10_params.pkl"), "--out", str(out)])
     encoder = FrozenEncoder(str(out))
     reference = ResNet10()
     reference.load_state_dict(convert_flax_params(tree))

@@ -109,9 +109,9 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
 def test_experiment_script_writes_the_results_table(tmp_path):
     from pakt_rl.experiment import main
 
-    table = main(["--task", "peg", "--seeds", "0", "--env-steps", "120", "--trials", "1",
-                  "--eval-period", "1000000", "--conditions", "hybrid", "pakt", "--num-demos", "2",
-                  "--out", str(tmp_path)])
+    main(["--task", "peg", "--seeds", "0", "--env-steps", "120", "--trials", "1",
+          "--eval-period", "1000000", "--conditions", "hybrid", "pakt", "--num-demos", "2", "--out", str(tmp_path)])
+    table = json.loads((tmp_path / "results.json").read_text())["table"]
     assert set(table) == {"hybrid", "pakt"}
     md = (tmp_path / "results.md").read_text()
     assert "| peg |" in md and "Cumulative interventions" in md
