@@ -27,6 +27,15 @@ def test_defaults_come_from_conf_only():
     assert (baseline.controller["name"], baseline.operator_name) == ("c5", "spacemouse")
 
 
+def session_of(*overrides, **reset):
+    """A reset operator session of a run composed with ``overrides``, and its env."""
+    cfg = compose(*overrides)
+    env = make_training_env(cfg)
+    session = make_session(cfg, env, seed=0)
+    session.reset(seed=0, **reset)
+    return session, env
+
+
 def _static_offset(env: PaktEnv, force: float = 10.0) -> float:
     """Steady TCP deflection [m] under a constant push along base x while holding a target."""
     env.reset(seed=0)
@@ -75,10 +84,7 @@ def test_robot_override_moves_the_tcp_frame():
 
 def test_operator_model_override_reaches_the_simulated_hand():
     def peak_force(*overrides):
-        cfg = compose("interventions=false", *overrides)
-        env = make_training_env(cfg)
-        session = make_session(cfg, env, seed=0)
-        session.reset(seed=0)
+        session, env = session_of("interventions=false", *overrides)
         forces = []
         wrench = session.operator.wrench
         session.take_over()
@@ -93,10 +99,8 @@ def test_operator_model_override_reaches_the_simulated_hand():
 
 def test_spacemouse_gain_override_scales_the_device_reading():
     def reading(*overrides):
-        cfg = compose("condition=hybrid", "interventions=false", "operator.device.noise=0.0", *overrides)
-        env = make_training_env(cfg)
-        session = make_session(cfg, env, seed=0)
-        session.reset(seed=0, options={"offset": (0.015, 0.0, 0.0)})
+        session, _ = session_of("condition=hybrid", "interventions=false", "operator.device.noise=0.0", *overrides,
+                                options={"offset": (0.015, 0.0, 0.0)})
         session.take_over()
         session.operator.read()
         return session.operator.read()
@@ -107,10 +111,7 @@ def test_spacemouse_gain_override_scales_the_device_reading():
 
 def test_supervisor_override_changes_when_the_operator_takes_over():
     def first_takeover(*overrides):
-        cfg = compose("condition=hybrid", *overrides)
-        env = make_training_env(cfg)
-        session = make_session(cfg, env, seed=0)
-        session.reset(seed=0)
+        session, _ = session_of("condition=hybrid", *overrides)
         for k in range(40):  # a policy that does nothing stalls
             _, _, _, _, info = session.step(np.zeros(6))
             if info["intervention"]:
