@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -37,13 +38,22 @@ def run_condition(task: str, condition: str, seed: int, env_steps: int, trials: 
     return result
 
 
+CURVES = (("success", "training success (with interventions)"),
+          ("eval_success_rate", "evaluation success (no interventions)"),
+          ("cycle_time_s", "cycle time of training successes [s]"),
+          ("intervention_rate", "intervention rate"))
+
+
 def _episode_curves(run_dir: Path, grid: np.ndarray, window: int = 10) -> dict:
-    rows = [r for r in csv.DictReader((run_dir / "progress.csv").open()) if r["episode"]]
-    steps = np.array([float(r["env_step"]) for r in rows])
+    """Per-episode curves (trailing mean over ``window`` episodes) and the evaluations, on ``grid``."""
+    rows = list(csv.DictReader((run_dir / "progress.csv").open()))
     out = {}
-    for key in ("success", "cycle_time_s", "intervention_rate"):
-        smooth = trailing_mean(column(rows, key), window)
-        out[key] = np.interp(grid, steps, smooth) if len(steps) else np.full_like(grid, np.nan)
+    for key, _ in CURVES:
+        picked = [r for r in rows if r[key] != ""]
+        steps = np.array([float(r["env_step"]) for r in picked])
+        vals = column(picked, key)
+        vals = vals if key.startswith("eval") else trailing_mean(vals, window)
+        out[key] = np.interp(grid, steps, vals, left=np.nan) if len(steps) else np.full_like(grid, np.nan)
     return out
 
 
@@ -56,7 +66,7 @@ def plot_curves(out: Path, conditions, seeds, env_steps: int) -> None:
     import matplotlib.pyplot as plt
 
     grid = np.linspace(0, env_steps, 100)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
+    fig, axes = plt.subplots(1, len(CURVES), figsize=(19, 3.8))
     for c in conditions:
         runs = [out / f"{c}_seed{s}" for s in seeds]
         missing = [r.name for r in runs if not (r / "progress.csv").exists()]
@@ -65,14 +75,16 @@ def plot_curves(out: Path, conditions, seeds, env_steps: int) -> None:
         curves = [_episode_curves(r, grid) for r in runs if (r / "progress.csv").exists()]
         if not curves:
             continue
-        for ax, key in zip(axes, ("success", "cycle_time_s", "intervention_rate")):
+        for ax, (key, _) in zip(axes, CURVES):
             stack = np.array([cv[key] for cv in curves])
-            m, sd = np.nanmean(stack, 0), np.nanstd(stack, 0)
-            ax.plot(grid, m, label=f"{c} ({len(curves)} seeds)")
+            with np.errstate(invalid="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # grid points before the first value
+                m, sd = np.nanmean(stack, 0), np.nanstd(stack, 0)
+            ax.plot(grid, m, label=f"{c} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
             ax.fill_between(grid, m - sd, m + sd, alpha=0.2)
-    for ax, title in zip(axes, ("training success (reward)", "cycle time of successes [s]", "intervention rate")):
+    for ax, (_, title) in zip(axes, CURVES):
         ax.set(xlabel="env step", title=title)
-    axes[0].legend()
+        ax.legend(fontsize=8)
     fig.tight_layout()
     atomic_save_figure(fig, out / "curves.png", dpi=100)
     plt.close(fig)
