@@ -1,6 +1,7 @@
 # pakt-record-demos +task=peg operator=kinesthetic num_demos=20
 defaults:
   - robot: panda
+  - plant: perfect        # the simulated plant's fidelity effects (perfect | franka)
   - controller: pakt
   - operator: kinesthetic
   - _self_

@@ -7,6 +7,7 @@
 defaults:
   - agent: rlpd
   - robot: panda
+  - plant: perfect        # the simulated plant's fidelity effects (perfect | franka)
   - controller: pakt
   - operator: kinesthetic
   - supervisor: default

@@ -80,7 +80,7 @@ def record_demos_main(cfg: DictConfig) -> None:
     task = _task(cfg)
     c = OmegaConf.to_container(cfg, resolve=True)
     operator, model = c["operator"]["name"], operator_model(c["operator"])
-    kwargs = env_kwargs(c["task"], c["controller"], c["robot"], c["obs"], c["image_size"])
+    kwargs = env_kwargs(c["task"], c["controller"], c["robot"], c["plant"], c["obs"], c["image_size"])
     out = Path(cfg.out) if cfg.out else _run_dir() / "demos.safetensors"
     log.info("recording %d %s demonstrations of %s with %s -> %s", cfg.num_demos, operator, task,
              c["controller"]["name"], out)

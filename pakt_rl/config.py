@@ -18,6 +18,7 @@ from typing import Any
 
 import torch
 
+from pakt_env.backends.mujoco_plant import PlantFidelity
 from pakt_env.config import available, build_dataclass
 from pakt_env.control.params import ControllerParams
 from pakt_env.operators import HandModel, InterventionRule, SpaceMouseModel
@@ -45,12 +46,13 @@ def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel:
     return cls.load(operator.get(key))
 
 
-def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Mapping[str, Any], obs_mode: str,
-               image_size: int) -> dict[str, Any]:
+def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Mapping[str, Any],
+               plant: Mapping[str, Any], obs_mode: str, image_size: int) -> dict[str, Any]:
     """Keyword arguments of :class:`~pakt_env.envs.PaktEnv` from composed ``task``,
-    ``controller`` and ``robot`` groups (plain data: they go in as overrides of their files)."""
+    ``controller``, ``robot`` and ``plant`` groups (plain data: overrides of their files)."""
     return {"task": task["name"], "controller": controller["name"], "obs_mode": obs_mode, "image_size": image_size,
-            "task_params": dict(task), "controller_params": dict(controller), "robot_params": dict(robot)}
+            "task_params": dict(task), "controller_params": dict(controller), "robot_params": dict(robot),
+            "plant_params": dict(plant)}
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,7 @@ class TrainConfig:
 
     task: dict[str, Any]
     robot: dict[str, Any]
+    plant: dict[str, Any]
     controller: dict[str, Any]
     operator: dict[str, Any]
     supervisor: dict[str, Any]
@@ -108,7 +111,8 @@ class TrainConfig:
         if not 0.0 < self.demo_fraction < 1.0:
             raise ValueError(f"demo_fraction must be in (0, 1), got {self.demo_fraction}")
         # Build every configured object once, so that a bad value fails here, not mid-run.
-        _ = (self.task_params, self.controller_params, self.robot_params, self.operator_model, self.intervention_rule)
+        _ = (self.task_params, self.controller_params, self.robot_params, self.operator_model, self.intervention_rule,
+             PlantFidelity.load(self.plant["name"], self.plant))
 
     # -- the configured objects ---------------------------------------------------------------
     @property
@@ -151,7 +155,7 @@ class TrainConfig:
 
     def env_kwargs(self, obs_mode: str | None = None) -> dict[str, Any]:
         """Keyword arguments of :class:`~pakt_env.envs.PaktEnv` for this run."""
-        return env_kwargs(self.task, self.controller, self.robot, obs_mode or self.obs, self.image_size)
+        return env_kwargs(self.task, self.controller, self.robot, self.plant, obs_mode or self.obs, self.image_size)
 
     # -- construction -----------------------------------------------------------------------------
     @classmethod

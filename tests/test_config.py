@@ -145,3 +145,11 @@ def test_bad_values_are_errors_that_name_the_key(override, match):
 def test_hydra_rejects_a_misspelt_key_without_plus():
     with pytest.raises(ConfigCompositionException):
         compose("controller.stifness=[1,1,1,1,1,1]")
+
+
+def test_plant_group_selects_and_overrides_the_fidelity_effects():
+    env = env_of(compose("plant=franka", "plant.torque_delay_ticks=2"))
+    f = env.plant.fidelity
+    assert (f.name, f.armature, f.torque_delay_ticks) == ("franka", 0.1, 2)
+    assert env.plant.model.dof_armature[env.plant.joint_dof[0]] == 0.1
+    assert env_of(compose()).plant.fidelity.armature == 0.0  # the default plant is perfect

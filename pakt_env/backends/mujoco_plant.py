@@ -7,19 +7,24 @@ compensates gravity itself through its actuators (MuJoCo ``gravcomp`` routed thr
 actuators), as the real Franka does, so the controller must not add it again.
 
 Plant/model mismatch for robustness studies: ``mass_scale`` scales every link's mass and
-inertia, ``joint_damping`` [Nm s/rad] and ``joint_friction`` [Nm] (Coulomb) act in the plant
-only. The controller's model never sees them.
+inertia; :class:`PlantFidelity` (``conf/plant/*.yaml``) switches on reflected rotor inertia,
+viscous and Coulomb joint friction, a torque delay, measurement noise and an unmodelled
+payload. All act in the plant only: the controller's model never sees them.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Callable
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from pakt_env.backends.base import RobotBackend, RobotState
+from pakt_env.config import build_dataclass, load_config, merge
 from pakt_env.robot.assets import panda_urdf
 from pakt_env.robot.params import RobotParams
 
@@ -32,14 +37,48 @@ _MUJOCO_URDF_EXTENSION = (
 )
 
 
+@dataclass(frozen=True)
+class PlantFidelity:
+    """Plant-only effects (values and sources: ``conf/plant/<name>.yaml``): ``armature``
+    [kg m^2] per joint, ``joint_damping`` [Nm s/rad], ``joint_friction`` (7,) [Nm] Coulomb,
+    ``torque_delay_ticks`` [1 ms ticks], ``q_noise`` [rad] and ``dq_noise`` [rad/s] (std of the
+    measured state's white noise, drawn from ``seed``), ``payload_error`` [kg] at the TCP."""
+
+    name: str
+    armature: float
+    joint_damping: float
+    joint_friction: tuple[float, ...]
+    torque_delay_ticks: int
+    q_noise: float
+    dq_noise: float
+    payload_error: float
+    seed: int
+
+    def __post_init__(self):
+        friction = tuple(float(f) for f in self.joint_friction)
+        if len(friction) != 7 or min(friction) < 0:
+            raise ValueError(f"plant.joint_friction must be 7 values >= 0, got {self.joint_friction}")
+        object.__setattr__(self, "joint_friction", friction)
+        for key in ("armature", "joint_damping", "q_noise", "dq_noise", "payload_error"):
+            if getattr(self, key) < 0:
+                raise ValueError(f"plant.{key} must be >= 0, got {getattr(self, key)}")
+        if self.torque_delay_ticks < 0:
+            raise ValueError(f"plant.torque_delay_ticks must be >= 0, got {self.torque_delay_ticks}")
+
+    @classmethod
+    def load(cls, name: str = "perfect", overrides: Mapping[str, Any] | None = None) -> PlantFidelity:
+        """``conf/plant/<name>.yaml`` with overrides (unknown keys and wrong types are errors)."""
+        values = merge(load_config(f"plant/{name}"), overrides, "plant")
+        return build_dataclass(cls, values, "plant")
+
+
 def build_panda_spec(
     robot: RobotParams,
     *,
     timestep: float,
     gravity_by_robot: bool,
+    fidelity: PlantFidelity,
     mass_scale: float = 1.0,
-    joint_damping: float = 0.0,
-    joint_friction: float = 0.0,
 ) -> mujoco.MjSpec:
     """MjSpec of the Panda on a fixed base at the world origin, with motors and a TCP site."""
     # MuJoCo's URDF extension block: keep the fixed-joint bodies (hand, TCP) as bodies.
@@ -56,9 +95,11 @@ def build_panda_spec(
     for geom in spec.geoms:
         geom.contype, geom.conaffinity = ROBOT_CONTYPE, ROBOT_CONAFFINITY
     limits = dict(zip(JOINT_NAMES, robot.joint_torque_limit))
+    friction = dict(zip(JOINT_NAMES, fidelity.joint_friction))
     for joint in spec.joints:
-        joint.damping = [joint_damping, 0.0, 0.0]  # linear viscous term only
-        joint.frictionloss = joint_friction
+        joint.damping = [fidelity.joint_damping, 0.0, 0.0]  # linear viscous term only
+        joint.frictionloss = friction[joint.name]
+        joint.armature = fidelity.armature
         joint.actgravcomp = gravity_by_robot
         act = spec.add_actuator(name=f"motor_{joint.name}", target=joint.name)
         act.trntype = mujoco.mjtTrn.mjTRN_JOINT
@@ -69,6 +110,10 @@ def build_panda_spec(
     if tcp_body is None:
         raise ValueError(f"TCP frame {robot.tcp_frame!r} is not a body of the plant")
     tcp_body.add_site(name=TCP_SITE, pos=robot.tcp_offset)
+    if fidelity.payload_error > 0:  # an unmodelled point mass at the TCP
+        extra = tcp_body.add_body(name="payload_error", pos=robot.tcp_offset)
+        extra.mass = fidelity.payload_error
+        extra.inertia = [1e-6, 1e-6, 1e-6]
     return spec
 
 
@@ -92,8 +137,7 @@ class MujocoPanda(RobotBackend):
         timestep: float = 1e-3,
         gravity_by_robot: bool = False,
         mass_scale: float = 1.0,
-        joint_damping: float = 0.0,
-        joint_friction: float = 0.0,
+        fidelity: PlantFidelity | None = None,
         scene: Callable[[mujoco.MjSpec], None] | None = None,
     ):
         self.robot = robot or RobotParams.load()
@@ -104,10 +148,9 @@ class MujocoPanda(RobotBackend):
             raise ValueError(
                 f"physics timestep {timestep} must divide the controller tick {self.robot.control_dt}"
             )
-        self.spec = build_panda_spec(
-            self.robot, timestep=timestep, gravity_by_robot=gravity_by_robot,
-            mass_scale=mass_scale, joint_damping=joint_damping, joint_friction=joint_friction,
-        )
+        self.fidelity = fidelity or PlantFidelity.load()
+        self.spec = build_panda_spec(self.robot, timestep=timestep, gravity_by_robot=gravity_by_robot,
+                                     fidelity=self.fidelity, mass_scale=mass_scale)
         if scene is not None:
             scene(self.spec)
         if gravity_by_robot:  # the robot compensates gravity of everything it carries
@@ -125,6 +168,8 @@ class MujocoPanda(RobotBackend):
         self._wrench_fn: Callable[[MujocoPanda], np.ndarray] | None = None
         self._wrench_active = False
         self._qfrc = np.zeros(self.model.nv)
+        self._noise_rng = np.random.default_rng(self.fidelity.seed)
+        self._pending: deque = deque()  # torques waiting out the delay
         self.reset(self.robot.home_q)
 
     # -- RobotBackend -------------------------------------------------------------------
@@ -133,20 +178,26 @@ class MujocoPanda(RobotBackend):
         return self.robot.control_dt
 
     def read_state(self) -> RobotState:
-        d = self.data
+        d, f = self.data, self.fidelity
         # Fancy indexing returns copies: the state does not alias the simulator's buffers.
-        return RobotState(
-            q=d.qpos[self.joint_qpos],
-            dq=d.qvel[self.joint_dof],
-            tau_motor=d.qfrc_actuator[self.joint_dof],
-            time=float(d.time),
-        )
+        q, dq = d.qpos[self.joint_qpos], d.qvel[self.joint_dof]
+        if f.q_noise:
+            q += self._noise_rng.normal(0.0, f.q_noise, 7)
+        if f.dq_noise:
+            dq += self._noise_rng.normal(0.0, f.dq_noise, 7)
+        return RobotState(q=q, dq=dq, tau_motor=d.qfrc_actuator[self.joint_dof], time=float(d.time))
 
     def write_torque(self, tau: np.ndarray) -> None:
         tau = np.asarray(tau, dtype=float)
         # A sum is non-finite iff an entry is (or it overflows): a cheap per-tick guard.
         if tau.shape != (7,) or not np.isfinite(tau.sum()):
             raise ValueError(f"joint torque must be 7 finite values, got {tau}")
+        delay = self.fidelity.torque_delay_ticks
+        if delay:
+            self._pending.append(tau.copy())
+            if len(self._pending) <= delay:
+                return  # the first ticks keep the torque applied before
+            tau = self._pending.popleft()
         self.data.ctrl[self.actuators] = tau
 
     def tick(self) -> None:
@@ -166,6 +217,7 @@ class MujocoPanda(RobotBackend):
         self._wrench[:] = 0.0
         self._wrench_fn = None
         self._wrench_active = False
+        self._pending.clear()
         mujoco.mj_forward(self.model, self.data)
 
     def set_tcp_wrench(self, wrench: np.ndarray | Callable[[MujocoPanda], np.ndarray]) -> None:

@@ -37,10 +37,12 @@ label), ``intervention``, ``intervene_action``, ``ext_wrench_estimate`` (observe
 Configuration: ``task``, ``controller`` and the robot are the names of ``conf/`` files
 (``conf/task/<task>.yaml``, ``conf/controller/<controller>.yaml``, ``conf/robot/panda.yaml``);
 ``task_params``, ``controller_params`` and ``robot_params`` override any of their keys (unknown
-keys and wrong types raise ``ValueError``). Every keyword is plain data, so ``env.spec``
-round-trips through ``gym.make(env.spec)``. The registered ids state the paper's episode length
-as ``max_episode_steps``; the env also truncates itself at ``task.episode_length``, so pass
-``max_episode_steps`` to ``gym.make`` when you lengthen episodes with ``task_params``.
+keys and wrong types raise ``ValueError``); ``plant_params`` selects and overrides the plant's
+fidelity effects (``conf/plant/<name>.yaml``, default ``perfect``; ``{"name": "franka"}``).
+Every keyword is plain data, so ``env.spec`` round-trips through ``gym.make(env.spec)``. The
+registered ids state the paper's episode length as ``max_episode_steps``; the env also
+truncates itself at ``task.episode_length``, so pass ``max_episode_steps`` to ``gym.make``
+when you lengthen episodes with ``task_params``.
 
 Reset (``reset(seed=...)``): the robot is placed directly (no motion, a few ms) at the task's
 reset pose above the insertion site, offset uniformly by +-``reset_xy_range`` in x, y and
@@ -58,7 +60,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from pakt_env.backends.mujoco_plant import MujocoPanda
+from pakt_env.backends.mujoco_plant import MujocoPanda, PlantFidelity
 from pakt_env.control.lie import body_delta, euler_zyx
 from pakt_env.control.params import ControllerParams
 from pakt_env.control.stack import ControlStack
@@ -92,6 +94,7 @@ class PaktEnv(gym.Env):
         task_params: Mapping[str, Any] | None = None,
         controller_params: Mapping[str, Any] | None = None,
         robot_params: Mapping[str, Any] | None = None,
+        plant_params: Mapping[str, Any] | None = None,
     ):
         if obs_mode not in OBS_MODES:
             raise ValueError(f"unknown obs_mode {obs_mode!r}; valid: {', '.join(OBS_MODES)}")
@@ -103,7 +106,9 @@ class PaktEnv(gym.Env):
         self.obs_mode, self.render_mode, self.image_size = obs_mode, render_mode, image_size
         self.reward_fn = reward_fn
         self.robot = RobotParams.load(**(robot_params or {}))
+        plant = dict(plant_params or {})
         self.plant = MujocoPanda(self.robot, timestep=physics_timestep, gravity_by_robot=gravity_by_robot,
+                                 fidelity=PlantFidelity.load(plant.get("name", "perfect"), plant),
                                  scene=self._build_scene)
         self.model = PandaModel(self.robot, payload=self.task.payload)
         self.stack = ControlStack(ControllerParams.load(controller, controller_params), self.task.motion_limits,

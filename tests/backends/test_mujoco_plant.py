@@ -2,7 +2,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from pakt_env.backends.mujoco_plant import ENV_CONAFFINITY, ENV_CONTYPE, MujocoPanda
+from pakt_env.backends.mujoco_plant import ENV_CONAFFINITY, ENV_CONTYPE, MujocoPanda, PlantFidelity
 from pakt_env.control.stack import ControlStack, run_ticks
 
 
@@ -104,9 +104,56 @@ def test_model_mismatch_is_seen_by_the_observer_and_rejected_by_the_impedance(ro
 
 def test_joint_friction_resists_motion(robot_params):
     free = MujocoPanda(robot_params, gravity_by_robot=True)
-    sticky = MujocoPanda(robot_params, gravity_by_robot=True, joint_friction=2.0)
+    sticky = MujocoPanda(robot_params, gravity_by_robot=True,
+                         fidelity=PlantFidelity.load(overrides={"joint_friction": [2.0] * 7}))
     for plant in (free, sticky):
         for _ in range(50):
             plant.write_torque(np.r_[1.0, np.zeros(6)])
             plant.tick()
     assert abs(sticky.read_state().dq[0]) < 0.5 * abs(free.read_state().dq[0])
+
+
+def _fidelity(**overrides):
+    return PlantFidelity.load(overrides=overrides)
+
+
+def test_armature_adds_reflected_inertia(robot_params):
+    """The same wrist torque accelerates the last joint less with rotor inertia on the joint."""
+    accel = []
+    for armature in (0.0, 0.1):
+        plant = MujocoPanda(robot_params, gravity_by_robot=True, fidelity=_fidelity(armature=armature))
+        plant.write_torque(np.r_[np.zeros(6), 0.5])
+        plant.tick()
+        accel.append(plant.read_state().dq[6] / plant.dt)
+    assert accel[1] < 0.2 * accel[0]  # the wrist's own inertia is of order 0.01 kg m^2, armature 0.1
+
+
+def test_torque_delay_applies_each_command_one_tick_late(robot_params):
+    plant = MujocoPanda(robot_params, gravity_by_robot=True, fidelity=_fidelity(torque_delay_ticks=1))
+    tau = np.r_[1.0, np.zeros(6)]
+    plant.write_torque(tau)
+    plant.tick()
+    assert plant.data.ctrl[plant.actuators][0] == 0.0  # still the torque before
+    plant.write_torque(2 * tau)
+    plant.tick()
+    assert plant.data.ctrl[plant.actuators][0] == 1.0  # the first command, one tick late
+
+
+def test_measurement_noise_is_seeded_and_of_the_set_size(robot_params):
+    def samples():
+        plant = MujocoPanda(robot_params, gravity_by_robot=True, fidelity=_fidelity(q_noise=1e-4, dq_noise=1e-2))
+        return np.array([plant.read_state().q - plant.data.qpos[plant.joint_qpos] for _ in range(400)])
+
+    a, b = samples(), samples()
+    np.testing.assert_array_equal(a, b)  # from the fidelity's seed
+    assert a.std() == pytest.approx(1e-4, rel=0.1) and abs(a.mean()) < 2e-5
+
+
+def test_payload_error_is_unmodelled_weight_the_observer_sees(robot_params):
+    plant = MujocoPanda(robot_params, fidelity=_fidelity(payload_error=0.1))
+    stack = ControlStack("pakt", "peg", robot=robot_params)
+    stack.reset(plant.read_state())
+    p0, R0 = plant.tcp_pose()
+    stack.command_pose(p0, R0)
+    run_ticks(stack, plant, 3000)
+    assert stack.wrench_estimate[2] == pytest.approx(-0.1 * 9.81, rel=0.1)  # 100 g pulls down
