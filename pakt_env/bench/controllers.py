@@ -25,7 +25,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from pakt_env.backends.mujoco_plant import ENV_CONAFFINITY, ENV_CONTYPE, MujocoPanda
+from pakt_env.backends.mujoco_plant import ENV_CONAFFINITY, ENV_CONTYPE, MujocoPanda, PlantFidelity
 from pakt_env.control.stack import ControlStack
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
 from pakt_env.robot import RobotParams
@@ -94,8 +94,9 @@ class ContactSpec:
     solref: tuple[float, float] = (0.002, 1.0)
 
 
-def run_tracking(controller: str, spec: TrackingSpec, robot: RobotParams, task: str) -> dict:
-    plant = MujocoPanda(robot)
+def run_tracking(controller: str, spec: TrackingSpec, robot: RobotParams, task: str,
+                 fidelity: PlantFidelity | None = None) -> dict:
+    plant = MujocoPanda(robot, fidelity=fidelity)
     stack = ControlStack(controller, task, robot=robot)
     stack.reset(plant.read_state())
     p_home, R_home = plant.tcp_pose()
@@ -146,7 +147,8 @@ def _plate_scene(z_top: float, x: float, spec: ContactSpec):
     return scene
 
 
-def run_contact(controller: str, spec: ContactSpec, robot: RobotParams, task: str) -> dict:
+def run_contact(controller: str, spec: ContactSpec, robot: RobotParams, task: str,
+                fidelity: PlantFidelity | None = None) -> dict:
     """One contact: force traces and the protocol's figures (impact speed, impact and later
     peak of the ground-truth force, stop latency from first contact to the stop command)."""
     if spec.stop not in ("measured", "hold_target"):
@@ -155,7 +157,7 @@ def run_contact(controller: str, spec: ContactSpec, robot: RobotParams, task: st
     p_home, R_home = probe.tcp_pose()
     gap = spec.speed * (spec.approach_time + spec.phase * robot.policy_dt)
     z_top = p_home[2] - gap  # the fingertips are the lowest point of the hand
-    plant = MujocoPanda(robot, timestep=spec.timestep, scene=_plate_scene(z_top, p_home[0], spec))
+    plant = MujocoPanda(robot, timestep=spec.timestep, scene=_plate_scene(z_top, p_home[0], spec), fidelity=fidelity)
     stack = ControlStack(controller, task, robot=robot)
     stack.reset(plant.read_state())
     dt, ticks = robot.control_dt, robot.ticks_per_action
@@ -203,9 +205,10 @@ CONTACT_PHASES = 5  # contact phases spread over one 10 Hz period
 CONTACT_METRICS = ("impact_speed_m_s", "impact_peak_N", "later_peak_N", "stop_latency_s")
 
 
-def contact_cell(controller: str, robot: RobotParams, task: str, **spec) -> dict:
+def contact_cell(controller: str, robot: RobotParams, task: str, fidelity: PlantFidelity | None = None,
+                 **spec) -> dict:
     """One table cell: each metric's mean, min and max over the contact phases."""
-    runs = [run_contact(controller, ContactSpec(phase=i / CONTACT_PHASES, **spec), robot, task)
+    runs = [run_contact(controller, ContactSpec(phase=i / CONTACT_PHASES, **spec), robot, task, fidelity)
             for i in range(CONTACT_PHASES)]
     cell = {"stops": sum(r["stop_latency_s"] is not None for r in runs)}  # the estimate crossed the threshold
     for m in CONTACT_METRICS:
@@ -317,6 +320,68 @@ def run_contact_protocol(controller: str, robot: RobotParams, task: str) -> dict
     return cells
 
 
+# The plant-fidelity study: each effect of conf/plant/franka.yaml alone, then all together.
+FIDELITY_EFFECTS = {
+    "perfect": {},
+    "armature": {"armature": "franka"},
+    "friction": {"joint_friction": "franka", "joint_damping": "franka"},
+    "torque delay": {"torque_delay_ticks": "franka"},
+    "sensor noise": {"q_noise": "franka", "dq_noise": "franka"},
+    "payload error": {"payload_error": "franka"},
+    "all (franka)": "franka",
+}
+
+
+def fidelity_of(effect: str) -> PlantFidelity:
+    """The plant of one study row: the perfect plant with the named effects at franka's values."""
+    keys = FIDELITY_EFFECTS[effect]
+    if keys == "franka":
+        return PlantFidelity.load("franka")
+    franka = PlantFidelity.load("franka")
+    return PlantFidelity.load("perfect", {k: getattr(franka, k) for k in keys})
+
+
+def run_fidelity_study(controllers, robot: RobotParams, task: str) -> dict:
+    """Per effect and controller: tracking error at 0.06 m/s and the spring-plate contact cells
+    at 0.10 and 0.15 m/s; a run whose TCP leaves the workspace by 0.1 m is marked unstable."""
+    out = {}
+    for effect in FIDELITY_EFFECTS:
+        fidelity = fidelity_of(effect)
+        out[effect] = {}
+        for c in controllers:
+            row = {}
+            try:
+                err = run_tracking(c, TrackingSpec(), robot, task, fidelity)
+                row["stable"] = bool(np.abs(err["error"]).max() < 0.1)
+                row["mean_abs_error_mm"] = err["mean_abs_error_mm"]
+                if row["stable"]:
+                    row["contact"] = {f"{v:.2f}": contact_cell(c, robot, task, fidelity, speed=v) for v in (0.10, 0.15)}
+            except (ValueError, RuntimeError) as e:  # diverged (non-finite state) or never touched
+                row = {"stable": False, "error": str(e)[:200]}
+            out[effect][c] = row
+            print(f"fidelity {effect:14s} {LABELS[c]:14s} " + ("stable" if row["stable"] else "UNSTABLE"))
+    return out
+
+
+def fidelity_table(study: dict) -> str:
+    controllers = list(next(iter(study.values())))
+    lines = ["| plant | " + " | ".join(LABELS[c] for c in controllers) + " |", "|---" * (len(controllers) + 1) + "|"]
+    for effect, rows in study.items():
+        cells = []
+        for c in controllers:
+            r = rows[c]
+            if not r["stable"]:
+                cells.append("unstable")
+                continue
+            e = ", ".join(f"{x:.1f}" for x in r["mean_abs_error_mm"])
+            i10 = r["contact"]["0.10"]["impact_peak_N"]["mean"]
+            i15 = r["contact"]["0.15"]["impact_peak_N"]["mean"]
+            l10 = r["contact"]["0.10"]["later_peak_N"]["mean"]
+            cells.append(f"[{e}] mm; {i10:.1f} / {i15:.1f} N; {l10:.1f} N")
+        lines.append(f"| {effect} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/controllers", help="output folder")
@@ -325,7 +390,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument("--no-sweep", action="store_true",
                         help="skip the tracking speed sweep and the extra contact cells")
+    parser.add_argument("--fidelity-study", action="store_true",
+                        help="only the plant-fidelity study (each conf/plant/franka.yaml effect alone and all)")
     args = parser.parse_args(argv)
+    if args.fidelity_study:
+        study = run_fidelity_study(args.controllers, RobotParams.load(), args.task)
+        atomic_write_json(Path(args.out) / "fidelity_study.json", study)
+        table = fidelity_table(study)
+        atomic_write_text(Path(args.out) / "fidelity_study.md", table)
+        print(table)
+        return
     out = Path(args.out)
     robot = RobotParams.load()
     tspec = TrackingSpec()
