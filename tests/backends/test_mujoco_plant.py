@@ -157,3 +157,17 @@ def test_payload_error_is_unmodelled_weight_the_observer_sees(robot_params):
     stack.command_pose(p0, R0)
     run_ticks(stack, plant, 3000)
     assert stack.wrench_estimate[2] == pytest.approx(-0.1 * 9.81, rel=0.1)  # 100 g pulls down
+
+
+@pytest.mark.parametrize("armature, stable", [(0.0, False), (0.1, True)])
+def test_a_one_tick_delay_destabilizes_c3_unless_rotor_inertia_is_modelled(robot_params, armature, stable):
+    """C3's 7 Nm s/rad rotational damping against the bare wrist inertia diverges with a 1 ms
+    torque delay; the reflected rotor inertia of a real joint (armature) is the physical remedy."""
+    plant = MujocoPanda(robot_params, fidelity=_fidelity(torque_delay_ticks=1, armature=armature))
+    stack = ControlStack("c3", "peg", robot=robot_params)
+    stack.reset(plant.read_state())
+    p0, R0 = plant.tcp_pose()
+    stack.command_pose(p0 + [0.0, 0.0, 0.005], R0)
+    run_ticks(stack, plant, 800)
+    drift = np.linalg.norm(plant.tcp_pose()[0] - p0 - [0.0, 0.0, 0.005])
+    assert (drift < 2e-3) == stable, drift
