@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS))
     parser.add_argument("--num-demos", type=int, default=20)
     parser.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="Hydra overrides for every run, e.g. supervisor.max_force=30 agent.lr=1e-4")
+                        help="Hydra overrides for every run, e.g. supervisor.max_contact_force=80 agent.lr=1e-4")
     parser.add_argument("--aggregate", action="store_true",
                         help="no training: build the table and curves from the runs' result.json files")
     parser.add_argument("--out", default="results/experiment")
