@@ -21,6 +21,8 @@ mode: sync              # sync: acting and learning in one process (reproducible
                         # process (TorchRL AsyncCollector, weights pushed every publish_interval steps)
 async_frames_per_batch: 1
 seed: 0
+threads: 1              # torch threads of this run (results/agent/threads.json); in a sweep n_jobs x threads
+                        # must not exceed the machine's cores
 num_demos: 20
 demos_path: null        # default: <run dir>/demos.safetensors, recorded if missing
 max_env_steps: 1000000
@@ -39,3 +41,9 @@ classifier: null        # path to a pakt-train-classifier classifier.pt: learned
 final_eval_trials: 100
 progress: true          # tqdm progress bar
 out_dir: null           # null: Hydra's run directory
+
+# Sweeps (pakt-train -m ...): one folder per (task, condition, seed) under hydra.sweep.dir, so that
+# re-running the same sweep command resumes every run from its checkpoint.
+hydra:
+  sweep:
+    subdir: ${task.name}/${condition}_seed${seed}

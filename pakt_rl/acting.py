@@ -61,6 +61,7 @@ def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = Non
     from pakt_rl.trainer import make_session, make_training_env
 
     cfg = TrainConfig.from_mapping(config)
+    torch.set_num_threads(cfg.threads)
     env = make_training_env(cfg)
     session = make_session(cfg, env, seed)
     if demo_mean_steps is not None and session.monitor is not None:

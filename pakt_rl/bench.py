@@ -1,16 +1,23 @@
 """RLPD gradient steps per second on this machine with the paper's batch 256, networks and
 critic-to-actor ratio 2, for state observations and for pixels (two 128 x 128 wrist views)
 with raw images (random crop + frozen ResNet-10 per batch, the paper) or cached encoder maps.
-Writes ``agent.json``. Usage::
+Writes ``agent.json``. ``--thread-study`` instead times state and cached-pixel gradient steps
+with 1 and 2 torch threads, alone and beside one busy process (the load a second run or any
+other job puts on a 2-core machine), and writes ``threads.json``: the measurement behind the
+``threads`` default of ``conf/train.yaml``. Usage::
 
     pakt-bench-agent --out results/agent --steps 200 --pixel-steps 3
+    pakt-bench-agent --out results/agent --thread-study
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import time
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import torch
@@ -43,6 +50,43 @@ def gradient_steps_per_s(agent: RLPDAgent, batch: TensorDict, steps: int, warmup
     return steps / (time.perf_counter() - t0)
 
 
+@contextmanager
+def busy_process(active: bool):
+    """One CPU-bound competitor while the block runs (or nothing)."""
+    proc = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if active else None
+    try:
+        yield
+    finally:
+        if proc is not None:
+            proc.kill()
+            proc.wait()
+
+
+def thread_study(n: int, size: int, steps: int) -> dict:
+    """Gradient steps/s for state and cached pixels by torch threads (1, 2) and load (0, 1)."""
+    g = torch.Generator().manual_seed(0)
+    dims = (StateEncoder.size, ACTION_DIM)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # random encoder: fine for timing
+        cached = RLPDAgent(*dims, RLPDConfig.load(image_features="cached"), cameras=len(CAMERAS), image_size=size)
+    work = {"state": (RLPDAgent(*dims, RLPDConfig.load()), _batch(n, None, g), steps),
+            "pixels_cached": (cached, cached.storable(_batch(n, size, g)), max(steps // 8, 2))}
+    before, rows = torch.get_num_threads(), []
+    try:
+        for threads in (1, 2):
+            torch.set_num_threads(threads)
+            for load in (False, True):
+                with busy_process(load):
+                    for name, (agent, batch, k) in work.items():
+                        rate = gradient_steps_per_s(agent, batch, k, warmup=2)
+                        rows.append({"observations": name, "threads": threads, "busy_processes": int(load),
+                                     "gradient_steps_per_s": rate})
+                        print(f"{name:14s} threads {threads} busy {int(load)}: {rate:.2f} gradient steps/s")
+    finally:
+        torch.set_num_threads(before)
+    return {"batch_size": n, "image_size": size, "rows": rows}
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/agent")
@@ -50,7 +94,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--pixel-steps", type=int, default=3, help="gradient steps timed with raw images")
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--image-size", type=int, default=128)
+    parser.add_argument("--thread-study", action="store_true", help="only the threads x load study (threads.json)")
     args = parser.parse_args(argv)
+    if args.thread_study:
+        atomic_write_json(Path(args.out) / "threads.json", thread_study(args.batch_size, args.image_size, args.steps))
+        return
     g = torch.Generator().manual_seed(0)
     n, size = args.batch_size, args.image_size
     report = {"batch_size": n, "image_size": size, "torch_threads": torch.get_num_threads(),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 import shutil
 import sys
 from pathlib import Path
@@ -17,6 +18,7 @@ from pathlib import Path
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from pakt_env.config import available
@@ -92,6 +94,18 @@ def record_demos_main(cfg: DictConfig) -> None:
           f"mean {np.mean(times):.2f} s -> {out}")
 
 
+def _check_cores(threads: int) -> None:
+    """In a local parallel sweep, parallel runs x threads must fit the machine's cores."""
+    hydra_cfg = HydraConfig.get()
+    if hydra_cfg.mode != RunMode.MULTIRUN:
+        return
+    n_jobs = hydra_cfg.launcher.get("n_jobs")
+    cores = os.cpu_count() or 1
+    if n_jobs is not None and n_jobs * threads > cores:
+        raise UserError(f"hydra.launcher.n_jobs={n_jobs} runs x threads={threads} exceeds the {cores} cores: "
+                        f"lower one of them")
+
+
 def train_config(cfg: DictConfig, out_dir: Path) -> TrainConfig:
     """The run's :class:`TrainConfig` from the composed config (every key reaches the run)."""
     values = OmegaConf.to_container(cfg, resolve=True)
@@ -106,6 +120,7 @@ def train_main(cfg: DictConfig) -> None:
 
     _task(cfg)
     run = train_config(cfg, _run_dir())
+    _check_cores(run.threads)
     out = Path(run.out_dir)
     atomic_write_json(out / "config.json", run.as_dict())
     trainer = Trainer(run)

@@ -75,6 +75,7 @@ class TrainConfig:
     mode: str
     async_frames_per_batch: int
     seed: int
+    threads: int
     num_demos: int
     demos_path: str | None
     max_env_steps: int
@@ -101,7 +102,7 @@ class TrainConfig:
             raise ValueError(f"unknown mode {self.mode!r}; valid: {', '.join(MODES)}")
         if self.condition not in CONDITIONS:
             raise ValueError(f"unknown condition {self.condition!r}; valid: {', '.join(CONDITIONS)}")
-        for key in ("image_size", "num_demos", "max_env_steps", "max_gradient_steps", "batch_size",
+        for key in ("image_size", "threads", "num_demos", "max_env_steps", "max_gradient_steps", "batch_size",
                     "buffer_capacity", "updates_per_step", "publish_interval", "eval_period", "eval_rollouts",
                     "checkpoint_period", "async_frames_per_batch"):
             if getattr(self, key) < 1:

@@ -1,6 +1,7 @@
 """The paper's three-way comparison in simulation: baseline (C5 + SpaceMouse), hybrid (PAKT stack
 + SpaceMouse) and PAKT (PAKT stack + kinesthetic guidance), with the simulated operators, for
-one task and several seeds. Prints the paper's results table in the same shape (initial
+one task and several seeds (or, with ``--aggregate``, whatever runs a ``pakt-train -m`` sweep
+produced). Prints the paper's results table in the same shape (initial
 demonstration time, final success rate over the evaluation trials, average cycle time of the
 successful trials, cumulative interventions) and plots success, cycle time and intervention
 rate over training (mean and spread over seeds). Usage::
@@ -42,6 +43,20 @@ CURVES = (("success", "training success (with interventions)"),
           ("eval_success_rate", "evaluation success (no interventions)"),
           ("cycle_time_s", "cycle time of training successes [s]"),
           ("intervention_rate", "intervention rate"))
+
+
+def load_result(run_dir: Path) -> dict:
+    """A finished run's figures: ``result.json`` (a pakt-experiment run) or the final
+    evaluation in ``summary.json`` (a ``pakt-train`` run, e.g. of a sweep)."""
+    if (run_dir / "result.json").exists():
+        return json.loads((run_dir / "result.json").read_text())
+    if not (run_dir / "summary.json").exists():
+        raise FileNotFoundError(f"{run_dir}: no result.json or summary.json (run not finished?)")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    if "final_eval" not in summary:
+        raise FileNotFoundError(f"{run_dir}: summary.json has no final evaluation (run interrupted?)")
+    return {**summary, "final_success_rate": summary["final_eval"]["success_rate"],
+            "final_cycle_time_s": summary["final_eval"]["cycle_time_s"]}
 
 
 def _episode_curves(run_dir: Path, grid: np.ndarray, window: int = 10) -> dict:
@@ -102,13 +117,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",
                         help="Hydra overrides for every run, e.g. supervisor.max_contact_force=80 agent.lr=1e-4")
     parser.add_argument("--aggregate", action="store_true",
-                        help="no training: build the table and curves from the runs' result.json files")
+                        help="no training: build the table and curves from finished runs under --out "
+                             "(<condition>_seed<seed>/: pakt-experiment runs, or a pakt-train sweep's <task>/ folder)")
     parser.add_argument("--out", default="results/experiment")
     args = parser.parse_args(argv)
     out = Path(args.out)
     if args.aggregate:
-        results = {c: [json.loads((out / f"{c}_seed{s}" / "result.json").read_text()) for s in args.seeds]
-                   for c in args.conditions}
+        try:
+            results = {c: [load_result(out / f"{c}_seed{s}") for s in args.seeds] for c in args.conditions}
+        except FileNotFoundError as err:
+            raise SystemExit(f"pakt-experiment: error: {err}") from None
     else:
         overrides = [f"eval_period={args.eval_period}", f"num_demos={args.num_demos}", *args.override]
         results = {c: [run_condition(args.task, c, s, args.env_steps, args.trials, out, overrides)

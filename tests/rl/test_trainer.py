@@ -150,3 +150,32 @@ def test_pixel_train_and_eval_cli(tmp_path):
                cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     assert json.loads((ev / "eval.json").read_text())["trials"] == 1
+
+
+def test_a_local_sweep_runs_in_parallel_resumes_and_aggregates(tmp_path):
+    """pakt-train -m over two conditions with the process-pool launcher (2 jobs x 1 thread), a
+    rerun of the same command resumes both runs, then pakt-experiment aggregates the sweep."""
+    sweep = tmp_path / "sweep"
+    args = ("train_main", "-m", "+task=peg", "condition=hybrid,pakt", "seed=0", "obs=state", "num_demos=2",
+            "max_env_steps=60", "training_starts=30", "batch_size=16", "eval_period=1000000",
+            "final_eval_trials=1", "progress=false", "threads=1", "hydra/launcher=local", f"hydra.sweep.dir={sweep}")
+    out = _cli(*args, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-3000:]
+    for condition in ("hybrid", "pakt"):
+        summary = json.loads((sweep / "peg" / f"{condition}_seed0" / "summary.json").read_text())
+        assert summary["env_steps"] == 60 and summary["final_eval"]["trials"] == 1
+    again = _cli(*args[:-1], f"hydra.sweep.dir={sweep}", cwd=tmp_path)
+    assert again.returncode == 0 and again.stderr.count("resuming from step 60") + again.stdout.count(
+        "resuming from step 60") == 2
+    from pakt_rl.experiment import main
+
+    main(["--aggregate", "--task", "peg", "--seeds", "0", "--conditions", "hybrid", "pakt", "--env-steps", "60",
+          "--trials", "1", "--out", str(sweep / "peg")])
+    table = json.loads((sweep / "peg" / "results.json").read_text())["table"]
+    assert set(table) == {"hybrid", "pakt"} and table["pakt"]["initial_demo_time_s"] > 0
+
+
+def test_a_sweep_that_oversubscribes_the_cores_is_refused(tmp_path):
+    out = _cli("train_main", "-m", "+task=peg", "seed=0,1", "obs=state", "threads=8", "hydra/launcher=local",
+               f"hydra.sweep.dir={tmp_path / 'sweep'}", cwd=tmp_path)
+    assert out.returncode != 0 and "exceeds the" in (out.stderr + out.stdout)
