@@ -42,7 +42,6 @@ class InsertionPath:
     def __init__(self, task: InsertionTask, hover: float = 0.004, tolerance_fraction: float = 0.4):
         self.goal_p, self.goal_R = task.goal_tcp_pose()
         self.hover_p = self.goal_p + [0.0, 0.0, task.slab_thickness + hover]
-        self.entry_z = self.goal_p[2] + task.slab_thickness - 0.002  # pins 2 mm into the hole
         self.tol_xy = tolerance_fraction * task.clearance
         self.tol_yaw = tolerance_fraction * task.clearance / task.pin_reach
         self.inserting = False
@@ -61,16 +60,6 @@ class InsertionPath:
         if self.inserting:
             return self.goal_p, self.goal_R
         return self.hover_p, self.goal_R
-
-    def entered(self, p: np.ndarray) -> bool:
-        """Whether the pins are (at least 2 mm) inside the holes, given aligned."""
-        return bool(self.inserting and p[2] < self.entry_z)
-
-    def distance(self, p: np.ndarray) -> float:
-        """Distance from the path (hover-to-goal segment, extended upward) [m]."""
-        lateral = np.linalg.norm(p[:2] - self.goal_p[:2])
-        below = max(0.0, self.goal_p[2] - p[2])
-        return float(np.hypot(lateral, below))
 
 
 @dataclass(frozen=True)
