@@ -122,7 +122,6 @@ def train_main(cfg: DictConfig) -> None:
     run = train_config(cfg, _run_dir())
     _check_cores(run.threads)
     out = Path(run.out_dir)
-    atomic_write_json(out / "config.json", run.as_dict())
     trainer = Trainer(run)
     summary = trainer.run()
     if "interrupted" in summary:

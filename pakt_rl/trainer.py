@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tensordict import TensorDict
 
 from pakt_env.envs import PaktEnv
 from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
@@ -205,9 +206,7 @@ class Trainer:
             demos = record_demos(cfg.env_kwargs(), cfg.operator_name, cfg.num_demos, seed=cfg.seed,
                                  operator_model=cfg.operator_model)
             save_demos(demos, path)
-        stored = self.agent.storable(demos["transitions"])
-        self._check_disk(stored[0])
-        self.buffers.add_demo(stored)
+        self.buffers.add_demo(self.agent.storable(demos["transitions"]))
         self.demo_time_s = float(sum(e["demo_time_s"] for e in demos["episodes"]))
         self._set_demo_time(float(np.mean([e["length"] for e in demos["episodes"]])))
 
@@ -217,11 +216,15 @@ class Trainer:
         if mean_steps is not None and self.session.monitor is not None:
             self.session.monitor.set_demo_time(mean_steps)
 
-    def _check_disk(self, example) -> None:
-        """Pixel runs keep both buffers on disk: refuse to start when the free space under the
-        run folder cannot hold them at ``buffer_capacity``."""
+    def _check_disk(self) -> None:
+        """Pixel runs keep both buffers on disk: refuse to start (before recording anything)
+        when the free space under the run folder cannot hold them at ``buffer_capacity``."""
         if not self.cfg.pixels:
             return
+        space = self.policy.fields.space(self.cfg.image_size)
+        fields = TensorDict({k: torch.zeros(v.shape, dtype=getattr(torch, v.dtype.name)) for k, v in space.items()})
+        example = self.agent.storable(torch.stack([transition(fields, np.zeros(ACTION_DIM), 0.0, False, False, False,
+                                                              fields.clone())]))[0]
         needed = self.buffers.bytes_needed(example)
         free = shutil.disk_usage(self.out).free
         log.info("pixel replay buffers: %.1f GB on disk at buffer_capacity=%d (%.1f GB free under %s)",
@@ -310,7 +313,9 @@ class Trainer:
         if resumed:
             log.info("resuming from step %d (checkpoint in %s)", self.counters["env_step"], self.checkpoint_dir)
         else:
+            self._check_disk()
             self.load_demonstrations()
+        atomic_write_json(self.out / "config.json", cfg.as_dict())  # the composed configuration of this run
         log.info("training %s/%s/%s, obs=%s, %d env steps (the first steps compile the controller kernels "
                  "unless cached)", cfg.task_name, cfg.controller["name"], cfg.operator_name, cfg.obs, cfg.max_env_steps)
         # purge_step drops TensorBoard events a killed run wrote after its checkpoint.

@@ -124,3 +124,18 @@ def test_pixel_training_stores_images_on_disk_and_resumes(tmp_path, image_featur
         resumed.run()
     assert resumed.counters["env_step"] == 60 and len(resumed.buffers.online) == 60
     assert torch.equal(resumed.buffers.online[:40][key], stored[key])
+
+
+def test_pixel_run_refuses_to_start_without_the_disk_its_buffers_need(tmp_path, monkeypatch):
+    """Checked before anything is recorded: at 200k capacity two 128 px cameras need ~79 GB."""
+    import collections
+
+    from pakt_rl.trainer import Trainer
+    from tests.rl.helpers import train_config
+
+    usage = collections.namedtuple("usage", "total used free")
+    monkeypatch.setattr("pakt_rl.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 50 * 10**9))
+    trainer = Trainer(train_config(tmp_path, obs="pixels", num_demos=1, progress=False))
+    with pytest.raises(ValueError, match=r"need 78\.\d GB at buffer_capacity=200000, 50\.0 GB are free.*<=12"):
+        trainer.run()
+    assert not (tmp_path / "demos.safetensors").exists()
