@@ -28,6 +28,7 @@ import logging
 import shutil
 import signal
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -321,7 +322,9 @@ class Trainer:
         # purge_step drops TensorBoard events a killed run wrote after its checkpoint.
         writer = SummaryWriter(str(self.out / "tensorboard"), purge_step=self.counters["env_step"] if resumed else None)
         csv_file, progress_log = self._open_log(resumed)
-        previous = {s: signal.signal(s, self._on_signal) for s in STOP_SIGNALS}
+        # Signals reach only the main thread; a run started from another thread is stopped by its caller.
+        in_main = threading.current_thread() is threading.main_thread()
+        previous = {s: signal.signal(s, self._on_signal) for s in STOP_SIGNALS} if in_main else {}
         bar = tqdm(total=cfg.max_env_steps, initial=self.counters["env_step"], disable=not cfg.progress,
                    desc=f"{cfg.task_name}/{cfg.controller['name']}/{cfg.operator_name}")
         t0, wall0 = time.perf_counter(), self.counters["wall_s"]
