@@ -104,6 +104,16 @@ def _check_type(where: str, value: Any, annotation: Any) -> Any:
 T = typing.TypeVar("T")
 
 
+def build_with_overrides(cls: type[T], base: Mapping[str, Any], overrides: Mapping[str, Any] | None,
+                         where: str, name: str | None = None) -> T:
+    """:func:`build_dataclass` of ``base`` (a parsed ``conf/`` file) with ``overrides`` merged
+    in; with ``name``, the merged ``name`` key must still be it (a file's identity)."""
+    values = merge(base, overrides, where)
+    if name is not None and values.get("name") != name:
+        raise ValueError(f"{where}.name {values.get('name')!r} does not match the {where} {name!r}")
+    return build_dataclass(cls, values, where)
+
+
 def build_dataclass(cls: type[T], values: Mapping[str, Any], where: str) -> T:
     """``cls(**values)`` with every key checked: unknown and missing keys and scalar type
     mismatches raise ``ValueError`` naming ``where.key``; nested dataclass fields are built

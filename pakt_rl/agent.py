@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import torch
 from tensordict import TensorDict
 
-from pakt_env.config import build_dataclass, load_config, merge
+from pakt_env.config import build_with_overrides, load_config
 from pakt_rl.encoders import FrozenEncoder, random_crop
 from pakt_rl.networks import (
     CriticEnsemble,
@@ -97,7 +97,7 @@ class RLPDConfig:
     @classmethod
     def load(cls, **overrides) -> RLPDConfig:
         """``conf/agent/rlpd.yaml`` with keyword overrides (unknown keys and wrong types are errors)."""
-        return build_dataclass(cls, merge(load_config("agent/rlpd"), overrides, "agent"), "agent")
+        return build_with_overrides(cls, load_config("agent/rlpd"), overrides, "agent")
 
 
 def td_target(reward, terminated, next_q, next_log_prob, alpha, gamma, entropy_backup):

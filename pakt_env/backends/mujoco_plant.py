@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from pakt_env.backends.base import RobotBackend, RobotState
-from pakt_env.config import build_dataclass, load_config, merge
+from pakt_env.config import build_with_overrides, load_config
 from pakt_env.robot.assets import panda_urdf
 from pakt_env.robot.params import RobotParams
 
@@ -68,8 +68,7 @@ class PlantFidelity:
     @classmethod
     def load(cls, name: str = "perfect", overrides: Mapping[str, Any] | None = None) -> PlantFidelity:
         """``conf/plant/<name>.yaml`` with overrides (unknown keys and wrong types are errors)."""
-        values = merge(load_config(f"plant/{name}"), overrides, "plant")
-        return build_dataclass(cls, values, "plant")
+        return build_with_overrides(cls, load_config(f"plant/{name}"), overrides, "plant", name=name)
 
 
 def build_panda_spec(

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from pakt_env.config import available, build_dataclass, load_config, merge
+from pakt_env.config import available, build_with_overrides, load_config
 from pakt_env.robot.params import as_vector
 
 LAWS = ("c1", "c2", "hilserl")
@@ -102,7 +102,4 @@ class ControllerParams:
             raise ValueError(
                 f"unknown controller {name!r}; available: {', '.join(available('controller'))}"
             )
-        values = merge(load_config(f"controller/{name}"), overrides, "controller")
-        if values["name"] != name:
-            raise ValueError(f"controller.name {values['name']!r} does not match the controller {name!r}")
-        return build_dataclass(cls, values, "controller")
+        return build_with_overrides(cls, load_config(f"controller/{name}"), overrides, "controller", name=name)

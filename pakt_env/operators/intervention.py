@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from pakt_env.config import build_dataclass, load_config, merge
+from pakt_env.config import build_with_overrides, load_config
 from pakt_env.operators.simulated import InsertionPath
 from pakt_env.tasks.base import InsertionTask
 
@@ -55,7 +55,7 @@ class InterventionRule:
     @classmethod
     def load(cls, name: str = "default", overrides: Mapping[str, Any] | None = None) -> InterventionRule:
         """``conf/supervisor/<name>.yaml`` with overrides (unknown keys and wrong types are errors)."""
-        return build_dataclass(cls, merge(load_config(f"supervisor/{name}"), overrides, "supervisor"), "supervisor")
+        return build_with_overrides(cls, load_config(f"supervisor/{name}"), overrides, "supervisor")
 
 
 def _segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:

@@ -23,7 +23,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from pakt_env.config import build_dataclass, load_config, merge
+from pakt_env.config import build_with_overrides, load_config
 from pakt_env.control.lie import body_delta, log3
 from pakt_env.operators.devices import apply_deadzone
 from pakt_env.tasks.base import InsertionTask
@@ -83,8 +83,7 @@ class HandModel:
     @classmethod
     def load(cls, overrides: Mapping[str, Any] | None = None) -> HandModel:
         """``conf/operator/kinesthetic.yaml``'s ``hand`` with overrides."""
-        return build_dataclass(cls, merge(load_config("operator/kinesthetic")["hand"], overrides, "operator.hand"),
-                               "operator.hand")
+        return build_with_overrides(cls, load_config("operator/kinesthetic")["hand"], overrides, "operator.hand")
 
 
 @dataclass(frozen=True)
@@ -105,8 +104,7 @@ class SpaceMouseModel:
     @classmethod
     def load(cls, overrides: Mapping[str, Any] | None = None) -> SpaceMouseModel:
         """``conf/operator/spacemouse.yaml``'s ``device`` with overrides."""
-        return build_dataclass(cls, merge(load_config("operator/spacemouse")["device"], overrides,
-                                          "operator.device"), "operator.device")
+        return build_with_overrides(cls, load_config("operator/spacemouse")["device"], overrides, "operator.device")
 
 
 class KinestheticOperator:

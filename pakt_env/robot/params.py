@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pakt_env.config import build_dataclass, load_config, merge
+from pakt_env.config import build_with_overrides, load_config
 
 
 def as_vector(name: str, value, size: int, *, positive: bool = False) -> np.ndarray:
@@ -70,4 +70,4 @@ class RobotParams:
     def load(cls, name: str = "panda", **overrides) -> RobotParams:
         """Parameters of ``conf/robot/<name>.yaml`` with keyword overrides (unknown keys and
         wrong types are errors)."""
-        return build_dataclass(cls, merge(load_config(f"robot/{name}"), overrides, "robot"), "robot")
+        return build_with_overrides(cls, load_config(f"robot/{name}"), overrides, "robot")

@@ -24,7 +24,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from pakt_env.config import build_dataclass, load_config, merge
+from pakt_env.config import build_with_overrides, load_config
 from pakt_env.control.lie import exp3
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.workspace import WorkspaceBox
@@ -95,10 +95,7 @@ class TaskParams:
     @classmethod
     def load(cls, name: str, overrides: Mapping[str, Any] | None = None) -> TaskParams:
         """``conf/task/<name>.yaml`` with ``overrides`` merged in (unknown keys are errors)."""
-        values = merge(load_config(f"task/{name}"), overrides, "task")
-        if values["name"] != name:
-            raise ValueError(f"task.name {values['name']!r} does not match the task {name!r}")
-        return build_dataclass(cls, values, "task")
+        return build_with_overrides(cls, load_config(f"task/{name}"), overrides, "task", name=name)
 
 
 @dataclass(frozen=True)
