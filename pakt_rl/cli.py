@@ -116,7 +116,7 @@ def train_config(cfg: DictConfig, out_dir: Path) -> TrainConfig:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="train")
 @command("pakt-train")
 def train_main(cfg: DictConfig) -> None:
-    from pakt_rl.trainer import Trainer, evaluate
+    from pakt_rl.trainer import Trainer
 
     _task(cfg)
     run = train_config(cfg, _run_dir())
@@ -126,10 +126,8 @@ def train_main(cfg: DictConfig) -> None:
     summary = trainer.run()
     if "interrupted" in summary:
         sys.exit(130 if summary["interrupted"] == "SIGINT" else 143)
-    log.info("final evaluation: %d trials without interventions", run.final_eval_trials)
-    final = evaluate(trainer.eval_policy, trainer.eval_env, run.final_eval_trials, seed=999_000)
-    summary["final_eval"] = {"trials": run.final_eval_trials, **final}
-    atomic_write_json(out / "summary.json", summary)
+    summary = trainer.final_evaluation(run.final_eval_trials)
+    final = summary["final_eval"]
     print(f"{run.condition} on {run.task_name}: final success {_fmt(final['success_rate'])}, cycle time "
           f"{_fmt(final['cycle_time_s'], unit=' s')}, cumulative interventions {summary['cumulative_interventions']}, "
           f"initial demonstration time {_fmt(summary['initial_demo_time_s'], 1, ' s')}, "

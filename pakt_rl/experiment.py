@@ -21,7 +21,7 @@ import numpy as np
 
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
 from pakt_rl.config import CONDITIONS, TrainConfig
-from pakt_rl.trainer import Trainer, column, evaluate, trailing_mean
+from pakt_rl.trainer import Trainer, column, trailing_mean
 
 
 def run_condition(task: str, condition: str, seed: int, env_steps: int, trials: int, out: Path,
@@ -32,11 +32,9 @@ def run_condition(task: str, condition: str, seed: int, env_steps: int, trials: 
                                      f"max_env_steps={env_steps}", "progress=false", *overrides],
                               out_dir=str(out / f"{condition}_seed{seed}"))
     trainer = Trainer(cfg)
-    summary = trainer.run()
-    final = evaluate(trainer.eval_policy, trainer.eval_env, trials, seed=999_000)
-    result = {**summary, "final_success_rate": final["success_rate"], "final_cycle_time_s": final["cycle_time_s"]}
-    atomic_write_json(Path(cfg.out_dir) / "result.json", result)
-    return result
+    trainer.run()
+    trainer.final_evaluation(trials)
+    return load_result(Path(cfg.out_dir))
 
 
 CURVES = (("success", "training success (with interventions)"),
@@ -46,8 +44,8 @@ CURVES = (("success", "training success (with interventions)"),
 
 
 def load_result(run_dir: Path) -> dict:
-    """A finished run's figures: ``result.json`` (a pakt-experiment run) or the final
-    evaluation in ``summary.json`` (a ``pakt-train`` run, e.g. of a sweep)."""
+    """A finished run's figures from the final evaluation in its ``summary.json`` (or the
+    ``result.json`` that runs of earlier versions wrote)."""
     if (run_dir / "result.json").exists():
         return json.loads((run_dir / "result.json").read_text())
     if not (run_dir / "summary.json").exists():

@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import csv
 import io
+import json
 import logging
 import shutil
 import signal
@@ -54,6 +55,7 @@ CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "cycle_time_s",
               "cumulative_interventions", "intervention_rate", "takeovers", "cumulative_takeovers",
               "eval_success_rate", "eval_cycle_time_s", "critic_loss", "actor_loss", "temperature", "wall_s")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+FINAL_EVAL_SEED = 999_000  # the same evaluation reset states for every run and condition
 
 
 def make_agent(cfg: TrainConfig, generator: torch.Generator | None = None) -> RLPDAgent:
@@ -398,6 +400,18 @@ class Trainer:
                         summary["interrupted"], self.counters["env_step"])
         atomic_write_json(self.out / "summary.json", summary)
         plot_curves(self.out / "progress.csv", self.out / "training_curves.png")
+        return summary
+
+
+    def final_evaluation(self, trials: int) -> dict:
+        """The run's final evaluation (``trials`` deterministic rollouts without interventions,
+        from the fixed seed :data:`FINAL_EVAL_SEED`), added to ``summary.json``; returns the summary."""
+        path = self.out / "summary.json"
+        summary = json.loads(path.read_text())
+        log.info("final evaluation: %d trials without interventions", trials)
+        summary["final_eval"] = {"trials": trials, **evaluate(self.eval_policy, self.eval_env, trials,
+                                                              seed=FINAL_EVAL_SEED)}
+        atomic_write_json(path, summary)
         return summary
 
 
