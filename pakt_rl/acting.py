@@ -64,8 +64,7 @@ def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = Non
     torch.set_num_threads(cfg.threads)
     env = make_training_env(cfg)
     session = make_session(cfg, env, seed)
-    if demo_mean_steps is not None and session.monitor is not None:
-        session.monitor.set_demo_time(demo_mean_steps)
+    session.set_demo_time(demo_mean_steps)
     wrapped = GymWrapper(FieldsObservation(session, ObservationFields(env.task, pixels=cfg.pixels), cfg.image_size))
     spec = Composite(success=Unbounded(shape=(), dtype=torch.bool), intervention=Unbounded(shape=(), dtype=torch.bool),
                      takeover=Unbounded(shape=(), dtype=torch.bool),

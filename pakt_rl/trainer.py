@@ -216,8 +216,7 @@ class Trainer:
     def _set_demo_time(self, mean_steps: float | None) -> None:
         """The supervisor's time budget is a multiple of the operator's own mean demonstration."""
         self.demo_mean_steps = mean_steps
-        if mean_steps is not None and self.session.monitor is not None:
-            self.session.monitor.set_demo_time(mean_steps)
+        self.session.set_demo_time(mean_steps)
 
     def _check_disk(self) -> None:
         """Pixel runs keep both buffers on disk: refuse to start (before recording anything)

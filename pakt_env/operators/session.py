@@ -44,6 +44,12 @@ class OperatorSession(gym.Wrapper):
         self.monitor = InterventionMonitor(self.robot_env.task, rule) if rule is not None else None
         self.active = False
 
+    def set_demo_time(self, mean_demo_steps: float | None) -> None:
+        """The operator's mean demonstration length [steps], the supervisor's time budget
+        (nothing without a supervisor or a known length)."""
+        if mean_demo_steps is not None and self.monitor is not None:
+            self.monitor.set_demo_time(mean_demo_steps)
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self.hand_back()
         obs, info = self.env.reset(seed=seed, options=options)
