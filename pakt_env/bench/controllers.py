@@ -334,10 +334,9 @@ FIDELITY_EFFECTS = {
 
 def fidelity_of(effect: str) -> PlantFidelity:
     """The plant of one study row: the perfect plant with the named effects at franka's values."""
-    keys = FIDELITY_EFFECTS[effect]
+    keys, franka = FIDELITY_EFFECTS[effect], PlantFidelity.load("franka")
     if keys == "franka":
-        return PlantFidelity.load("franka")
-    franka = PlantFidelity.load("franka")
+        return franka
     return PlantFidelity.load("perfect", {k: getattr(franka, k) for k in keys})
 
 
