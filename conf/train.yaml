@@ -33,8 +33,9 @@ buffer_capacity: 200000 # per buffer (demo and online); pixel runs check the dis
 training_starts: 100    # online transitions
 updates_per_step: 1
 publish_interval: 50    # env steps between actor publications to the acting side
-eval_period: 2000       # gradient steps
+eval_period: 2000       # env steps (reset states seeded by the step: the same for every run)
 eval_rollouts: 5
+stop_at_eval_success: null  # e.g. 0.99: end the run at the first evaluation with this success rate (pilots)
 checkpoint_period: 5000 # env steps (SIGINT / SIGTERM also write one before exiting)
 interventions: true     # the simulated supervisor (conf/supervisor) takes over during training
 classifier: null        # path to a pakt-train-classifier classifier.pt: learned reward instead of ground truth

@@ -88,6 +88,7 @@ class TrainConfig:
     publish_interval: int
     eval_period: int
     eval_rollouts: int
+    stop_at_eval_success: float | None
     checkpoint_period: int
     interventions: bool
     classifier: str | None
@@ -109,6 +110,8 @@ class TrainConfig:
                 raise ValueError(f"{key} must be >= 1, got {getattr(self, key)}")
         if self.training_starts < 0 or self.final_eval_trials < 0:
             raise ValueError("training_starts and final_eval_trials must be >= 0")
+        if self.stop_at_eval_success is not None and not 0.0 < self.stop_at_eval_success <= 1.0:
+            raise ValueError(f"stop_at_eval_success must be in (0, 1] or null, got {self.stop_at_eval_success}")
         if not 0.0 < self.demo_fraction < 1.0:
             raise ValueError(f"demo_fraction must be in (0, 1), got {self.demo_fraction}")
         # Build every configured object once, so that a bad value fails here, not mid-run.

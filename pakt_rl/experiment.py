@@ -19,18 +19,35 @@ from pathlib import Path
 
 import numpy as np
 
+from pakt_env.config import load_config
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
 from pakt_rl.config import CONDITIONS, TrainConfig
 from pakt_rl.trainer import Trainer, column, trailing_mean
 
 
+def finished(run_dir: Path, env_steps: int, stop_at_success: float | None) -> bool:
+    """Whether ``run_dir`` holds a run evaluated at the end of this budget (or stopped there by
+    ``stop_at_success``), so that rerunning an experiment command skips it."""
+    path = run_dir / "summary.json"
+    if not path.exists():
+        return False
+    summary = json.loads(path.read_text())
+    stopped = stop_at_success is not None and "stopped_at_eval_success" in summary
+    return "final_eval" in summary and "interrupted" not in summary and (summary["env_steps"] >= env_steps or stopped)
+
+
 def run_condition(task: str, condition: str, seed: int, env_steps: int, trials: int, out: Path,
-                  overrides: list[str] = ()) -> dict:
+                  overrides: list[str] = (), stop_at_success: float | None = None) -> dict:
     """One run of ``conf/condition/<condition>.yaml`` (state observations) with Hydra
-    ``overrides``, resumed if its folder holds a checkpoint."""
+    ``overrides``: resumed if its folder holds a checkpoint, skipped if it is finished."""
+    run_dir = out / f"{condition}_seed{seed}"
+    if finished(run_dir, env_steps, stop_at_success):
+        print(f"{run_dir}: finished, skipped")
+        return load_result(run_dir)
+    stop = [] if stop_at_success is None else [f"stop_at_eval_success={stop_at_success}"]
     cfg = TrainConfig.compose(task, ["obs=state", f"condition={condition}", f"seed={seed}",
-                                     f"max_env_steps={env_steps}", "progress=false", *overrides],
-                              out_dir=str(out / f"{condition}_seed{seed}"))
+                                     f"max_env_steps={env_steps}", "progress=false", *overrides, *stop],
+                              out_dir=str(run_dir))
     trainer = Trainer(cfg)
     trainer.run()
     trainer.final_evaluation(trials)
@@ -103,13 +120,150 @@ def plot_curves(out: Path, conditions, seeds, env_steps: int) -> None:
     plt.close(fig)
 
 
+PAPER = load_config("paper/results")  # the paper's table, beside ours (conf/paper/results.yaml)
+LETTERS = {"baseline": "B", "hybrid": "H", "pakt": "P"}
+PROTOCOL_CAP = 40_000  # issue-12 protocol: the pilot's budget and the most any task gets
+SUCCESS_TARGET = 0.99
+
+
+def clopper_pearson(successes: int, trials: int, level: float = 0.95) -> tuple[float, float]:
+    """Exact (Clopper-Pearson) two-sided confidence interval of a binomial success rate."""
+    from scipy.stats import beta
+
+    alpha = 1.0 - level
+    low = 0.0 if successes == 0 else float(beta.ppf(alpha / 2, successes, trials - successes + 1))
+    high = 1.0 if successes == trials else float(beta.ppf(1 - alpha / 2, successes + 1, trials - successes))
+    return low, high
+
+
+def first_success_step(run_dir: Path, target: float = SUCCESS_TARGET) -> int | None:
+    """The env step of the run's first evaluation with success rate >= ``target`` (None: none)."""
+    for row in csv.DictReader((run_dir / "progress.csv").open()):
+        if row["eval_success_rate"] != "" and float(row["eval_success_rate"]) >= target:
+            return int(row["env_step"])
+    return None
+
+
+def run_row(run_dir: Path, condition: str, seed: int) -> dict:
+    """One run's figures: its final evaluation with a 95 % Clopper-Pearson interval, the steps to
+    its first >= 99 % evaluation, intervened steps and intervention events."""
+    result = load_result(run_dir)
+    trials = result.get("final_eval", {}).get("trials")
+    row = {"condition": condition, "seed": seed, "env_steps": result.get("env_steps"),
+           "initial_demo_time_s": result["initial_demo_time_s"], "final_success_rate": result["final_success_rate"],
+           "final_cycle_time_s": result["final_cycle_time_s"],
+           "cumulative_interventions": result["cumulative_interventions"],
+           "intervention_events": result.get("cumulative_takeovers"), "trials": trials,
+           "first_99_step": first_success_step(run_dir) if (run_dir / "progress.csv").exists() else None}
+    if trials:
+        row["success_ci95"] = clopper_pearson(round(result["final_success_rate"] * trials), trials)
+    return row
+
+
+def pilot_cap(rows: list[dict], limit: int = PROTOCOL_CAP) -> int:
+    """The protocol's env-step cap from pilot runs: 1.5x the slowest first >= 99 % evaluation,
+    ``limit`` when a condition never got there (or sooner than that)."""
+    firsts = [r["first_99_step"] for r in rows]
+    return limit if None in firsts or not firsts else min(limit, int(np.ceil(1.5 * max(firsts))))
+
+
+def relative_change(new: float | None, old: float | None) -> float | None:
+    return None if new is None or old is None or old == 0 else new / old - 1.0
+
+
+def summary_table(task: str, rows: list[dict], conditions: list[str]) -> dict:
+    """Means over seeds per condition; the success interval pools every seed's trials."""
+    table = {}
+    for c in conditions:
+        mine = [r for r in rows if r["condition"] == c]
+
+        def mean(key, mine=mine):
+            vals = [r[key] for r in mine if r[key] is not None]
+            return float(np.mean(vals)) if vals else None
+
+        entry = {k: mean(k) for k in ("initial_demo_time_s", "final_success_rate", "final_cycle_time_s",
+                                      "cumulative_interventions", "intervention_events")}
+        if all(r["trials"] for r in mine):
+            trials = sum(r["trials"] for r in mine)
+            entry["success_ci95"] = clopper_pearson(round(sum(r["final_success_rate"] * r["trials"] for r in mine)),
+                                                    trials)
+        entry["seeds"] = len(mine)
+        table[c] = entry
+    return table
+
+
+RELATIVE = (("final_cycle_time_s", "cycle_time_s", "cycle time"),
+            ("cumulative_interventions", "cumulative_interventions", "cumulative interventions"),
+            ("initial_demo_time_s", "initial_demo_time_s", "initial demonstration time"))
+
+
+def relative_changes(task: str, table: dict) -> list[dict]:
+    """P vs B and P vs H, ours beside the paper's (where the paper has the task and both conditions)."""
+    out = []
+    paper = PAPER.get(task)
+    for ours, theirs, label in RELATIVE:
+        for ref in ("baseline", "hybrid"):
+            if "pakt" not in table or ref not in table:
+                continue
+            out.append({"quantity": label, "comparison": f"P vs {LETTERS[ref]}",
+                        "ours": relative_change(table["pakt"][ours], table[ref][ours]),
+                        "paper": relative_change(paper[theirs]["pakt"], paper[theirs][ref]) if paper else None})
+    return out
+
+
+def markdown(task: str, args, rows: list[dict], table: dict, changes: list[dict]) -> str:
+    conditions = list(table)
+    fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
+    head = " / ".join(LETTERS[c] for c in conditions)
+    paper = PAPER.get(task)
+    seeds = sorted({r["seed"] for r in rows})
+    md = [f"Task {task}, seeds {seeds}, final evaluation over {args.trials} trials per run (table: means over "
+          "seeds; success interval: 95 % Clopper-Pearson over all seeds' trials).", "",
+          f"| Task | Initial demonstration time [s] ({head}) | Success rate ({head}) | "
+          f"Average cycle time [s] ({head}) | Cumulative interventions ({head}) | Intervention events ({head}) |",
+          "|---|---|---|---|---|---|"]
+    cells = [" / ".join(fmt(table[c][k], f) for c in conditions) for k, f in (
+        ("initial_demo_time_s", "{:.1f}"), ("final_success_rate", "{:.2f}"), ("final_cycle_time_s", "{:.2f}"),
+        ("cumulative_interventions", "{:.0f}"), ("intervention_events", "{:.0f}"))]
+    md.append(f"| {task} (ours) | " + " | ".join(cells) + " |")
+    if paper:
+        cells = [" / ".join(fmt(paper[k].get(c), f) for c in conditions) for k, f in (
+            ("initial_demo_time_s", "{:.0f}"), ("success_rate", "{:.2f}"), ("cycle_time_s", "{:.2f}"),
+            ("cumulative_interventions", "{:.0f}"))]
+        md.append(f"| {task} (paper) | " + " | ".join(cells) + " | – |")
+    md += ["", "Success rate, 95 % Clopper-Pearson: " + "; ".join(
+        f"{LETTERS[c]} {table[c]['success_ci95'][0]:.2f}-{table[c]['success_ci95'][1]:.2f}"
+        for c in conditions if "success_ci95" in table[c]), ""]
+    if changes:
+        md += ["| Relative change | Ours | Paper |", "|---|---|---|"]
+        md += [f"| {ch['quantity']}, {ch['comparison']} | {fmt(ch['ours'], '{:+.0%}')} | "
+               f"{fmt(ch['paper'], '{:+.0%}')} |" for ch in changes]
+        md.append("")
+    md += ["Per run:", "", "| Condition | Seed | Env steps | Demo time [s] | Success (95 % CI) | Cycle time [s] | "
+           "Intervened steps | Intervention events | First eval >= 99 % at step |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        ci = r.get("success_ci95")
+        success = fmt(r["final_success_rate"], "{:.2f}") + (f" ({ci[0]:.2f}-{ci[1]:.2f})" if ci else "")
+        md.append(f"| {LETTERS[r['condition']]} | {r['seed']} | {fmt(r['env_steps'], '{}')} | "
+                  f"{fmt(r['initial_demo_time_s'], '{:.1f}')} | {success} | {fmt(r['final_cycle_time_s'], '{:.2f}')} | "
+                  f"{fmt(r['cumulative_interventions'], '{}')} | {fmt(r['intervention_events'], '{}')} | "
+                  f"{fmt(r['first_99_step'], '{}')} |")
+    md += ["", f"Protocol cap from these runs (1.5x the slowest first >= 99 % evaluation, at most "
+           f"{PROTOCOL_CAP}): {pilot_cap(rows)} env steps."]
+    return "\n".join(md) + "\n"
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="peg")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--env-steps", type=int, default=6000)
     parser.add_argument("--trials", type=int, default=100, help="final evaluation trials")
-    parser.add_argument("--eval-period", type=int, default=2000)
+    parser.add_argument("--eval-period", type=int, default=2000, help="env steps between evaluations")
+    parser.add_argument("--eval-rollouts", type=int, default=20)
+    parser.add_argument("--stop-at-success", type=float, default=None, metavar="RATE",
+                        help="end each run at its first evaluation with this success rate (the pilot: 0.99)")
     parser.add_argument("--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS))
     parser.add_argument("--num-demos", type=int, default=20)
     parser.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",
@@ -120,40 +274,25 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default="results/experiment")
     args = parser.parse_args(argv)
     out = Path(args.out)
-    if args.aggregate:
-        try:
-            results = {c: [load_result(out / f"{c}_seed{s}") for s in args.seeds] for c in args.conditions}
-        except FileNotFoundError as err:
-            raise SystemExit(f"pakt-experiment: error: {err}") from None
-    else:
-        overrides = [f"eval_period={args.eval_period}", f"num_demos={args.num_demos}", *args.override]
-        results = {c: [run_condition(args.task, c, s, args.env_steps, args.trials, out, overrides)
-                       for s in args.seeds] for c in args.conditions}
-
-    def mean(c, key):
-        vals = [r[key] for r in results[c] if r[key] is not None]
-        return float(np.mean(vals)) if vals else None
-
-    table = {c: {"initial_demo_time_s": mean(c, "initial_demo_time_s"),
-                 "success_rate": mean(c, "final_success_rate"), "cycle_time_s": mean(c, "final_cycle_time_s"),
-                 "cumulative_interventions": mean(c, "cumulative_interventions")}
-             for c in args.conditions}
-    fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
-    letters = {"baseline": "B", "hybrid": "H", "pakt": "P"}
-    head = " / ".join(letters[c] for c in args.conditions)
-    md = [f"Task {args.task}, seeds {args.seeds}, {args.env_steps} env steps per run, final evaluation over "
-          f"{args.trials} trials (means over seeds).", "",
-          f"| Task | Initial demonstration time [s] ({head}) | Success rate ({head}) | "
-          f"Average cycle time [s] ({head}) | Cumulative interventions ({head}) |",
-          "|---|---|---|---|---|",
-          f"| {args.task} | " + " | ".join(" / ".join(fmt(table[c][k], f) for c in args.conditions) for k, f in (
-              ("initial_demo_time_s", "{:.1f}"), ("success_rate", "{:.2f}"), ("cycle_time_s", "{:.2f}"),
-              ("cumulative_interventions", "{:.0f}"))) + " |"]
-    atomic_write_text(out / "results.md", "\n".join(md) + "\n")
-    atomic_write_json(out / "results.json", {"table": table, "runs": results, "args": vars(args)})
-    print("\n".join(md))
-
-    plot_curves(out, args.conditions, args.seeds, args.env_steps)
+    if not args.aggregate:
+        overrides = [f"eval_period={args.eval_period}", f"eval_rollouts={args.eval_rollouts}",
+                     f"num_demos={args.num_demos}", *args.override]
+        for s in args.seeds:  # seed-major: every condition of a seed before the next seed
+            for c in args.conditions:
+                run_condition(args.task, c, s, args.env_steps, args.trials, out, overrides, args.stop_at_success)
+    try:
+        rows = [run_row(out / f"{c}_seed{s}", c, s) for s in args.seeds for c in args.conditions]
+    except FileNotFoundError as err:
+        raise SystemExit(f"pakt-experiment: error: {err}") from None
+    table = summary_table(args.task, rows, args.conditions)
+    changes = relative_changes(args.task, table)
+    md = markdown(args.task, args, rows, table, changes)
+    atomic_write_text(out / "results.md", md)
+    atomic_write_json(out / "results.json", {"table": table, "runs": rows, "relative_changes": changes,
+                                             "paper": PAPER.get(args.task), "protocol_cap": pilot_cap(rows),
+                                             "args": vars(args)})
+    print(md)
+    plot_curves(out, args.conditions, args.seeds, max(r["env_steps"] or 0 for r in rows) or args.env_steps)
 
 
 if __name__ == "__main__":

@@ -331,10 +331,10 @@ class Trainer:
         t0, wall0 = time.perf_counter(), self.counters["wall_s"]
         steps = self._async_steps() if cfg.mode == "async" else self._sync_steps()
         ep_steps = ep_interventions = ep_takeovers = 0
-        last_eval_step = self.agent.gradient_steps
+        reached = None  # env step of the evaluation that met stop_at_eval_success
         try:
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
-                   and self._stop_signal is None):
+                   and self._stop_signal is None and reached is None):
                 step, success, done, takeover = next(steps)
                 intervened = bool(step["intervention"][0])
                 self.buffers.add(self.agent.storable(step))
@@ -359,10 +359,11 @@ class Trainer:
                            "interventions": ep_interventions, "intervention_rate": ep_interventions / ep_steps,
                            "takeovers": ep_takeovers}
                     ep_steps = ep_interventions = ep_takeovers = 0
-                if self.agent.gradient_steps - last_eval_step >= cfg.eval_period:
-                    last_eval_step = self.agent.gradient_steps
+                if self.counters["env_step"] % cfg.eval_period == 0:
                     ev = evaluate(self.eval_policy, self.eval_env, cfg.eval_rollouts,
-                                  seed=10_000 + self.agent.gradient_steps)
+                                  seed=10_000 + self.counters["env_step"])
+                    if cfg.stop_at_eval_success is not None and ev["success_rate"] >= cfg.stop_at_eval_success:
+                        reached = self.counters["env_step"]
                     row = row or {}
                     row.update(eval_success_rate=ev["success_rate"], eval_cycle_time_s=ev["cycle_time_s"] or "")
                 if row is not None:
@@ -393,6 +394,9 @@ class Trainer:
                    "cumulative_interventions": self.counters["cumulative_interventions"],
                    "cumulative_takeovers": self.counters["cumulative_takeovers"],
                    "wall_s": round(self.counters["wall_s"], 1)}
+        if reached is not None:
+            summary["stopped_at_eval_success"] = reached
+            log.info("evaluation success >= %g at step %d: stopping", cfg.stop_at_eval_success, reached)
         if self._stop_signal is not None:
             summary["interrupted"] = signal.Signals(self._stop_signal).name
             log.warning("stopped by %s at step %d; checkpoint written, rerun the same command to resume",

@@ -1,5 +1,6 @@
 """The training loop: intervention storage, resume after a crash, and the CLIs end to end."""
 
+import csv
 import json
 import subprocess
 import sys
@@ -62,6 +63,34 @@ def test_a_crashed_run_resumes_from_its_checkpoint(tmp_path):
     assert summary["env_steps"] == 160 and summary["gradient_steps"] > grads
 
 
+def test_evaluations_fall_on_env_step_multiples_and_the_run_stops_at_the_success_threshold(tmp_path, monkeypatch):
+    import pakt_rl.trainer as trainer_module
+
+    seen = []  # (env step when evaluated, reset seed, rollouts)
+    trainers = []
+    rates = iter([0.5, 0.95, 1.0, 1.0])
+
+    def fake_evaluate(policy, env, rollouts, seed, frames=None):
+        seen.append((trainers[-1].counters["env_step"], seed, rollouts))
+        return {"success_rate": next(rates), "cycle_time_s": 3.0}
+
+    monkeypatch.setattr(trainer_module, "evaluate", fake_evaluate)
+    trainers.append(Trainer(tiny(tmp_path, eval_period=30, eval_rollouts=3, stop_at_eval_success=0.99)))
+    summary = trainers[-1].run()
+    # Every 30 env steps (not gradient steps: training starts at 50), seeded by the env step;
+    # the third evaluation (1.0 >= 0.99) ends the run at step 90.
+    assert seen == [(30, 10_030, 3), (60, 10_060, 3), (90, 10_090, 3)]
+    assert summary["env_steps"] == 90 and summary["stopped_at_eval_success"] == 90
+    rows = [r for r in csv.DictReader((tmp_path / "progress.csv").open()) if r["eval_success_rate"]]
+    assert [(int(r["env_step"]), float(r["eval_success_rate"])) for r in rows] == [(30, 0.5), (60, 0.95), (90, 1.0)]
+    # Without the threshold the same run goes on to its step budget.
+    seen.clear()
+    rates = iter([0.5] * 10)
+    trainers.append(Trainer(tiny(tmp_path / "b", eval_period=30, eval_rollouts=3)))
+    assert trainers[-1].run()["env_steps"] == 160
+    assert [s for s, _, _ in seen] == [30, 60, 90, 120, 150]
+
+
 def _cli(*args, cwd):
     code = f"import sys; from pakt_rl.cli import {args[0]} as m; sys.argv[0] = 'x'; m()"
     out = subprocess.run([sys.executable, "-c", code, *args[1:]], cwd=cwd, capture_output=True, text=True, timeout=900)
@@ -114,9 +143,32 @@ def test_experiment_script_writes_the_results_table(tmp_path):
     table = json.loads((tmp_path / "results.json").read_text())["table"]
     assert set(table) == {"hybrid", "pakt"}
     md = (tmp_path / "results.md").read_text()
-    assert "| peg |" in md and "Cumulative interventions" in md
+    assert "| peg (ours) |" in md and "Cumulative interventions" in md
     assert (tmp_path / "curves.png").stat().st_size > 5000
     assert table["pakt"]["initial_demo_time_s"] > 0
+    runs = json.loads((tmp_path / "results.json").read_text())["runs"]
+    assert [(r["condition"], r["seed"], r["env_steps"], r["trials"]) for r in runs] == [("hybrid", 0, 120, 1),
+                                                                                     ("pakt", 0, 120, 1)]
+    assert "| peg (paper) | 199 / 183 |" in md and "P vs H" in md
+    # Rerunning the same command skips the finished runs instead of evaluating them again.
+    before = (tmp_path / "pakt_seed0" / "summary.json").stat().st_mtime_ns
+    main(["--task", "peg", "--seeds", "0", "--env-steps", "120", "--trials", "1", "--conditions", "pakt",
+          "--num-demos", "2", "--out", str(tmp_path)])
+    assert (tmp_path / "pakt_seed0" / "summary.json").stat().st_mtime_ns == before
+
+
+def test_clopper_pearson_interval_and_the_pilot_cap():
+    from pakt_rl.experiment import clopper_pearson, pilot_cap
+
+    low, high = clopper_pearson(0, 100)  # closed form at the edges: 1 - (alpha/2)^(1/n)
+    assert low == 0.0 and abs(high - (1 - 0.025 ** (1 / 100))) < 1e-12
+    low, high = clopper_pearson(100, 100)
+    assert high == 1.0 and abs(low - 0.025 ** (1 / 100)) < 1e-12
+    low, high = clopper_pearson(50, 100)  # symmetric, and wider than the normal approximation (0.402-0.598)
+    assert abs(low + high - 1) < 1e-12 and low < 0.402 and high > 0.598
+    assert pilot_cap([{"first_99_step": 12_000}, {"first_99_step": 16_000}]) == 24_000
+    assert pilot_cap([{"first_99_step": 12_000}, {"first_99_step": None}]) == 40_000  # one never got there
+    assert pilot_cap([{"first_99_step": 30_000}]) == 40_000
 
 
 def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
