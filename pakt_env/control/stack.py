@@ -155,6 +155,13 @@ class ControlStack:
         self.mode = POLICY
         self._hold_measured()
 
+    def hold(self) -> None:
+        """Stop where the robot is (a control server's lost heartbeat): policy mode, the target
+        and reference at the measured pose with zero derivatives, the controller's integral
+        state cleared."""
+        self.release_guide()
+        self.controller.new_target()
+
     # -- 1 kHz tick -----------------------------------------------------------------------
     def tick(self, state: RobotState) -> np.ndarray:
         """Joint torque (7,) [Nm] for this tick (gravity included unless the robot adds it)."""

@@ -57,23 +57,18 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
-from pakt_env.backends.mujoco_plant import MujocoPanda, PlantFidelity
+from pakt_env.backends.link import LinkState, RobotLink
+from pakt_env.backends.simulated import CAMERAS, SimulatedRobot
 from pakt_env.control.lie import body_delta, euler_zyx
-from pakt_env.control.params import ControllerParams
-from pakt_env.control.stack import ControlStack
-from pakt_env.robot import PandaModel, RobotParams
+from pakt_env.robot import RobotParams
 from pakt_env.tasks import get_task
 from pakt_env.tasks.base import R_TOOL_DOWN
-from pakt_env.tasks.geometry import look_at_quat
 
 OBS_MODES = ("pixels", "state")
 RENDER_MODES = (None, "rgb_array", "human")
-CAMERAS = ("wrist_1", "wrist_2")
 ACTION_DIM = 6  # body-frame delta [dx, dy, dz, rx, ry, rz]
-HAND_BODY = "panda_hand"
 
 
 class PaktEnv(gym.Env):
@@ -95,6 +90,8 @@ class PaktEnv(gym.Env):
         controller_params: Mapping[str, Any] | None = None,
         robot_params: Mapping[str, Any] | None = None,
         plant_params: Mapping[str, Any] | None = None,
+        server: str | None = None,
+        server_timeout: float = 5.0,
     ):
         if obs_mode not in OBS_MODES:
             raise ValueError(f"unknown obs_mode {obs_mode!r}; valid: {', '.join(OBS_MODES)}")
@@ -106,14 +103,24 @@ class PaktEnv(gym.Env):
         self.obs_mode, self.render_mode, self.image_size = obs_mode, render_mode, image_size
         self.reward_fn = reward_fn
         self.robot = RobotParams.load(**(robot_params or {}))
-        plant = dict(plant_params or {})
-        self.plant = MujocoPanda(self.robot, timestep=physics_timestep, gravity_by_robot=gravity_by_robot,
-                                 fidelity=PlantFidelity.load(plant.get("name", "perfect"), plant),
-                                 scene=self._build_scene)
-        self.model = PandaModel(self.robot, payload=self.task.payload)
-        self.stack = ControlStack(ControllerParams.load(controller, controller_params), self.task.motion_limits,
-                                  robot=self.robot, model=self.model, gravity_by_robot=gravity_by_robot,
-                                  workspace=self.task.workspace_box())
+        self.link: RobotLink
+        if server is None:
+            self.link = SimulatedRobot(self.task, controller, robot=self.robot, controller_params=controller_params,
+                                       plant_params=plant_params, gravity_by_robot=gravity_by_robot,
+                                       physics_timestep=physics_timestep)
+        else:
+            if obs_mode == "pixels":
+                raise ValueError("obs_mode='pixels' needs the embedded simulation: cameras are not served over "
+                                 "the control-server link yet; use obs_mode='state' with server=")
+            from pakt_env.remote.client import RemoteRobot
+
+            self.link = RemoteRobot(server, timeout=server_timeout, configuration={
+                "task": task, "task_params": dict(task_params or {}), "controller": controller,
+                "controller_params": dict(controller_params or {}), "robot_params": dict(robot_params or {}),
+                "plant_params": dict(plant_params or {}), "gravity_by_robot": gravity_by_robot,
+                "physics_timestep": physics_timestep})
+        if reward_fn is None and not self.link.ground_truth:
+            raise ValueError("this robot link reports no ground-truth success: pass reward_fn (a learned classifier)")
         self.action_scale = self.task.action_scale
         self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
         spaces = {
@@ -124,30 +131,37 @@ class PaktEnv(gym.Env):
             for cam in CAMERAS:
                 spaces[cam] = gym.spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
         self.observation_space = gym.spaces.Dict(spaces)
-        self._renderer: mujoco.Renderer | None = None
+        self._renderer = None
         self._viewer = None
         self.guiding = False
         self.steps = 0
-        self.status = None
+        self.state: LinkState | None = None  # the robot side's last report
 
-    # -- scene --------------------------------------------------------------------------
-    def _build_scene(self, spec: mujoco.MjSpec) -> None:
-        self.task.build_scene(spec, self.robot.tcp_frame)
-        site = np.asarray(self.task.site)
-        spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.6, 0.6, 0.01],
-                                pos=[0.4, 0.0, -0.01], rgba=[0.6, 0.6, 0.6, 1], contype=0, conaffinity=0)
-        spec.worldbody.add_light(pos=[0.5, 0.0, 1.5], dir=[0, 0, -1])
-        spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
-        spec.visual.headlight.diffuse = [0.5, 0.5, 0.5]
-        hand = spec.body(HAND_BODY)
-        target = np.array([0.0, 0.0, 0.17])  # below the fingertips: part tip and insertion site
-        for cam, side in zip(CAMERAS, (1.0, -1.0)):
-            eye = np.array([side * 0.07, 0.0, 0.04])
-            hand.add_camera(name=cam, pos=eye, quat=look_at_quat(eye, target, np.array([0.0, 0.0, -1.0])),
-                            fovy=70.0)
-        eye = site + np.array([0.45, -0.45, 0.35])
-        spec.worldbody.add_camera(name="overview", pos=eye, quat=look_at_quat(eye, site, np.array([0, 0, 1.0])),
-                                  fovy=45.0)
+    # -- the simulated robot (embedded link only) ---------------------------------------
+    @property
+    def plant(self):
+        """The MuJoCo plant of the embedded simulation."""
+        return self._simulated().plant
+
+    @property
+    def stack(self):
+        """The control stack of the embedded simulation."""
+        return self._simulated().stack
+
+    @property
+    def model(self):
+        """The controller's Pinocchio model of the embedded simulation."""
+        return self._simulated().model
+
+    @property
+    def status(self):
+        """The task test's last full status (success, label, depth) in the embedded simulation."""
+        return self._simulated().status
+
+    def _simulated(self) -> SimulatedRobot:
+        if not isinstance(self.link, SimulatedRobot):
+            raise AttributeError(f"this env drives a {type(self.link).__name__}, not the embedded simulation")
+        return self.link
 
     # -- gym API --------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -158,13 +172,10 @@ class PaktEnv(gym.Env):
             dx, dy = self.np_random.uniform(-self.task.reset_xy_range, self.task.reset_xy_range, 2)
             dyaw = self.np_random.uniform(-self.task.reset_yaw_range, self.task.reset_yaw_range)
         p, R = self.task.reset_tcp_pose(dx, dy, dyaw)
-        q = self.model.inverse_kinematics(p, R, self.robot.home_q)
-        self.plant.reset(q)
-        self.stack.reset(self.plant.read_state())
+        self.state = self.link.reset(p, R)
         self.guiding = False
         self.steps = 0
-        self.status = self.task.evaluate(self.plant.model, self.plant.data)
-        return self._observation(), self._info(np.zeros(3, dtype=np.int64), 0, None)
+        return self._observation(), self._info(0, None)
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64)
@@ -174,26 +185,18 @@ class PaktEnv(gym.Env):
             raise ValueError(f"action must be finite, got {action}")
         clipped = int(np.count_nonzero(np.abs(action) > 1.0))
         action = np.clip(action, -1.0, 1.0)
-        p_start, R_start = self.stack.dyn.p.copy(), self.stack.dyn.R.copy()
-        if not self.guiding:
-            self.stack.command_action(action * self.action_scale)
-        saturation = np.zeros(3, dtype=np.int64)
-        for _ in range(self.robot.ticks_per_action):
-            self.plant.write_torque(self.stack.tick(self.plant.read_state()))
-            self.plant.tick()
-        saturation += self.stack.take_saturation()
+        start = self.state
+        self.state = self.link.step(None if self.guiding else action * self.action_scale)
         self.steps += 1
-        self.status = self.task.evaluate(self.plant.model, self.plant.data)
         obs = self._observation()
-        success = self.status.success
-        reward_success = bool(self.reward_fn(obs)) if self.reward_fn is not None else success
-        guide_action = self._guide_action(p_start, R_start) if self.guiding else None
-        info = self._info(saturation, clipped, guide_action)
+        reward_success = bool(self.reward_fn(obs)) if self.reward_fn is not None else self.state.success
+        guide_action = self._guide_action(start, self.state) if self.guiding else None
+        info = self._info(clipped, guide_action)
         if self.render_mode == "human":
             self.render()
         return obs, float(reward_success), reward_success, self.steps >= self.task.episode_length, info
 
-    def _guide_action(self, p_start, R_start) -> np.ndarray:
+    def _guide_action(self, start: LinkState, end: LinkState) -> np.ndarray:
         """The guided step as a normalized policy action: the body-frame delta of the TCP over
         the step, ``T_EE,start^-1 T_EE,end``, divided by the action scale and clipped to [-1, 1].
 
@@ -202,52 +205,53 @@ class PaktEnv(gym.Env):
         ``T_EE^-1 T_ad`` stores how far the admittance pose *leads* the TCP instead; replayed as
         policy actions from the same reset, that reproduces a kinesthetic peg demonstration with
         8.6 mm mean TCP error, the realized delta with 0.5 mm (``tests/envs/test_replay.py``)."""
-        delta = body_delta(p_start, R_start, self.stack.dyn.p, self.stack.dyn.R)
+        delta = body_delta(start.ctrl_p, start.ctrl_R, end.ctrl_p, end.ctrl_R)
         return np.clip(delta / self.action_scale, -1.0, 1.0).astype(np.float32)
 
     def _observation(self) -> dict:
-        p, R = self.plant.tcp_pose()
-        state = self.plant.read_state()
-        twist = self.model.update(state.q, state.dq).twist
+        state = self.state
         obs = {
-            "tcp_pose": np.concatenate([p, euler_zyx(R @ R_TOOL_DOWN.T)]).astype(np.float32),
-            "tcp_vel": twist.astype(np.float32),
+            "tcp_pose": np.concatenate([state.tcp_p, euler_zyx(state.tcp_R @ R_TOOL_DOWN.T)]).astype(np.float32),
+            "tcp_vel": state.tcp_twist.astype(np.float32),
         }
         if self.obs_mode == "pixels":
             for cam in CAMERAS:
                 obs[cam] = self._render_camera(cam, self.image_size)
         return obs
 
-    def _info(self, saturation, clipped, guide_action) -> dict:
-        return {
-            "success": self.status.success,
-            "status": self.status.label,
+    def _info(self, clipped, guide_action) -> dict:
+        state = self.state
+        info = {
+            "success": bool(state.success) if state.success is not None else False,
+            "status": state.status,
             "intervention": guide_action is not None,
             "intervene_action": np.zeros(6, np.float32) if guide_action is None else guide_action,
-            "ext_wrench_estimate": self.stack.wrench_estimate.copy(),
-            "contact_wrench": self.plant.contact_wrench(),
-            "saturation": {"velocity": int(saturation[0]), "acceleration": int(saturation[1]),
-                           "jerk": int(saturation[2])},
+            "ext_wrench_estimate": state.wrench_estimate,
+            "contact_wrench": state.contact_wrench,
+            "saturation": {"velocity": int(state.saturation[0]), "acceleration": int(state.saturation[1]),
+                           "jerk": int(state.saturation[2])},
             "action_clipped": clipped,
-            "workspace_clipped": self.stack.take_workspace_clips(),
+            "workspace_clipped": state.workspace_clipped,
         }
+        if state.server:
+            info["server"] = state.server
+        return info
 
     # -- guidance (used by pakt_env.wrappers.GuideMode) ----------------------------------
     def set_guiding(self, engaged: bool) -> None:
         """Dead-man: enter (True) or leave (False) guide mode, bumplessly."""
-        if engaged and not self.guiding:
-            self.stack.engage_guide()
-        elif not engaged and self.guiding:
-            self.stack.release_guide()
+        self.link.set_guiding(engaged)
         self.guiding = engaged
 
     def set_hand_wrench(self, wrench) -> None:
-        """Physical wrench at the TCP (world axes): a (6,) array or a per-tick callable
-        ``f(plant) -> (6,)``. The controller sees it only through its estimate."""
-        self.plant.set_tcp_wrench(wrench)
+        """Physical wrench at the TCP (world axes): a (6,) array or, in the embedded simulation,
+        a per-tick callable ``f(plant) -> (6,)``. The controller sees it only through its estimate."""
+        self.link.set_hand_wrench(wrench)
 
     # -- rendering ------------------------------------------------------------------------
     def _render_camera(self, camera: str, size: int) -> np.ndarray:
+        import mujoco
+
         if self._renderer is None or self._renderer.height != size:
             if self._renderer is not None:
                 self._renderer.close()
@@ -284,6 +288,7 @@ class PaktEnv(gym.Env):
         return self._viewer
 
     def close(self):
+        self.link.close()
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -55,7 +55,7 @@ class OperatorSession(gym.Wrapper):
         obs, info = self.env.reset(seed=seed, options=options)
         self.operator.reset()
         if self.monitor is not None:
-            self.monitor.reset(self.robot_env.plant.tcp_pose()[0])
+            self.monitor.reset(self.robot_env.state.tcp_p)
         return obs, info
 
     def take_over(self) -> None:
@@ -78,10 +78,9 @@ class OperatorSession(gym.Wrapper):
     def step(self, policy_action):
         takeover = False
         if self.monitor is not None:
-            plant = self.robot_env.plant
-            p, R = plant.tcp_pose()
+            state = self.robot_env.state  # the robot side's last report: TCP pose, ground-truth contact
             was_active = self.active
-            if self.monitor.update(p, R, float(np.linalg.norm(plant.contact_wrench()[:3]))):
+            if self.monitor.update(state.tcp_p, state.tcp_R, float(np.linalg.norm(state.contact_wrench[:3]))):
                 self.take_over()
             else:
                 self.hand_back()

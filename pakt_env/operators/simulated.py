@@ -176,8 +176,8 @@ class SpaceMouseOperator:
     def read(self) -> np.ndarray:
         if not self.active:
             return np.zeros(6)
-        p, R = self.env.plant.tcp_pose()
-        self._history.append((p, R))
+        state = self.env.state
+        self._history.append((state.tcp_p, state.tcp_R))
         p_seen, R_seen = self._history[0]
         p_t, R_t = self.path.target(p_seen, R_seen)
         m = self.model

@@ -1,0 +1,133 @@
+"""Everything below the 10 Hz policy behind one interface: the robot link.
+
+A :class:`RobotLink` takes one command per policy period (a body-frame delta of the TCP, or
+none while the operator guides the robot) and runs the 1 kHz control stack on a robot for that
+period; it reports a :class:`LinkState`. :class:`StackLink` is the link of this process: a
+:class:`~pakt_env.control.stack.ControlStack` closing the loop on any
+:class:`~pakt_env.backends.base.RobotBackend`, tick by tick (so a real-time server can pace the
+ticks itself). :class:`pakt_env.backends.simulated.SimulatedRobot` adds the MuJoCo scene of a
+task; :class:`pakt_env.remote.client.RemoteRobot` is the same interface over the network to a
+control server (:mod:`pakt_env.remote.server`). Imports neither MuJoCo, Gymnasium nor torch.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pakt_env.backends.base import RobotBackend
+from pakt_env.control.stack import GUIDE, ControlStack
+from pakt_env.robot.model import PandaModel
+
+
+@dataclass
+class LinkState:
+    """What the env learns from the robot side after a reset or a policy period.
+
+    ``tcp_p`` (3,) [m] and ``tcp_R`` (3, 3): measured TCP pose, base frame; ``tcp_twist`` (6,)
+    ``[v (m/s); w (rad/s)]``, base axes at the TCP; ``ctrl_p``/``ctrl_R``: the TCP pose the
+    controller computed at its last tick (the guided step's realized delta is taken between two
+    of these); ``wrench_estimate`` (6,) [N, Nm]: the observer's external wrench at the TCP;
+    ``saturation`` (3,): ticks of the period on the reference generator's velocity,
+    acceleration, jerk limit; ``workspace_clipped``: policy targets / guide ticks clipped to the
+    safety box; ``safety_faults``: torques the safety layer refused since the reset; ``time``
+    [s] robot time. Simulation only (else None): ``contact_wrench`` (6,) ground truth of the
+    part/robot against the environment, ``success`` and ``status`` of the task's test.
+    ``server``: what a control server adds (held after a lost heartbeat, loop timing, faults)."""
+
+    tcp_p: np.ndarray
+    tcp_R: np.ndarray
+    tcp_twist: np.ndarray
+    ctrl_p: np.ndarray
+    ctrl_R: np.ndarray
+    wrench_estimate: np.ndarray
+    saturation: np.ndarray
+    workspace_clipped: int
+    safety_faults: int
+    time: float
+    contact_wrench: np.ndarray | None = None
+    success: bool | None = None
+    status: str | None = None
+    server: dict = field(default_factory=dict)
+
+
+class RobotLink(abc.ABC):
+    """The robot side of an env: reset to a TCP pose, run one policy period, guide mode."""
+
+    #: Whether the link reports the simulator's ground truth (contact wrench, task success).
+    ground_truth: bool = False
+
+    @abc.abstractmethod
+    def reset(self, p: np.ndarray, R: np.ndarray) -> LinkState:
+        """Bring the TCP to pose ``(p, R)`` (base frame) in policy mode, holding it."""
+
+    @abc.abstractmethod
+    def step(self, delta: np.ndarray | None) -> LinkState:
+        """One policy period: command the body-frame TCP delta ``[dp (m); dtheta (rad)]``
+        (``None``: no new target; what guide mode uses), then run the period's ticks."""
+
+    @abc.abstractmethod
+    def set_guiding(self, engaged: bool) -> None:
+        """Dead-man: guide mode on (admittance drives the reference) or off (hold)."""
+
+    def set_hand_wrench(self, wrench) -> None:
+        """Inject a physical wrench at the TCP (simulation only)."""
+        raise NotImplementedError(f"{type(self).__name__} cannot inject forces: a person pushes the real robot")
+
+    def close(self) -> None:  # noqa: B027 (most links hold nothing to release)
+        """Release the link's resources."""
+
+
+class StackLink(RobotLink):
+    """The control stack on a robot backend in this process; ticks at the caller's pace."""
+
+    def __init__(self, stack: ControlStack, backend: RobotBackend, model: PandaModel, ticks_per_period: int):
+        self.stack, self.backend, self.model = stack, backend, model
+        self.ticks_per_period = ticks_per_period
+
+    @property
+    def guiding(self) -> bool:
+        return self.stack.mode == GUIDE
+
+    def command(self, delta: np.ndarray | None) -> None:
+        """The period's command (see :meth:`RobotLink.step`)."""
+        if delta is not None and not self.guiding:
+            self.stack.command_action(delta)
+
+    def tick(self) -> None:
+        """One 1 kHz tick: read the state, compute the torque, write it, advance."""
+        self.backend.write_torque(self.stack.tick(self.backend.read_state()))
+        self.backend.tick()
+
+    def hold(self) -> None:
+        """Leave guide mode if engaged and hold the measured pose (lost heartbeat, faults)."""
+        self.stack.hold()
+
+    def step(self, delta: np.ndarray | None) -> LinkState:
+        self.command(delta)
+        for _ in range(self.ticks_per_period):
+            self.tick()
+        return self.report()
+
+    def set_guiding(self, engaged: bool) -> None:
+        if engaged and not self.guiding:
+            self.stack.engage_guide()
+        elif not engaged and self.guiding:
+            self.stack.release_guide()
+
+    def measured_tcp(self, dyn) -> tuple[np.ndarray, np.ndarray]:
+        """The measured TCP pose from the kinematics ``dyn`` of the measured joints."""
+        return dyn.p.copy(), dyn.R.copy()
+
+    def report(self) -> LinkState:
+        """The state now; consumes the saturation and workspace-clip counters."""
+        state = self.backend.read_state()
+        dyn = self.model.update(state.q, state.dq)
+        p, R = self.measured_tcp(dyn)
+        stack = self.stack
+        return LinkState(tcp_p=p, tcp_R=R, tcp_twist=dyn.twist.copy(), ctrl_p=stack.dyn.p.copy(),
+                         ctrl_R=stack.dyn.R.copy(), wrench_estimate=stack.wrench_estimate.copy(),
+                         saturation=stack.take_saturation(), workspace_clipped=stack.take_workspace_clips(),
+                         safety_faults=stack.safety.faults, time=float(state.time))

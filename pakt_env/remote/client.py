@@ -1,0 +1,97 @@
+"""RemoteRobot: the env's robot link to a ``pakt-control-server`` (see
+:mod:`pakt_env.remote.server`), one ZeroMQ REQ socket.
+
+Every request waits at most ``timeout`` seconds for its reply; a server that does not answer (it
+was killed, the network is down) raises :class:`ServerUnavailable` naming the address, and the
+link is closed (on the server side the missing heartbeat makes the robot hold). An ``error``
+reply raises :class:`ServerError` with the server's one-line reason.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pakt_env.backends.link import LinkState, RobotLink
+from pakt_env.remote import protocol
+
+
+class ServerUnavailable(ConnectionError):
+    """The control server did not answer in time."""
+
+
+class ServerError(RuntimeError):
+    """The control server refused a request."""
+
+
+class RemoteRobot(RobotLink):
+    """A robot link served at ``address`` (``tcp://HOST:PORT``), configured at connect with
+    ``configuration`` (the env's task, controller, robot and plant settings)."""
+
+    def __init__(self, address: str, *, timeout: float = 5.0, configuration: dict):
+        import zmq
+
+        if not isinstance(address, str) or not address.startswith(("tcp://", "ipc://", "inproc://")):
+            raise ValueError(f"server must be a ZeroMQ address such as tcp://127.0.0.1:5555, got {address!r}")
+        if not timeout > 0:
+            raise ValueError(f"server timeout must be > 0 s, got {timeout}")
+        self.address, self.timeout = address, float(timeout)
+        self.socket = zmq.Context.instance().socket(zmq.REQ)
+        self.socket.setsockopt(zmq.LINGER, 0)
+        self.socket.connect(address)
+        hello = self.request({"type": "hello", "client": "pakt_env"})
+        self.server_info = {k: hello.get(k) for k in ("server", "backend", "mode", "version")}
+        self.ground_truth = hello.get("backend") == "mujoco"
+        self.request({"type": "configure", "config": configuration})
+
+    def request(self, message: dict) -> dict:
+        """Send one request, return its reply (``ok`` or ``state``)."""
+        import zmq
+
+        if self.socket is None:
+            raise ServerUnavailable(f"the link to {self.address} is closed")
+        self.socket.send(protocol.encode(message))
+        if not self.socket.poll(int(self.timeout * 1000), zmq.POLLIN):
+            self.close()
+            raise ServerUnavailable(f"control server {self.address} did not answer a {message['type']!r} request "
+                                    f"within {self.timeout:g} s (is pakt-control-server running?)")
+        reply = protocol.decode(self.socket.recv(), ("ok", "state", "error"))
+        if reply["type"] == "error":
+            raise ServerError(f"control server {self.address}: {reply.get('error')}")
+        return reply
+
+    def _state(self, message: dict) -> LinkState:
+        reply = self.request(message)
+        if reply["type"] != "state":
+            raise protocol.ProtocolError(f"expected a state reply to {message['type']!r}, got {reply['type']!r}")
+        return protocol.state_from_wire(reply["state"])
+
+    def reset(self, p: np.ndarray, R: np.ndarray) -> LinkState:
+        return self._state({"type": "reset", "p": np.asarray(p, float).tolist(),
+                            "R": np.asarray(R, float).ravel().tolist()})
+
+    def step(self, delta: np.ndarray | None) -> LinkState:
+        return self._state({"type": "step", "delta": None if delta is None else np.asarray(delta, float).tolist()})
+
+    def set_guiding(self, engaged: bool) -> None:
+        self._state({"type": "guide", "engaged": bool(engaged)})
+
+    def set_hand_wrench(self, wrench) -> None:
+        """A constant injected wrench (6,) [N, Nm] at the TCP, world axes (simulated servers only;
+        per-tick callbacks run only in the embedded simulation)."""
+        if callable(wrench):
+            raise TypeError("a per-tick wrench callback runs only in the embedded simulation; "
+                            "send a constant (6,) wrench to a control server")
+        self.request({"type": "wrench", "wrench": np.asarray(wrench, float).tolist()})
+
+    def state(self) -> LinkState:
+        """The state now, without a command (not a heartbeat)."""
+        return self._state({"type": "state"})
+
+    def recover(self) -> LinkState:
+        """Clear a hold or fault on the server; it holds the measured pose."""
+        return self._state({"type": "recover"})
+
+    def close(self) -> None:
+        if self.socket is not None:
+            self.socket.close(0)
+            self.socket = None

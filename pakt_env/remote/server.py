@@ -1,0 +1,281 @@
+"""``pakt-control-server``: the 1 kHz control stack and a robot behind a ZeroMQ REP socket.
+
+The paper's layout: this process runs beside the robot (a real-time PC), the policy, the env and
+the trainer on another machine (:class:`pakt_env.remote.client.RemoteRobot`, or
+``gym.make(..., server="tcp://HOST:PORT")``). Messages: :mod:`pakt_env.remote.protocol`.
+
+Two clocks:
+
+* ``lockstep`` (the simulated robot's default): time advances only with commands; a ``step``
+  runs the period's 100 ticks as fast as the machine allows and replies. Deterministic: the same
+  seeds give the same trajectories as the env's embedded simulation.
+* ``realtime``: a control thread ticks every 1 ms of wall time whether or not commands arrive
+  (what a robot needs); a ``step`` applies its command at the next tick and replies after the
+  period's 100 ticks. Late ticks (started > 0.5 ms after their deadline) and whole missed periods
+  are counted and reported; a general-purpose machine without a real-time kernel cannot hold hard
+  real time, so these counts are figures, not guarantees.
+
+Safety on the server, whatever the client does: no ``step`` for ``heartbeat_periods`` policy
+periods -> leave guide mode, hold the measured pose and report ``holding`` until the next
+command (a simulated hand, injected for tests, lets go too); every torque passes the stack's
+safety layer (non-finite commands refused, 1 Nm per tick rate limit, joint torque limits).
+Every request gets one reply; a malformed one gets an ``error`` reply and changes nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import threading
+import time
+from collections import deque
+
+import numpy as np
+
+from pakt_env.remote import protocol
+from pakt_env.remote.protocol import ProtocolError
+
+log = logging.getLogger(__name__)
+
+LATE_S = 0.5e-3  # a tick that starts this much after its deadline is late
+CONFIG_KEYS = ("task", "task_params", "controller", "controller_params", "robot_params", "plant_params",
+               "gravity_by_robot", "physics_timestep")
+
+
+def simulated_link(config: dict):
+    """The MuJoCo backend: the task's simulated robot built from a ``configure`` message."""
+    from pakt_env.backends.simulated import SimulatedRobot
+    from pakt_env.robot import RobotParams
+    from pakt_env.tasks import get_task
+
+    missing = [k for k in CONFIG_KEYS if k not in config]
+    unknown = [k for k in config if k not in CONFIG_KEYS]
+    if missing or unknown:
+        raise ProtocolError(f"configure.config: missing {missing}, unknown {unknown}")
+    task = get_task(config["task"], config["task_params"] or None)
+    return SimulatedRobot(task, config["controller"], robot=RobotParams.load(**(config["robot_params"] or {})),
+                          controller_params=config["controller_params"] or None,
+                          plant_params=config["plant_params"] or None,
+                          gravity_by_robot=bool(config["gravity_by_robot"]),
+                          physics_timestep=float(config["physics_timestep"]))
+
+
+BACKENDS = {"mujoco": simulated_link}
+
+
+class ControlServer:
+    """Serves one robot link at ``address`` (``tcp://127.0.0.1:5555``; bind another interface
+    only on a robot network). ``realtime`` selects the clock (module docstring)."""
+
+    def __init__(self, address: str = "tcp://127.0.0.1:5555", *, backend: str = "mujoco", realtime: bool = False,
+                 heartbeat_periods: float = 2.0):
+        import zmq
+
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
+        self.backend, self.realtime = backend, realtime
+        self.heartbeat_periods = heartbeat_periods
+        self.context = zmq.Context.instance()
+        self.socket = self.context.socket(zmq.REP)
+        self.socket.setsockopt(zmq.LINGER, 0)
+        self.socket.bind(address)
+        self.address = self.socket.getsockopt_string(zmq.LAST_ENDPOINT)
+        self.link = None
+        self.lock = threading.Condition()
+        self.ticks = 0
+        self.holding = False
+        self.holds = 0
+        self.late_ticks = self.missed_ticks = 0
+        self.max_late = 0.0
+        self.intervals: deque = deque(maxlen=10_000)
+        self.last_command = time.perf_counter()
+        self._stop = threading.Event()
+        self._loop: threading.Thread | None = None
+
+    # -- the 1 kHz loop (realtime) --------------------------------------------------------
+    def _control_loop(self) -> None:
+        robot = self.link.stack.robot
+        dt, timeout = robot.control_dt, self.heartbeat_periods * robot.policy_dt
+        deadline = last_start = time.perf_counter()
+        while not self._stop.is_set():
+            now = time.perf_counter()
+            if now < deadline:
+                time.sleep(max(0.0, deadline - now - 2e-4))
+                while time.perf_counter() < deadline:  # the last 0.2 ms: spin
+                    pass
+                now = time.perf_counter()
+            late = now - deadline
+            if late > LATE_S:
+                self.late_ticks += 1
+                self.max_late = max(self.max_late, late)
+            if late > dt:  # whole periods behind: count them and restart the schedule here
+                self.missed_ticks += int(late / dt)
+                deadline = now
+            self.intervals.append(now - last_start)
+            last_start = now
+            with self.lock:
+                if not self.holding and now - self.last_command > timeout:
+                    self._hold("no command for %.0f ms" % (1e3 * (now - self.last_command)))
+                self.link.tick()
+                self.ticks += 1
+                self.lock.notify_all()
+            deadline += dt
+
+    def _hold(self, why: str) -> None:
+        self.link.hold()
+        if getattr(self.link, "ground_truth", False):
+            self.link.set_hand_wrench(np.zeros(6))  # a simulated hand lets go with its client
+        self.holding = True
+        self.holds += 1
+        log.warning("holding the measured pose: %s", why)
+
+    def _server_info(self) -> dict:
+        intervals = np.array(self.intervals) if self.intervals else np.zeros(1)
+        return {"mode": "realtime" if self.realtime else "lockstep", "holding": self.holding, "holds": self.holds,
+                "ticks": self.ticks, "late_ticks": self.late_ticks, "missed_ticks": self.missed_ticks,
+                "max_late_ms": 1e3 * self.max_late,
+                "tick_period_p99_ms": float(1e3 * np.percentile(intervals, 99)) if self.realtime else None}
+
+    def _state(self, state=None) -> dict:
+        state = state if state is not None else self.link.report()
+        state.server = self._server_info()
+        return {"type": "state", "state": protocol.state_to_wire(state)}
+
+    # -- requests -------------------------------------------------------------------------
+    def handle(self, raw: bytes) -> dict:
+        """One request -> its reply (never raises for a bad request)."""
+        try:
+            message = protocol.decode(raw, protocol.REQUESTS)
+            return self._dispatch(message)
+        except ProtocolError as err:
+            return {"type": "error", "error": str(err)}
+        except (ValueError, TypeError, KeyError, NotImplementedError) as err:
+            return {"type": "error", "error": f"{type(err).__name__}: {err}"}
+
+    def _dispatch(self, message: dict) -> dict:
+        kind = message["type"]
+        if kind == "hello":
+            return {"type": "ok", "server": "pakt-control-server", "backend": self.backend,
+                    "mode": "realtime" if self.realtime else "lockstep", "version": protocol.VERSION}
+        if kind == "configure":
+            config = message.get("config")
+            if not isinstance(config, dict):
+                raise ProtocolError("configure.config must be an object")
+            self._configure(config)
+            return {"type": "ok"}
+        if self.link is None:
+            raise ProtocolError(f"{kind} before configure")
+        if kind == "reset":
+            p, R = protocol.vector(message, "p", 3), protocol.rotation(message, "R")
+            with self.lock:
+                state = self.link.reset(p, R)
+                self.holding = False
+                self.last_command = time.perf_counter()
+            return self._state(state)
+        if kind == "step":
+            delta = None if message.get("delta") is None else protocol.vector(message, "delta", 6)
+            return self._step(delta)
+        if kind == "guide":
+            engaged = protocol.flag(message, "engaged")
+            with self.lock:
+                self.link.set_guiding(engaged)
+                self.last_command = time.perf_counter()
+                return self._state()
+        if kind == "wrench":
+            wrench = protocol.vector(message, "wrench", 6)
+            with self.lock:
+                self.link.set_hand_wrench(wrench)
+            return {"type": "ok"}
+        if kind == "state":
+            with self.lock:
+                return self._state()
+        # recover
+        with self.lock:
+            self.link.hold()
+            self.holding = False
+            self.last_command = time.perf_counter()
+            return self._state()
+
+    def _configure(self, config: dict) -> None:
+        self._stop_loop()
+        if self.link is not None:
+            self.link.close()
+        self.link = BACKENDS[self.backend](config)
+        self.ticks = self.late_ticks = self.missed_ticks = self.holds = 0
+        self.holding, self.max_late = False, 0.0
+        self.intervals.clear()
+        self.last_command = time.perf_counter()
+        if self.realtime:
+            self._stop.clear()
+            self._loop = threading.Thread(target=self._control_loop, name="pakt-1kHz", daemon=True)
+            self._loop.start()
+
+    def _step(self, delta) -> dict:
+        if not self.realtime:
+            self.holding = False
+            state = self.link.step(delta)
+            self.ticks += self.link.ticks_per_period
+            return self._state(state)
+        with self.lock:
+            self.link.command(delta)
+            self.holding = False
+            self.last_command = time.perf_counter()
+            end = self.ticks + self.link.ticks_per_period
+            while self.ticks < end:
+                if not self.lock.wait(timeout=1.0):
+                    raise RuntimeError("the control loop stopped ticking")
+            return self._state()
+
+    # -- serving --------------------------------------------------------------------------
+    def serve(self, stop: threading.Event | None = None, max_requests: int | None = None,
+              poll_ms: int = 50) -> int:
+        """Answer requests until ``stop`` is set or ``max_requests`` were answered; returns how many."""
+        import zmq
+
+        answered = 0
+        poller = zmq.Poller()
+        poller.register(self.socket, zmq.POLLIN)
+        while (stop is None or not stop.is_set()) and (max_requests is None or answered < max_requests):
+            if not poller.poll(poll_ms):
+                continue
+            raw = self.socket.recv()
+            self.socket.send(protocol.encode(self.handle(raw)))
+            answered += 1
+        return answered
+
+    def _stop_loop(self) -> None:
+        if self._loop is not None:
+            self._stop.set()
+            self._loop.join(timeout=2.0)
+            self._loop = None
+
+    def close(self) -> None:
+        self._stop_loop()
+        if self.link is not None:
+            self.link.close()
+        self.socket.close(0)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="pakt-control-server", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--address", default="tcp://127.0.0.1:5555",
+                        help="ZeroMQ endpoint to bind (default: loopback only; a robot network needs its interface)")
+    parser.add_argument("--backend", default="mujoco", choices=sorted(BACKENDS))
+    parser.add_argument("--realtime", action="store_true", help="tick at 1 kHz of wall time (default: lockstep)")
+    parser.add_argument("--heartbeat-periods", type=float, default=2.0,
+                        help="policy periods without a command before the server holds the pose")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
+    server = ControlServer(args.address, backend=args.backend, realtime=args.realtime,
+                           heartbeat_periods=args.heartbeat_periods)
+    log.info("serving %s (%s, %s)", server.address, args.backend, "realtime" if args.realtime else "lockstep")
+    try:
+        server.serve()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
+
+
+if __name__ == "__main__":
+    main()
