@@ -1,0 +1,173 @@
+"""The control-server link over loopback: the protocol, the env as a client (bit-identical to the
+embedded simulation in lockstep), guidance with injected force through the link, the server's
+heartbeat hold in real time, and the client's error when the server dies. Every server binds
+127.0.0.1 only; every serving loop is bounded by a stop event."""
+
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+zmq = pytest.importorskip("zmq")
+
+from pakt_env.envs import PaktEnv  # noqa: E402
+from pakt_env.remote import protocol  # noqa: E402
+from pakt_env.remote.client import ServerError, ServerUnavailable  # noqa: E402
+from pakt_env.remote.server import ControlServer  # noqa: E402
+
+
+@pytest.fixture
+def serve():
+    """Start ControlServer(**kwargs) on a free loopback port in a thread; stopped at teardown."""
+    started = []
+
+    def start(**kwargs):
+        server = ControlServer("tcp://127.0.0.1:*", **kwargs)
+        stop = threading.Event()
+        thread = threading.Thread(target=server.serve, args=(stop,), daemon=True)
+        thread.start()
+        started.append((server, stop, thread))
+        return server
+
+    yield start
+    for server, stop, thread in started:
+        stop.set()
+        thread.join(timeout=5)
+        server.close()
+
+
+def test_protocol_refuses_malformed_messages_by_name():
+    assert protocol.decode(protocol.encode({"type": "hello"}))["type"] == "hello"
+    for raw, message in ((b"\xff\xfe", "not a UTF-8 JSON"), (b"[1, 2]", "must be a JSON object"),
+                         (b'{"v": 2, "type": "hello"}', "protocol version 2 is not supported"),
+                         (b'{"type": "hello"}', "protocol version None"),
+                         (b'{"v": 1, "type": "jump"}', "unknown message type 'jump'"),
+                         (b'{"v": 1, "type": "step", "delta": NaN}', "NaN is not a valid number")):
+        with pytest.raises(protocol.ProtocolError, match=message):
+            protocol.decode(raw, protocol.REQUESTS)
+    for delta in ([0.0] * 5, [0.0] * 5 + ["x"], [0.0] * 5 + [True], None):
+        with pytest.raises(protocol.ProtocolError, match="step.delta must be a list of 6 finite numbers"):
+            protocol.vector({"type": "step", "delta": delta}, "delta", 6)
+    with pytest.raises(protocol.ProtocolError, match="not a rotation matrix"):
+        protocol.rotation({"type": "reset", "R": [2.0, 0, 0, 0, 1, 0, 0, 0, 1]}, "R")
+    with pytest.raises(ValueError, match="Out of range float values"):
+        protocol.encode({"type": "step", "delta": [float("nan")] * 6})  # the client never sends a NaN
+
+
+def test_a_server_answers_bad_requests_with_an_error_and_keeps_serving(serve):
+    server = serve()
+    sock = zmq.Context.instance().socket(zmq.REQ)
+    sock.setsockopt(zmq.LINGER, 0)
+    sock.connect(server.address)
+
+    def ask(raw: bytes) -> dict:
+        sock.send(raw)
+        assert sock.poll(10_000), "no reply"
+        return protocol.decode(sock.recv())
+
+    try:
+        for raw, message in ((b"garbage", "not a UTF-8 JSON"), (b'{"v": 0, "type": "hello"}', "version 0"),
+                             (protocol.encode({"type": "step", "delta": [0.0] * 6}), "step before configure"),
+                             (protocol.encode({"type": "configure", "config": {"task": "peg"}}), "missing")):
+            reply = ask(raw)
+            assert reply["type"] == "error" and message in reply["error"], reply
+        assert ask(protocol.encode({"type": "hello", "client": "test"}))["backend"] == "mujoco"
+    finally:
+        sock.close(0)
+    env = PaktEnv(task="peg", obs_mode="state", server=server.address)
+    env.reset(seed=0)
+    with pytest.raises(ServerError, match="unknown controller 'nope'; available: c2"):  # checked by the server
+        PaktEnv(task="peg", controller="nope", obs_mode="state", server=server.address)
+    with pytest.raises(TypeError, match="per-tick wrench callback runs only in the embedded simulation"):
+        env.set_hand_wrench(lambda plant: np.zeros(6))
+    env.close()
+
+
+def test_the_env_through_a_lockstep_server_reproduces_the_embedded_env(serve):
+    server = serve()
+    embedded = PaktEnv(task="peg", controller="pakt", obs_mode="state")
+    remote = PaktEnv(task="peg", controller="pakt", obs_mode="state", server=server.address)
+    assert remote.link.server_info["mode"] == "lockstep"
+    for env in (embedded, remote):
+        env.reset(seed=7)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        action = rng.uniform(-1, 1, 6)
+        a, b = embedded.step(action), remote.step(action)
+        for key in ("tcp_pose", "tcp_vel"):
+            np.testing.assert_array_equal(a[0][key], b[0][key])
+        assert a[1:4] == b[1:4]
+        for key in ("ext_wrench_estimate", "contact_wrench"):
+            np.testing.assert_array_equal(a[4][key], b[4][key])
+        assert a[4]["saturation"] == b[4]["saturation"] and a[4]["status"] == b[4]["status"]
+    # Guide mode with an injected hand force through the link: the same guided motion and the
+    # same stored guide actions as in the embedded simulation.
+    start = remote.state.tcp_p.copy()
+    for env in (embedded, remote):
+        env.set_guiding(True)
+        env.set_hand_wrench([10.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for _ in range(10):
+        a, b = embedded.step(np.zeros(6)), remote.step(np.zeros(6))
+        assert a[4]["intervention"] and b[4]["intervention"]
+        np.testing.assert_array_equal(a[4]["intervene_action"], b[4]["intervene_action"])
+    moved = remote.state.tcp_p - start
+    assert moved[0] > 2e-3 and abs(moved[1]) < 0.3 * moved[0]  # pushed along +x, it went along +x
+    assert b[4]["server"]["ticks"] == 40 * remote.robot.ticks_per_action
+    remote.close()
+
+
+def test_a_realtime_server_holds_the_pose_when_the_client_goes_silent(serve):
+    server = serve(realtime=True)
+    env = PaktEnv(task="peg", obs_mode="state", server=server.address)
+    env.reset(seed=0)
+    env.set_guiding(True)
+    env.set_hand_wrench([10.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for _ in range(3):  # guided, the robot moves
+        _, _, _, _, info = env.step(np.zeros(6))
+    assert info["server"]["mode"] == "realtime" and not info["server"]["holding"]
+    moving = np.linalg.norm(env.state.tcp_twist[:3])
+    assert moving > 0.01  # m/s
+    time.sleep(0.5)  # the client goes silent; the server holds after 2 policy periods
+    held = env.link.state()
+    assert held.server["holding"] and held.server["holds"] == 1
+    time.sleep(1.0)
+    later = env.link.state()
+    drift = np.linalg.norm(later.tcp_p - held.tcp_p)
+    assert drift < 1e-3, f"drifted {drift * 1e3:.2f} mm while holding"
+    assert np.linalg.norm(later.tcp_twist[:3]) < 1e-3
+    assert later.server["ticks"] - held.server["ticks"] > 500  # it kept ticking (loosely: ~1000 in 1 s)
+    # The next command ends the hold.
+    _, _, _, _, info = env.step(np.zeros(6))
+    assert not info["server"]["holding"]
+    env.close()
+
+
+def test_the_env_raises_a_clear_error_when_the_server_dies(tmp_path):
+    with __import__("socket").socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    proc = subprocess.Popen([sys.executable, "-m", "pakt_env.remote.server", "--address", address],
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while "serving" not in proc.stderr.readline():
+            assert time.monotonic() < deadline and proc.poll() is None, "server did not start"
+        env = PaktEnv(task="peg", obs_mode="state", server=address, server_timeout=2.0)
+        env.reset(seed=0)
+        env.step(np.zeros(6))
+        proc.kill()
+        proc.wait(timeout=10)
+        t0 = time.monotonic()
+        with pytest.raises(ServerUnavailable, match=f"control server {address} did not answer a 'step' request "
+                                                    "within 2 s"):
+            env.step(np.zeros(6))
+        assert time.monotonic() - t0 < 3.0
+        with pytest.raises(ServerUnavailable, match="closed"):  # and stays closed, no hang
+            env.step(np.zeros(6))
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
