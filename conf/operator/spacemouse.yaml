@@ -4,6 +4,15 @@ name: spacemouse
 device:
   gain: 0.5                 # proportional, per normalized unit of error: poles of z^2 - z + 0.5 stay
                             # inside the unit circle with one policy step of delay
+  # A visible error that persists makes the operator push the cap further: +5 % of the error per
+  # step (integral time gain / integral_gain = 10 steps = 1 s), up to full deflection. Against a
+  # response that lags and leaks (the crossover model: a human adds lag/integral action until the
+  # loop looks like K/s), e.g. HIL-SERL's controller, whose damped-pseudo-inverse nullspace term
+  # pulls the TCP back toward the start posture, a purely proportional operator stalls short of
+  # the goal; added after the first pilot attempt, in which the proportional operator could not
+  # finish RAM, limit-fixture or busbar demonstrations under C5 (issue 12 notes).
+  integral_gain: 0.05
+  integral_limit: 1.0
   deadzone: 0.05            # the device's mechanical deadzone, fraction of full deflection
   reaction_delay_steps: 1   # 100 ms, predictive visual tracking
   noise: 0.03               # hand noise, fraction of full deflection

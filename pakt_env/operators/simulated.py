@@ -92,9 +92,12 @@ class SpaceMouseModel:
     ``conf/operator/spacemouse.yaml``): proportional ``gain`` per normalized unit of error,
     mechanical ``deadzone``, ``reaction_delay_steps`` policy steps of delay, hand ``noise``,
     visual ``acuity`` ``(m, rad)`` below which errors are not corrected, and a minimum
-    ``nudge`` past the deadzone."""
+    ``nudge`` past the deadzone; ``integral_gain`` per step and ``integral_limit`` (fraction of
+    full deflection) of the push that builds up while a visible error persists."""
 
     gain: float
+    integral_gain: float
+    integral_limit: float
     deadzone: float
     reaction_delay_steps: int
     noise: float
@@ -168,10 +171,12 @@ class SpaceMouseOperator:
         self.rng = np.random.default_rng(seed)
         self.active = active
         self._history: deque = deque(maxlen=self.model.reaction_delay_steps + 1)
+        self._integral = np.zeros(6)  # the push built up by a persisting error
 
     def reset(self) -> None:
         self.path.reset()
         self._history.clear()
+        self._integral = np.zeros(6)
 
     def read(self) -> np.ndarray:
         if not self.active:
@@ -179,11 +184,17 @@ class SpaceMouseOperator:
         state = self.env.state
         self._history.append((state.tcp_p, state.tcp_R))
         p_seen, R_seen = self._history[0]
+        phase = self.path.inserting
         p_t, R_t = self.path.target(p_seen, R_seen)
         m = self.model
         delta = body_delta(p_seen, R_seen, p_t, R_t)
         visible = np.abs(delta) > np.repeat(m.acuity, 3)
-        raw = m.gain * delta / self.env.action_scale
+        error = delta / self.env.action_scale
+        if self.path.inserting != phase:  # a new goal: the built-up push starts over
+            self._integral[:] = 0.0
+        self._integral = np.clip(self._integral + np.where(visible, m.integral_gain * error, 0.0),
+                                 -m.integral_limit, m.integral_limit)
+        raw = m.gain * error + self._integral
         raw = np.where(visible, np.sign(raw) * np.maximum(np.abs(raw), m.deadzone + m.nudge), 0.0)
         raw = np.where(visible, raw + m.noise * self.rng.standard_normal(6), 0.0)
         return apply_deadzone(raw, m.deadzone)

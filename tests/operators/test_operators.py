@@ -26,3 +26,33 @@ def test_operators_are_deterministic_under_a_seed():
     np.testing.assert_array_equal(actions_a, actions_b)
 
 
+
+
+def test_the_spacemouse_operator_pushes_harder_while_a_visible_error_persists():
+    """Against a robot that does not follow (stalled), the deflection grows by ``integral_gain``
+    times the normalized error per step until ``integral_limit``; an error below acuity is not
+    integrated; a new goal (approach -> insert) starts the push over."""
+    from types import SimpleNamespace
+
+    from pakt_env.operators.devices import apply_deadzone
+    from pakt_env.operators.simulated import SpaceMouseModel, SpaceMouseOperator
+    from pakt_env.tasks import get_task
+
+    task = get_task("peg")
+    p_goal, R_goal = task.goal_tcp_pose()
+    stuck = p_goal + [0.0, 0.0, 0.003]  # aligned, stalled 3 mm short of the goal (body +z is down)
+    env = SimpleNamespace(task=task, action_scale=task.action_scale,
+                          state=SimpleNamespace(tcp_p=stuck, tcp_R=R_goal))
+    env.unwrapped = env
+    model = SpaceMouseModel.load({"noise": 0.0, "reaction_delay_steps": 0})
+    op = SpaceMouseOperator(env, model)
+    op.reset()
+    error = 0.003 / task.action_scale[0]
+    pushes = np.array([op.read()[2] for _ in range(80)])
+    deflection = np.minimum(model.gain * error + np.minimum((np.arange(80) + 1) * model.integral_gain * error,
+                                                             model.integral_limit), 1.0)
+    assert deflection[0] > model.deadzone + model.nudge  # past the nudge: the deflection is the law itself
+    np.testing.assert_allclose(pushes, apply_deadzone(deflection, model.deadzone), atol=1e-12)
+    assert pushes[0] < 0.2 and pushes[-1] == 1.0  # from a light push to full deflection
+    # Invisible lateral error (below acuity): no push, and nothing built up on that axis.
+    assert abs(op.read()[0]) < 1e-12 and op._integral[0] == 0.0
