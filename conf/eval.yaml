@@ -4,6 +4,7 @@
 checkpoint: ???
 trials: 100
 seed: 123456
+server: null            # tcp://HOST:PORT of a pakt-control-server (robot or simulation); null: the embedded MuJoCo simulation
 obs: null               # null: the checkpoint's; "state" / "pixels": refuse a checkpoint of the other mode
 video: false            # save an mp4 of the first trial (needs .[examples])
 out: null               # default: <run dir>/eval.json

@@ -8,5 +8,6 @@ defaults:
 num_demos: 20
 obs: state              # "pixels" stores the wrist images too
 image_size: 128
+server: null            # tcp://HOST:PORT of a pakt-control-server (robot or simulation); null: the embedded MuJoCo simulation
 seed: 0
 out: null               # default: <run dir>/demos.safetensors

@@ -8,6 +8,7 @@ ends with one line on stderr and exit status 2, and leaves no empty run folder b
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import logging
 import os
@@ -82,7 +83,7 @@ def record_demos_main(cfg: DictConfig) -> None:
     task = _task(cfg)
     c = OmegaConf.to_container(cfg, resolve=True)
     operator, model = c["operator"]["name"], operator_model(c["operator"])
-    kwargs = env_kwargs(c["task"], c["controller"], c["robot"], c["plant"], c["obs"], c["image_size"])
+    kwargs = env_kwargs(c["task"], c["controller"], c["robot"], c["plant"], c["obs"], c["image_size"], c["server"])
     out = Path(cfg.out) if cfg.out else _run_dir() / "demos.safetensors"
     log.info("recording %d %s demonstrations of %s with %s -> %s", cfg.num_demos, operator, task,
              c["controller"]["name"], out)
@@ -180,6 +181,7 @@ def eval_main(cfg: DictConfig) -> None:
         raise UserError(f"{cfg.checkpoint} was trained on {run.task_name}, not {task}")
     if cfg.obs is not None and cfg.obs != run.obs:
         raise UserError(f"{cfg.checkpoint} was trained with obs={run.obs}, not obs={cfg.obs}")
+    run = dataclasses.replace(run, server=cfg.server)  # the robot evaluated on is this command's
     env = PaktEnv(**run.env_kwargs())
     log.info("evaluating %s (%s, obs=%s) over %d trials", cfg.checkpoint, run.controller["name"], run.obs, cfg.trials)
     result = evaluate(policy, env, cfg.trials, seed=cfg.seed)

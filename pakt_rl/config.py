@@ -47,12 +47,18 @@ def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel:
 
 
 def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Mapping[str, Any],
-               plant: Mapping[str, Any], obs_mode: str, image_size: int) -> dict[str, Any]:
+               plant: Mapping[str, Any], obs_mode: str, image_size: int, server: str | None = None) -> dict[str, Any]:
     """Keyword arguments of :class:`~pakt_env.envs.PaktEnv` from composed ``task``,
-    ``controller``, ``robot`` and ``plant`` groups (plain data: overrides of their files)."""
-    return {"task": task["name"], "controller": controller["name"], "obs_mode": obs_mode, "image_size": image_size,
-            "task_params": dict(task), "controller_params": dict(controller), "robot_params": dict(robot),
-            "plant_params": dict(plant)}
+    ``controller``, ``robot`` and ``plant`` groups (plain data: overrides of their files) and the
+    ``server`` address of a ``pakt-control-server`` (None: the embedded simulation)."""
+    kwargs = {"task": task["name"], "controller": controller["name"], "obs_mode": obs_mode, "image_size": image_size,
+              "task_params": dict(task), "controller_params": dict(controller), "robot_params": dict(robot),
+              "plant_params": dict(plant)}
+    return kwargs if server is None else {**kwargs, "server": server}
+
+
+# Settings added after runs were stored, with the value that means "as before".
+ADDED_SETTINGS = {"server": None, "stop_at_eval_success": None}
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,7 @@ class TrainConfig:
     condition: str
     obs: str
     image_size: int
+    server: str | None
     device: str
     mode: str
     async_frames_per_batch: int
@@ -101,6 +108,9 @@ class TrainConfig:
             raise ValueError(f"unknown obs {self.obs!r}; valid: {', '.join(OBS)}")
         if self.mode not in MODES:
             raise ValueError(f"unknown mode {self.mode!r}; valid: {', '.join(MODES)}")
+        if self.server is not None and self.mode != "sync":
+            raise ValueError("a run against a control server acts in this process: mode=sync (one server is one "
+                             "robot, and the async acting process would be a second client)")
         if self.condition not in CONDITIONS:
             raise ValueError(f"unknown condition {self.condition!r}; valid: {', '.join(CONDITIONS)}")
         for key in ("image_size", "threads", "num_demos", "max_env_steps", "max_gradient_steps", "batch_size",
@@ -159,13 +169,15 @@ class TrainConfig:
 
     def env_kwargs(self, obs_mode: str | None = None) -> dict[str, Any]:
         """Keyword arguments of :class:`~pakt_env.envs.PaktEnv` for this run."""
-        return env_kwargs(self.task, self.controller, self.robot, self.plant, obs_mode or self.obs, self.image_size)
+        return env_kwargs(self.task, self.controller, self.robot, self.plant, obs_mode or self.obs, self.image_size,
+                          self.server)
 
     # -- construction -----------------------------------------------------------------------------
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], where: str = "config") -> TrainConfig:
-        """From a composed config (``OmegaConf.to_container``) or a checkpoint's stored config."""
-        return build_dataclass(cls, values, where)
+        """From a composed config (``OmegaConf.to_container``) or a checkpoint's stored config.
+        Configs stored before a setting existed get the value that reproduces their behaviour."""
+        return build_dataclass(cls, {**ADDED_SETTINGS, **values}, where)
 
     @classmethod
     def compose(cls, task: str, overrides: Sequence[str] = (), **fields) -> TrainConfig:

@@ -56,7 +56,7 @@ def record_demos(env_kwargs: dict[str, Any], operator: str, num_demos: int, seed
     return {
         "transitions": torch.stack(rows),
         "episodes": episodes,
-        "meta": {"task": env.task.name, "operator": operator, "controller": env.stack.params.name,
+        "meta": {"task": env.task.name, "operator": operator, "controller": env.controller_name,
                  "obs": env.obs_mode, "image_size": env.image_size if pixels else None, "attempts": attempts,
                  "encoder": {"center": fields.encode.center.tolist(), "scale": fields.encode.scale.tolist()}},
     }

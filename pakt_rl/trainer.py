@@ -127,7 +127,8 @@ class Trainer:
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.env = make_training_env(cfg)
-        self.eval_env = PaktEnv(**cfg.env_kwargs())
+        # One control server is one robot: a run against a server evaluates on its training env.
+        self.eval_env = self.env if cfg.server else PaktEnv(**cfg.env_kwargs())
         self.session = make_session(cfg, self.env, cfg.seed)
         self.agent = make_agent(cfg, self.generator)
         self.acting_actor = copy.deepcopy(self.agent.actor).requires_grad_(False)
@@ -142,6 +143,7 @@ class Trainer:
         self.demo_time_s = None
         self.demo_mean_steps: float | None = None  # the operator's mean demonstration length: supervisor budget
         self._stop_signal: int | None = None
+        self._interrupted = False  # set when an evaluation on the training env cut its episode short
 
     # -- persistence ----------------------------------------------------------------------
     @property
@@ -248,6 +250,10 @@ class Trainer:
         obs, _ = self.session.reset(seed=self._episode_seed())
         observed = self.policy.observe(obs)
         while True:
+            if self._interrupted:  # an evaluation used this env: the next episode starts afresh
+                self._interrupted = False
+                obs, _ = self.session.reset(seed=self._episode_seed())
+                observed = self.policy.observe(obs)
             next_obs, reward, terminated, truncated, info = self.session.step(self.policy.act(observed))
             next_observed = self.policy.observe(next_obs)
             step = transition(observed, info["executed_action"], reward, terminated, truncated,
@@ -352,6 +358,9 @@ class Trainer:
                     self.publish()
                 self.counters["wall_s"] = wall0 + time.perf_counter() - t0
                 row = None
+                evaluating = self.counters["env_step"] % cfg.eval_period == 0
+                if evaluating and self.eval_env is self.env and not done:
+                    done = self._interrupted = True  # evaluated on the same robot: the episode ends here
                 if done:
                     self.counters["episode"] += 1
                     row = {"episode": self.counters["episode"], "success": int(success),
@@ -359,7 +368,7 @@ class Trainer:
                            "interventions": ep_interventions, "intervention_rate": ep_interventions / ep_steps,
                            "takeovers": ep_takeovers}
                     ep_steps = ep_interventions = ep_takeovers = 0
-                if self.counters["env_step"] % cfg.eval_period == 0:
+                if evaluating:
                     ev = evaluate(self.eval_policy, self.eval_env, cfg.eval_rollouts,
                                   seed=10_000 + self.counters["env_step"])
                     if cfg.stop_at_eval_success is not None and ev["success_rate"] >= cfg.stop_at_eval_success:

@@ -103,6 +103,7 @@ class PaktEnv(gym.Env):
         self.obs_mode, self.render_mode, self.image_size = obs_mode, render_mode, image_size
         self.reward_fn = reward_fn
         self.robot = RobotParams.load(**(robot_params or {}))
+        self.controller_name = controller
         self.link: RobotLink
         if server is None:
             self.link = SimulatedRobot(self.task, controller, robot=self.robot, controller_params=controller_params,

@@ -171,3 +171,38 @@ def test_the_env_raises_a_clear_error_when_the_server_dies(tmp_path):
     finally:
         proc.kill()
         proc.wait(timeout=10)
+
+
+def test_training_through_a_server_gives_the_embedded_run_history(serve, tmp_path):
+    """``server=`` reaches the env of every part of a run (demonstrations, training,
+    evaluation); in lockstep the whole history equals the embedded run's. Evaluating on the one
+    served robot ends the training episode there (the embedded run evaluates on its own copy)."""
+    import csv
+
+    from pakt_rl.trainer import Trainer
+    from tests.rl.helpers import TINY, train_config
+
+    server = serve()
+    settings = {**TINY, "condition": "hybrid", "max_env_steps": 100, "eval_rollouts": 1}
+    histories = []
+    for name, extra in (("embedded", {}), ("served", {"server": server.address})):
+        trainer = Trainer(train_config(tmp_path / name, **settings, **extra))
+        assert (trainer.env.link.__class__.__name__ == "RemoteRobot") == bool(extra)
+        assert (trainer.eval_env is trainer.env) == bool(extra)  # one server is one robot
+        trainer.run()
+        rows = list(csv.DictReader((tmp_path / name / "progress.csv").open()))
+        histories.append([{k: v for k, v in r.items() if k != "wall_s"} for r in rows])
+    assert histories[0] == histories[1] and len(histories[0]) >= 1
+    assert server.ticks > 0
+    # With an evaluation at step 30, the served run's first episode ends there, unfinished,
+    # and the next one starts from a fresh reset.
+    trainer = Trainer(train_config(tmp_path / "evaluated", **{**settings, "eval_period": 30, "max_env_steps": 40},
+                                   server=server.address))
+    seeds = []
+    reset = trainer.session.reset
+    trainer.session.reset = lambda **kw: (seeds.append(kw["seed"]), reset(**kw))[1]
+    trainer.run()
+    rows = list(csv.DictReader((tmp_path / "evaluated" / "progress.csv").open()))
+    assert [(r["env_step"], r["episode"], r["eval_success_rate"] != "") for r in rows] == [("30", "1", True)]
+    assert seeds == [0, 1]  # episode 0, then episode 1 after the evaluation
+    assert len(trainer.buffers.online) == 40
