@@ -231,3 +231,24 @@ def test_a_sweep_that_oversubscribes_the_cores_is_refused(tmp_path):
     out = _cli("train_main", "-m", "+task=peg", "seed=0,1", "obs=state", "threads=8", "hydra/launcher=local",
                f"hydra.sweep.dir={tmp_path / 'sweep'}", cwd=tmp_path)
     assert out.returncode != 0 and "exceeds the" in (out.stderr + out.stdout)
+
+
+def test_a_stop_signal_ends_the_whole_experiment(tmp_path, monkeypatch):
+    """SIGINT / SIGTERM during one run stop the experiment there (checkpoint kept), instead of
+    evaluating the cut run and going on with the next condition."""
+    import pytest
+
+    import pakt_rl.experiment as experiment
+
+    started = []
+
+    def interrupted_run(self):
+        started.append(self.cfg.condition)
+        return {"interrupted": "SIGTERM"}
+
+    monkeypatch.setattr(experiment.Trainer, "run", interrupted_run)
+    monkeypatch.setattr(experiment.Trainer, "final_evaluation", lambda self, trials: pytest.fail("evaluated"))
+    with pytest.raises(SystemExit, match="stopped by SIGTERM in .*hybrid_seed0"):
+        experiment.main(["--task", "peg", "--seeds", "0", "--env-steps", "50", "--conditions", "hybrid", "pakt",
+                         "--num-demos", "1", "--out", str(tmp_path)])
+    assert started == ["hybrid"]
