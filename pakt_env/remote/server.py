@@ -130,11 +130,14 @@ class ControlServer:
         log.warning("holding the measured pose: %s", why)
 
     def _server_info(self) -> dict:
-        intervals = np.array(self.intervals) if self.intervals else np.zeros(1)
-        return {"mode": "realtime" if self.realtime else "lockstep", "holding": self.holding, "holds": self.holds,
+        info = {"mode": "realtime" if self.realtime else "lockstep", "holding": self.holding, "holds": self.holds,
                 "ticks": self.ticks, "late_ticks": self.late_ticks, "missed_ticks": self.missed_ticks,
-                "max_late_ms": 1e3 * self.max_late,
-                "tick_period_p99_ms": float(1e3 * np.percentile(intervals, 99)) if self.realtime else None}
+                "max_late_ms": 1e3 * self.max_late}
+        if self.realtime and self.intervals:  # tick-to-tick periods of the last 10,000 ticks
+            ms = 1e3 * np.array(self.intervals)
+            info.update({f"tick_period_{name}_ms": float(np.percentile(ms, q))
+                         for name, q in (("p50", 50), ("p99", 99), ("p99.9", 99.9), ("max", 100))})
+        return info
 
     def _state(self, state=None) -> dict:
         state = state if state is not None else self.link.report()

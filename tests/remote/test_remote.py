@@ -206,3 +206,21 @@ def test_training_through_a_server_gives_the_embedded_run_history(serve, tmp_pat
     assert [(r["env_step"], r["episode"], r["eval_success_rate"] != "") for r in rows] == [("30", "1", True)]
     assert seeds == [0, 1]  # episode 0, then episode 1 after the evaluation
     assert len(trainer.buffers.online) == 40
+
+
+def test_the_control_side_imports_neither_mujoco_gymnasium_nor_torch():
+    """What a control PC runs (the stack, the link interface, the server and its protocol)
+    imports without MuJoCo, Gymnasium and torch installed (they are blocked here), and importing
+    it where they are installed loads neither MuJoCo nor torch."""
+    blocked = ("import sys\nfor name in ('mujoco', 'gymnasium', 'torch', 'torchrl', 'tensordict'):\n"
+               "    sys.modules[name] = None\n")
+    code = ("import pakt_env.control.stack, pakt_env.backends.link, pakt_env.remote.server, pakt_env.remote.client\n"
+            "from pakt_env.remote.server import ControlServer\n"
+            "ControlServer('tcp://127.0.0.1:*').close()\n"
+            "print(sorted(m for m in ('mujoco', 'gymnasium', 'torch') if sys.modules.get(m) is not None))\n")
+    out = subprocess.run([sys.executable, "-c", blocked + code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "[]"
+    out = subprocess.run([sys.executable, "-c", "import sys\n" + code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "mujoco" not in out.stdout and "torch" not in out.stdout

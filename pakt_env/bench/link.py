@@ -1,0 +1,149 @@
+"""The control-server link over loopback: env steps/s through a lockstep server against the
+embedded simulation, and a real-time server's 1 kHz loop (tick periods, late and missed ticks)
+while a client steps it at 10 Hz, then its hold after the client goes silent. The servers run
+as their own processes (``python -m pakt_env.remote.server``) on 127.0.0.1. Writes
+``link.json`` and ``link.png`` (tick periods per policy step). Usage::
+
+    pakt-bench-link --out results/link --steps 200 --seconds 20
+"""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from pakt_env.envs import PaktEnv
+from pakt_env.io import atomic_save_figure, atomic_write_json
+
+
+def free_address() -> str:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp://127.0.0.1:{s.getsockname()[1]}"
+
+
+@contextmanager
+def server_process(*args: str, startup_s: float = 60.0):
+    """A ``pakt-control-server`` process on a free loopback port; yields its address."""
+    address = free_address()
+    proc = subprocess.Popen([sys.executable, "-m", "pakt_env.remote.server", "--address", address, *args],
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + startup_s
+        while "serving" not in proc.stderr.readline():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"pakt-control-server did not start (exit status {proc.poll()})")
+        yield address
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+
+
+def steps_per_second(env: PaktEnv, n: int) -> float:
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    env.step(np.zeros(6))
+    t0 = time.perf_counter()
+    for k in range(n):
+        _, _, terminated, truncated, _ = env.step(rng.uniform(-0.5, 0.5, 6))
+        if terminated or truncated:
+            env.reset(seed=k + 1)
+    return n / (time.perf_counter() - t0)
+
+
+def realtime_run(address: str, seconds: float, task: str) -> dict:
+    """Step a real-time server at its pace for ``seconds``, then go silent for 1.5 s."""
+    env = PaktEnv(task=task, obs_mode="state", server=address)
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    rows, latencies, replies = [], [], []
+    t_end = time.perf_counter() + seconds
+    while time.perf_counter() < t_end:
+        t0 = time.perf_counter()
+        _, _, terminated, truncated, info = env.step(rng.uniform(-0.5, 0.5, 6))
+        replies.append(time.perf_counter())
+        latencies.append(replies[-1] - t0)
+        rows.append(info["server"])
+        if terminated or truncated:
+            env.reset(seed=len(rows))
+    env.set_guiding(True)
+    env.set_hand_wrench([10.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for _ in range(3):
+        env.step(np.zeros(6))
+    speed = float(np.linalg.norm(env.state.tcp_twist[:3]))
+    last = env.state.tcp_p.copy()
+    time.sleep(0.5)
+    held = env.link.state()
+    time.sleep(1.0)
+    later = env.link.state()
+    env.close()
+    final = later.server
+    ms = 1e3 * np.array(latencies)
+    return {"steps": len(rows), "seconds": seconds,
+            "ticks_per_s": (rows[-1]["ticks"] - rows[0]["ticks"]) / (replies[-1] - replies[0]),
+            "step_reply_ms": {"p50": float(np.median(ms)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())},
+            "server": {k: final[k] for k in final if k.startswith(("tick_period", "late", "missed", "max_late"))},
+            "ticks": final["ticks"],
+            "hold": {"guided_speed_m_s": speed, "holding": held.server["holding"],
+                     "stop_distance_mm": 1e3 * float(np.linalg.norm(held.tcp_p - last)),
+                     "drift_while_holding_mm": 1e3 * float(np.linalg.norm(later.tcp_p - held.tcp_p))},
+            "per_step": [{"late_ticks": r["late_ticks"], "p99": r.get("tick_period_p99_ms")} for r in rows]}
+
+
+def plot(result: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    per_step = result["realtime"]["per_step"]
+    late = np.diff([0] + [r["late_ticks"] for r in per_step])
+    fig, ax = plt.subplots(1, 2, figsize=(11, 3.5))
+    ax[0].plot(late, ".")
+    ax[0].set(xlabel="policy step (100 ms)", ylabel="late ticks in the step", title="late ticks (> 0.5 ms)")
+    period = result["realtime"]["server"]
+    names = [k for k in ("tick_period_p50_ms", "tick_period_p99_ms", "tick_period_p99.9_ms", "tick_period_max_ms")
+             if k in period]
+    ax[1].bar([n.split("_")[2] for n in names], [period[n] for n in names])
+    ax[1].axhline(1.0, color="k", lw=0.8)
+    ax[1].set(ylabel="tick period [ms]", title="1 kHz loop, last 10,000 ticks")
+    fig.tight_layout()
+    atomic_save_figure(fig, path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", default="results/link")
+    parser.add_argument("--task", default="peg")
+    parser.add_argument("--steps", type=int, default=200, help="lockstep env steps per measurement")
+    parser.add_argument("--seconds", type=float, default=20.0, help="real-time stepping")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    embedded = steps_per_second(PaktEnv(task=args.task, obs_mode="state"), args.steps)
+    with server_process() as address:
+        served = PaktEnv(task=args.task, obs_mode="state", server=address)
+        lockstep = steps_per_second(served, args.steps)
+        served.close()
+    with server_process("--realtime") as address:
+        realtime = realtime_run(address, args.seconds, args.task)
+    result = {"task": args.task, "embedded_steps_per_s": embedded, "lockstep_server_steps_per_s": lockstep,
+              "lockstep_overhead_ms_per_step": 1e3 * (1 / lockstep - 1 / embedded), "realtime": realtime}
+    atomic_write_json(out / "link.json", result)
+    plot(result, out / "link.png")
+    rt = realtime
+    print(f"embedded {embedded:.1f} steps/s, through a lockstep server {lockstep:.1f} steps/s; realtime: "
+          f"{rt['ticks_per_s']:.0f} ticks/s, tick period p99 {rt['server'].get('tick_period_p99_ms', 0):.3f} ms, "
+          f"{rt['server']['late_ticks']} late / {rt['ticks']} ticks; hold drift "
+          f"{rt['hold']['drift_while_holding_mm']:.3f} mm -> {out}")
+
+
+if __name__ == "__main__":
+    main()
