@@ -19,9 +19,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import mujoco
 import numpy as np
 
 from pakt_env.config import build_with_overrides, load_config
@@ -29,6 +28,9 @@ from pakt_env.control.lie import exp3
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.workspace import WorkspaceBox
 from pakt_env.tasks.geometry import Box, Hole, add_fixture, add_part
+
+if TYPE_CHECKING:
+    import mujoco
 
 #: TCP orientation at the nominal pose: tool z pointing down, tool x along base x.
 R_TOOL_DOWN = np.diag([1.0, -1.0, -1.0])

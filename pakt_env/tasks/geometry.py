@@ -3,24 +3,20 @@ and stable), a grasped part made of boxes, and a slab with rectangular through-h
 
 Frames: part boxes are given in the TCP frame (z along the tool, pointing away from the hand,
 i.e. down at the nominal pose); fixture features in the task-site frame (world-aligned, origin
-at the centre of the slab's top face). Sizes are half-extents [m], as MuJoCo's.
+at the centre of the slab's top face). Sizes are half-extents [m], as MuJoCo's. The builders
+import MuJoCo when called: the task data (boxes, holes, goal poses, safety box) is usable on a
+control PC without it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
-from pakt_env.backends.mujoco_plant import (
-    ENV_CONAFFINITY,
-    ENV_CONTYPE,
-    ROBOT_CONAFFINITY,
-    ROBOT_CONTYPE,
-)
-
-_BOX = mujoco.mjtGeom.mjGEOM_BOX
+if TYPE_CHECKING:
+    import mujoco
 # Contact of part and fixture (both geoms carry it, so MuJoCo's mixing keeps it): 2 ms time
 # constant (4 physics steps at 0.5 ms: stable), critically damped; impedance 0.99 -> 0.999
 # within 0.5 mm of penetration. Measured: < 0.02 mm penetration under a 15 N push, no drift at
@@ -60,6 +56,10 @@ class Hole:
 
 def add_part(spec: mujoco.MjSpec, tcp_body: str, boxes: tuple[Box, ...], mass: float,
              play: float = 0.0, rgba=(0.9, 0.9, 0.95, 1.0)) -> mujoco.MjsBody:
+    import mujoco
+
+    from pakt_env.backends.mujoco_plant import ROBOT_CONAFFINITY, ROBOT_CONTYPE
+
     """Attach the grasped part to the TCP body. ``play`` [m] > 0 lets it slide in the TCP
     x/y plane within +-play on stiff springs (a part that is held but not clamped)."""
     parent = spec.body(tcp_body)
@@ -73,7 +73,7 @@ def add_part(spec: mujoco.MjSpec, tcp_body: str, boxes: tuple[Box, ...], mass: f
     volumes = np.array([8 * np.prod(b.half) for b in boxes])
     for i, (box, vol) in enumerate(zip(boxes, volumes)):
         part.add_geom(
-            name=f"part_{i}", type=_BOX, pos=box.pos, size=box.half, mass=mass * vol / volumes.sum(),
+            name=f"part_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=box.pos, size=box.half, mass=mass * vol / volumes.sum(),
             contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY, rgba=rgba, condim=4,
             solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP,
         )
@@ -99,17 +99,21 @@ def slab_boxes(half_x: float, half_y: float, thickness: float, holes: tuple[Hole
 def add_fixture(spec: mujoco.MjSpec, site: np.ndarray, half_x: float, half_y: float,
                 thickness: float, holes: tuple[Hole, ...], base_height: float,
                 rgba=(0.25, 0.45, 0.3, 1.0)) -> mujoco.MjsBody:
+    import mujoco
+
+    from pakt_env.backends.mujoco_plant import ENV_CONAFFINITY, ENV_CONTYPE
+
     """Static fixture: a base board from the table (z = 0) to the slab's underside, and the
     slab with holes on top; the slab's top-face centre is at ``site`` (world)."""
     body = spec.worldbody.add_body(name="fixture", pos=site)
     base_top = -thickness
     if base_height > 0:
-        body.add_geom(name="fixture_base", type=_BOX, pos=[0, 0, base_top - base_height / 2],
+        body.add_geom(name="fixture_base", type=mujoco.mjtGeom.mjGEOM_BOX, pos=[0, 0, base_top - base_height / 2],
                       size=[half_x + 0.02, half_y + 0.02, base_height / 2], rgba=(0.35, 0.3, 0.25, 1),
                       contype=ENV_CONTYPE, conaffinity=ENV_CONAFFINITY, condim=4,
                       solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP)
     for i, box in enumerate(slab_boxes(half_x, half_y, thickness, holes)):
-        body.add_geom(name=f"fixture_slab_{i}", type=_BOX, pos=box.pos, size=box.half, rgba=rgba,
+        body.add_geom(name=f"fixture_slab_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=box.pos, size=box.half, rgba=rgba,
                       contype=ENV_CONTYPE, conaffinity=ENV_CONAFFINITY, condim=4,
                       solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP)
     return body
@@ -123,6 +127,8 @@ def look_at_quat(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndar
     x = np.cross(up, z)
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
+    import mujoco
+
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.column_stack([x, y, z]).ravel())
     return quat
