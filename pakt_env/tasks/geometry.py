@@ -73,7 +73,8 @@ def add_part(spec: mujoco.MjSpec, tcp_body: str, boxes: tuple[Box, ...], mass: f
     volumes = np.array([8 * np.prod(b.half) for b in boxes])
     for i, (box, vol) in enumerate(zip(boxes, volumes)):
         part.add_geom(
-            name=f"part_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=box.pos, size=box.half, mass=mass * vol / volumes.sum(),
+            name=f"part_{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=box.pos, size=box.half,
+            mass=mass * vol / volumes.sum(),
             contype=ROBOT_CONTYPE, conaffinity=ROBOT_CONAFFINITY, rgba=rgba, condim=4,
             solref=CONTACT_SOLREF, solimp=CONTACT_SOLIMP,
         )
