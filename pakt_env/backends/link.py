@@ -18,6 +18,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pakt_env.backends.base import RobotBackend
+from pakt_env.control.lie import pose_error
+from pakt_env.control.limits import MotionLimits
+from pakt_env.control.reference import ReferenceGenerator
 from pakt_env.control.stack import GUIDE, ControlStack
 from pakt_env.robot.model import PandaModel
 
@@ -101,9 +104,18 @@ class StackLink(RobotLink):
         self.backend.write_torque(self.stack.tick(self.backend.read_state()))
         self.backend.tick()
 
+    #: Whether :meth:`reset` places the robot at once (simulation) rather than moving it there.
+    teleports = True
+
     def hold(self) -> None:
         """Leave guide mode if engaged and hold the measured pose (lost heartbeat, faults)."""
         self.stack.hold()
+
+    def close(self) -> None:
+        """Stop the backend's control (a real robot leaves torque control)."""
+        close = getattr(self.backend, "close", None)
+        if close is not None:
+            close()
 
     def step(self, delta: np.ndarray | None) -> LinkState:
         self.command(delta)
@@ -131,3 +143,61 @@ class StackLink(RobotLink):
                          ctrl_R=stack.dyn.R.copy(), wrench_estimate=stack.wrench_estimate.copy(),
                          saturation=stack.take_saturation(), workspace_clipped=stack.take_workspace_clips(),
                          safety_faults=stack.safety.faults, time=float(state.time))
+
+
+class RealRobot(StackLink):
+    """A real robot: no ground truth, and a reset *moves* the TCP to the requested pose through
+    a reference generator with conservative ``reset_limits`` (whatever the run's controller and
+    limits), the run's controller tracking the moving pose, until within ``tolerance``
+    ``(m, rad)``; a move that does not arrive within ``timeout_s`` raises ``TimeoutError``.
+    A real-time server ticks the link itself: it calls :meth:`begin_reset` and keeps ticking
+    until :attr:`moving` is False."""
+
+    ground_truth = False
+    teleports = False
+
+    def __init__(self, stack: ControlStack, backend: RobotBackend, model: PandaModel, ticks_per_period: int, *,
+                 reset_limits: MotionLimits, reset_bandwidth: float, tolerance: tuple[float, float],
+                 timeout_s: float):
+        super().__init__(stack, backend, model, ticks_per_period)
+        self.mover = ReferenceGenerator(reset_bandwidth, reset_limits, backend.dt)
+        self.tolerance, self.timeout_ticks = tolerance, int(round(timeout_s / backend.dt))
+        self._goal: tuple[np.ndarray, np.ndarray] | None = None
+        self._move_ticks = 0
+        self._zero6 = np.zeros(6)
+
+    @property
+    def moving(self) -> bool:
+        return self._goal is not None
+
+    def begin_reset(self, p: np.ndarray, R: np.ndarray) -> None:
+        """Start the move to ``(p, R)`` from the measured pose, in policy mode (the safety layer
+        keeps its last torque: resetting it mid-control would be a torque step)."""
+        self.stack.hold()
+        self.mover.reset(self.stack.dyn.p, self.stack.dyn.R)
+        self._goal, self._move_ticks = (np.array(p, float), np.array(R, float)), 0
+
+    def tick(self) -> None:
+        if self._goal is not None:
+            p, R = self._goal
+            self.mover.step(p, R, self._zero6, self._zero6)
+            self.stack.command_pose(self.mover.p, self.mover.R)
+        super().tick()
+        if self._goal is not None:
+            self._move_ticks += 1
+            e = pose_error(p, R, self.stack.dyn.p, self.stack.dyn.R)
+            settled = np.linalg.norm(self.stack.dyn.twist[:3]) < 1e-3  # m/s
+            if np.linalg.norm(e[:3]) < self.tolerance[0] and np.linalg.norm(e[3:]) < self.tolerance[1] and settled:
+                self._goal = None
+                self.stack.hold()
+            elif self._move_ticks >= self.timeout_ticks:
+                self._goal = None
+                self.stack.hold()
+                raise TimeoutError(f"reset move did not reach the pose within {self.timeout_ticks} ticks "
+                                   f"(error {np.linalg.norm(e[:3]) * 1e3:.1f} mm, {np.linalg.norm(e[3:]):.3f} rad)")
+
+    def reset(self, p: np.ndarray, R: np.ndarray) -> LinkState:
+        self.begin_reset(p, R)
+        while self.moving:
+            self.tick()
+        return self.report()

@@ -60,7 +60,45 @@ def simulated_link(config: dict):
                           physics_timestep=float(config["physics_timestep"]))
 
 
-BACKENDS = {"mujoco": simulated_link}
+def franka_link(config: dict, robot_ip: str | None, commanded_torque: bool = False):
+    """The FR3 backend (pylibfranka): the run's stack with the robot compensating gravity,
+    reset moves with ``conf/hardware/fr3.yaml``'s conservative limits. The client's plant
+    settings (simulation only) are ignored."""
+    from pakt_env.backends.franka import CollisionBehavior, FrankaBackend
+    from pakt_env.backends.link import RealRobot
+    from pakt_env.config import load_config
+    from pakt_env.control.limits import MotionLimits
+    from pakt_env.control.params import ControllerParams
+    from pakt_env.control.stack import ControlStack
+    from pakt_env.robot import PandaModel, RobotParams
+    from pakt_env.tasks import get_task
+
+    if not robot_ip:
+        raise ProtocolError("the fr3 backend needs the robot's address (pakt-control-server --robot-ip)")
+    task = get_task(config["task"], config["task_params"] or None)
+    hardware = load_config("hardware/fr3")
+    robot = RobotParams.load(**{**(config["robot_params"] or {}), "torque_rate_limit": hardware["torque_rate_limit"]})
+    model = PandaModel(robot, payload=task.payload)
+    stack = ControlStack(ControllerParams.load(config["controller"], config["controller_params"] or None),
+                         task.motion_limits, robot=robot, model=model, gravity_by_robot=True,
+                         workspace=task.workspace_box())
+    gravity_of = None
+    if commanded_torque:  # a simulator whose tau_J mirrors the command: add the compensated gravity
+        gravity_model = PandaModel(robot, payload=task.payload)
+        gravity_of = lambda q: gravity_model.update(q, np.zeros(7)).g  # noqa: E731
+    backend = FrankaBackend(robot_ip, collision=CollisionBehavior.load(), gravity_of=gravity_of)
+    backend.start()
+    stack.reset(backend.read_state())
+    return RealRobot(stack, backend, model, robot.ticks_per_action,
+                     reset_limits=MotionLimits.from_groups(**hardware["reset_limits"]),
+                     reset_bandwidth=ControllerParams.load("pakt").reference_bandwidth,
+                     tolerance=tuple(hardware["reset_tolerance"]), timeout_s=hardware["reset_timeout_s"])
+
+
+BACKENDS = {"mujoco": lambda config, options: simulated_link(config),
+            "fr3": lambda config, options: franka_link(config, options.get("robot_ip"),
+                                                       options.get("commanded_torque", False))}
+REAL_TIME_ONLY = ("fr3",)  # a robot's clock does not wait for commands
 
 
 class ControlServer:
@@ -68,12 +106,16 @@ class ControlServer:
     only on a robot network). ``realtime`` selects the clock (module docstring)."""
 
     def __init__(self, address: str = "tcp://127.0.0.1:5555", *, backend: str = "mujoco", realtime: bool = False,
-                 heartbeat_periods: float = 2.0):
+                 heartbeat_periods: float = 2.0, robot_ip: str | None = None, commanded_torque: bool = False):
         import zmq
 
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
+        if backend in REAL_TIME_ONLY and not realtime:
+            raise ValueError(f"the {backend} backend runs in real time: pass realtime=True (--realtime)")
         self.backend, self.realtime = backend, realtime
+        self.options = {"robot_ip": robot_ip, "commanded_torque": commanded_torque}
+        self.fault: str | None = None
         self.heartbeat_periods = heartbeat_periods
         self.context = zmq.Context.instance()
         self.socket = self.context.socket(zmq.REP)
@@ -96,27 +138,38 @@ class ControlServer:
     def _control_loop(self) -> None:
         robot = self.link.stack.robot
         dt, timeout = robot.control_dt, self.heartbeat_periods * robot.policy_dt
+        paced = getattr(self.link.backend, "paced_by_robot", False)  # the robot's readOnce keeps time
         deadline = last_start = time.perf_counter()
         while not self._stop.is_set():
+            if self.fault is not None:  # stopped: nothing is commanded until an explicit recover
+                self._stop.wait(0.01)
+                deadline = last_start = time.perf_counter()
+                continue
             now = time.perf_counter()
-            if now < deadline:
+            if now < deadline and not paced:
                 time.sleep(max(0.0, deadline - now - 2e-4))
                 while time.perf_counter() < deadline:  # the last 0.2 ms: spin
                     pass
                 now = time.perf_counter()
             late = now - deadline
-            if late > LATE_S:
+            if paced:  # the robot reports missed periods itself (backend.missed_ticks)
+                deadline = now
+            elif late > LATE_S:
                 self.late_ticks += 1
                 self.max_late = max(self.max_late, late)
-            if late > dt:  # whole periods behind: count them and restart the schedule here
+            if not paced and late > dt:  # whole periods behind: count them and restart the schedule here
                 self.missed_ticks += int(late / dt)
                 deadline = now
             self.intervals.append(now - last_start)
             last_start = now
             with self.lock:
-                if not self.holding and now - self.last_command > timeout:
+                if not self.holding and now - self.last_command > timeout and not getattr(self.link, "moving", False):
                     self._hold("no command for %.0f ms" % (1e3 * (now - self.last_command)))
-                self.link.tick()
+                try:
+                    self.link.tick()
+                except (RuntimeError, TimeoutError) as err:  # FrankaFault (reflex, communication), reset timeout
+                    self.fault = str(err)
+                    log.error("robot fault, holding off until recover: %s", err)
                 self.ticks += 1
                 self.lock.notify_all()
             deadline += dt
@@ -130,9 +183,10 @@ class ControlServer:
         log.warning("holding the measured pose: %s", why)
 
     def _server_info(self) -> dict:
+        robot_missed = getattr(self.link.backend, "missed_ticks", 0) if self.link is not None else 0
         info = {"mode": "realtime" if self.realtime else "lockstep", "holding": self.holding, "holds": self.holds,
-                "ticks": self.ticks, "late_ticks": self.late_ticks, "missed_ticks": self.missed_ticks,
-                "max_late_ms": 1e3 * self.max_late}
+                "ticks": self.ticks, "late_ticks": self.late_ticks, "missed_ticks": self.missed_ticks + robot_missed,
+                "max_late_ms": 1e3 * self.max_late, "fault": self.fault}
         if self.realtime and self.intervals:  # tick-to-tick periods of the last 10,000 ticks
             ms = 1e3 * np.array(self.intervals)
             info.update({f"tick_period_{name}_ms": float(np.percentile(ms, q))
@@ -168,13 +222,23 @@ class ControlServer:
             return {"type": "ok"}
         if self.link is None:
             raise ProtocolError(f"{kind} before configure")
+        if self.fault is not None and kind in ("reset", "step", "guide"):
+            raise ProtocolError(f"robot fault: {self.fault}; send recover first")
         if kind == "reset":
             p, R = protocol.vector(message, "p", 3), protocol.rotation(message, "R")
             with self.lock:
-                state = self.link.reset(p, R)
                 self.holding = False
                 self.last_command = time.perf_counter()
-            return self._state(state)
+                if self.link.teleports or not self.realtime:
+                    return self._state(self.link.reset(p, R))
+                self.link.begin_reset(p, R)  # the control loop moves the robot there
+                while self.link.moving and self.fault is None:
+                    self.last_command = time.perf_counter()
+                    if not self.lock.wait(timeout=1.0):
+                        raise RuntimeError("the control loop stopped ticking")
+                if self.fault is not None:
+                    raise ProtocolError(f"robot fault during the reset move: {self.fault}")
+                return self._state()
         if kind == "step":
             delta = None if message.get("delta") is None else protocol.vector(message, "delta", 6)
             return self._step(delta)
@@ -192,8 +256,12 @@ class ControlServer:
         if kind == "state":
             with self.lock:
                 return self._state()
-        # recover
+        # recover: the robot's own error recovery only here, on request
         with self.lock:
+            if self.fault is not None and hasattr(self.link.backend, "recover"):
+                self.link.backend.recover()
+                self.link.stack.reset(self.link.backend.read_state())
+            self.fault = None
             self.link.hold()
             self.holding = False
             self.last_command = time.perf_counter()
@@ -203,7 +271,8 @@ class ControlServer:
         self._stop_loop()
         if self.link is not None:
             self.link.close()
-        self.link = BACKENDS[self.backend](config)
+        self.link = BACKENDS[self.backend](config, self.options)
+        self.fault = None
         self.ticks = self.late_ticks = self.missed_ticks = self.holds = 0
         self.holding, self.max_late = False, 0.0
         self.intervals.clear()
@@ -267,10 +336,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--realtime", action="store_true", help="tick at 1 kHz of wall time (default: lockstep)")
     parser.add_argument("--heartbeat-periods", type=float, default=2.0,
                         help="policy periods without a command before the server holds the pose")
+    parser.add_argument("--robot-ip", default=None, help="the robot's address (fr3 backend)")
+    parser.add_argument("--commanded-torque", action="store_true",
+                        help="the robot's tau_J mirrors the command (franka-sim, franky-sim): add model gravity")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
-    server = ControlServer(args.address, backend=args.backend, realtime=args.realtime,
-                           heartbeat_periods=args.heartbeat_periods)
+    try:
+        server = ControlServer(args.address, backend=args.backend, realtime=args.realtime,
+                               heartbeat_periods=args.heartbeat_periods, robot_ip=args.robot_ip,
+                               commanded_torque=args.commanded_torque)
+    except ValueError as err:
+        parser.error(str(err))
     log.info("serving %s (%s, %s)", server.address, args.backend, "realtime" if args.realtime else "lockstep")
     try:
         server.serve()

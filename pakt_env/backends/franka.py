@@ -1,0 +1,147 @@
+"""A real Franka Research 3 as a :class:`~pakt_env.backends.base.RobotBackend`, through
+``pylibfranka`` (libfranka's own Python bindings, robot server protocol 10; FR3 only).
+
+Torque control: the robot adds gravity compensation itself (``gravity_by_robot``), so the
+stack must not. The robot paces the loop: :meth:`FrankaBackend.tick` blocks in ``readOnce``
+until the next 1 ms state (``paced_by_robot``); a period longer than one tick counts the ticks
+missed. ``writeOnce`` does not rate-limit torques: the stack's safety layer does (1 Nm per tick;
+a larger step trips ``controller_torque_discontinuity``). The measured joint torque ``tau_J``
+feeds our momentum observer; the robot's own ``O_F_ext_hat_K`` is reported beside our estimate
+with its sign flipped, because libfranka's is the wrench the robot exerts on the environment and
+ours the one the environment exerts on the robot (design notes 5). A reflex or a communication
+error raises :class:`FrankaFault`; :meth:`FrankaBackend.recover` runs libfranka's automatic error
+recovery and restarts torque control, and is only called on an explicit request.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pakt_env.backends.base import RobotBackend, RobotState
+from pakt_env.config import build_with_overrides, load_config
+
+
+class FrankaFault(RuntimeError):
+    """The robot stopped (reflex, communication or limit error); the message names the errors."""
+
+
+@dataclass(frozen=True)
+class CollisionBehavior:
+    """``set_collision_behavior`` thresholds (values: ``conf/hardware/fr3.yaml``): joint torques
+    (7) [Nm] and Cartesian forces/torques (6) [N, Nm]; above ``upper`` the robot stops with a
+    reflex, above ``lower`` it reports contact."""
+
+    lower_torque: tuple[float, ...]
+    upper_torque: tuple[float, ...]
+    lower_force: tuple[float, ...]
+    upper_force: tuple[float, ...]
+
+    def __post_init__(self):
+        for key, size in (("lower_torque", 7), ("upper_torque", 7), ("lower_force", 6), ("upper_force", 6)):
+            value = tuple(float(v) for v in getattr(self, key))
+            if len(value) != size or min(value) <= 0:
+                raise ValueError(f"hardware.collision.{key} must be {size} positive values, got {value}")
+            object.__setattr__(self, key, value)
+        if any(lo > hi for lo, hi in zip(self.lower_torque + self.lower_force, self.upper_torque + self.upper_force)):
+            raise ValueError("hardware.collision: every lower threshold must be <= its upper one")
+
+    @classmethod
+    def load(cls, overrides=None) -> CollisionBehavior:
+        return build_with_overrides(cls, load_config("hardware/fr3")["collision"], overrides, "hardware.collision")
+
+
+def _error_names(errors) -> list[str]:
+    return sorted(name for name in dir(errors) if not name.startswith("_") and getattr(errors, name) is True)
+
+
+class FrankaBackend(RobotBackend):
+    """An FR3 at ``ip`` in torque control. ``realtime`` makes libfranka enforce a real-time
+    scheduler (``RealtimeConfig.kEnforce``; needs an RT kernel), else it is ignored."""
+
+    gravity_by_robot = True
+    paced_by_robot = True
+
+    def __init__(self, ip: str, *, realtime: bool = False, collision: CollisionBehavior | None = None,
+                 gravity_of=None):
+        """``gravity_of(q) -> (7,)``: only for simulators whose ``tau_J`` mirrors the command
+        (franka-sim, franky-sim): the measured torque is then the command plus the gravity
+        the robot compensates; a real FR3's torque sensors measure it directly (None)."""
+        import pylibfranka
+
+        self._lib = pylibfranka
+        config = pylibfranka.RealtimeConfig.kEnforce if realtime else pylibfranka.RealtimeConfig.kIgnore
+        try:
+            self.robot = pylibfranka.Robot(ip, config)
+        except pylibfranka.NetworkException as err:
+            raise FrankaFault(f"cannot reach the robot at {ip}: {err}") from None
+        c = collision or CollisionBehavior.load()
+        self.robot.set_collision_behavior(list(c.lower_torque), list(c.upper_torque), list(c.lower_force),
+                                          list(c.upper_force))
+        self._state = self.robot.read_once()
+        self._control = None
+        self._gravity_of = gravity_of
+        self.missed_ticks = 0
+
+    @property
+    def dt(self) -> float:
+        return 1e-3
+
+    def start(self) -> None:
+        """Enter torque control (the robot must be idle, its brakes open, FCI active)."""
+        try:
+            self._control = self.robot.start_torque_control()
+            self._state, _ = self._control.readOnce()
+        except (self._lib.ControlException, self._lib.CommandException) as err:
+            raise FrankaFault(f"cannot start torque control: {err}") from None
+
+    def read_state(self) -> RobotState:
+        s = self._state
+        q, tau = np.array(s.q), np.array(s.tau_J)
+        if self._gravity_of is not None:
+            tau = tau + self._gravity_of(q)
+        return RobotState(q=q, dq=np.array(s.dq), tau_motor=tau, time=s.time.to_sec())
+
+    def write_torque(self, tau: np.ndarray) -> None:
+        if self._control is None:
+            raise FrankaFault("torque control is not running (start() or recover() first)")
+        try:
+            self._control.writeOnce(self._lib.Torques(np.asarray(tau, dtype=float).tolist()))
+        except self._lib.ControlException as err:
+            self._control = None
+            raise FrankaFault(f"{err} {self.errors()}") from None
+
+    def tick(self) -> None:
+        try:
+            self._state, period = self._control.readOnce()
+        except self._lib.ControlException as err:
+            self._control = None
+            raise FrankaFault(f"{err} {self.errors()}") from None
+        self.missed_ticks += max(0, int(round(period.to_sec() / self.dt)) - 1)
+
+    def errors(self) -> list[str]:
+        """The robot's current and last-motion error flags that are set."""
+        s = self.robot.read_once() if self._control is None else self._state
+        return sorted(set(_error_names(s.current_errors)) | set(_error_names(s.last_motion_errors)))
+
+    def robot_wrench_estimate(self) -> np.ndarray:
+        """The robot's own external-wrench estimate, flipped to our sign (on the robot), TCP
+        point, base axes."""
+        return -np.array(self._state.O_F_ext_hat_K)
+
+    def recover(self) -> None:
+        """libfranka's automatic error recovery, then torque control again."""
+        try:
+            self.robot.automatic_error_recovery()
+        except (self._lib.CommandException, self._lib.NetworkException) as err:
+            raise FrankaFault(f"automatic error recovery failed: {err}") from None
+        self.start()
+
+    def close(self) -> None:
+        if self._control is not None:
+            try:
+                self.robot.stop()
+            finally:
+                self._control = None
+
