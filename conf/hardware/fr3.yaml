@@ -18,7 +18,8 @@ reset_limits:
   translation_acceleration: [-0.25, 0.25]   # [m/s^2]
   rotation_velocity: [-0.25, 0.25]          # [rad/s]
   rotation_acceleration: [-1.0, 1.0]        # [rad/s^2]
-  translation_jerk: 2.5                     # [m/s^3], symmetric
-  rotation_jerk: 10.0                       # [rad/s^3], symmetric
-reset_tolerance: [0.001, 0.01]              # [m, rad]: the move is done within these
+  translation_jerk: 10000.0                 # [m/s^3], symmetric (as the tasks: a low jerk bound with the
+                                            # generator's bandwidth makes it cycle about the goal)
+  rotation_jerk: 10000.0                    # [rad/s^3], symmetric
+reset_tolerance: [0.02, 0.1]                # [m, rad]: a move that comes to rest farther from the pose faults
 reset_timeout_s: 15.0

@@ -4,8 +4,9 @@
 Torque control: the robot adds gravity compensation itself (``gravity_by_robot``), so the
 stack must not. The robot paces the loop: :meth:`FrankaBackend.tick` blocks in ``readOnce``
 until the next 1 ms state (``paced_by_robot``); a period longer than one tick counts the ticks
-missed. ``writeOnce`` does not rate-limit torques: the stack's safety layer does (1 Nm per tick;
-a larger step trips ``controller_torque_discontinuity``). The measured joint torque ``tau_J``
+missed. ``writeOnce`` does not rate-limit torques: the stack's safety layer does, and this backend
+bounds each command once more against the torque the robot last applied (``tau_J_d``); a step
+over 1 Nm per cycle trips ``controller_torque_discontinuity``. The measured joint torque ``tau_J``
 feeds our momentum observer; the robot's own ``O_F_ext_hat_K`` is reported beside our estimate
 with its sign flipped, because libfranka's is the wrench the robot exerts on the environment and
 ours the one the environment exerts on the robot (design notes 5). A reflex or a communication
@@ -64,10 +65,14 @@ class FrankaBackend(RobotBackend):
     paced_by_robot = True
 
     def __init__(self, ip: str, *, realtime: bool = False, collision: CollisionBehavior | None = None,
-                 gravity_of=None):
+                 torque_rate_limit: float = 950.0, gravity_of=None):
         """``gravity_of(q) -> (7,)``: only for simulators whose ``tau_J`` mirrors the command
         (franka-sim, franky-sim): the measured torque is then the command plus the gravity
-        the robot compensates; a real FR3's torque sensors measure it directly (None)."""
+        the robot compensates; a real FR3's torque sensors measure it directly (None).
+        ``torque_rate_limit`` [Nm/s] bounds every command against the torque the robot reports
+        it applied (``tau_J_d``), as libfranka's ``limitRate`` does: the stack's safety layer
+        bounds the change between *our* commands, but after a late cycle the robot may not have
+        applied the previous one."""
         import pylibfranka
 
         self._lib = pylibfranka
@@ -82,6 +87,7 @@ class FrankaBackend(RobotBackend):
         self._state = self.robot.read_once()
         self._control = None
         self._gravity_of = gravity_of
+        self._max_step = torque_rate_limit * self.dt
         self.missed_ticks = 0
 
     @property
@@ -106,8 +112,10 @@ class FrankaBackend(RobotBackend):
     def write_torque(self, tau: np.ndarray) -> None:
         if self._control is None:
             raise FrankaFault("torque control is not running (start() or recover() first)")
+        applied = np.array(self._state.tau_J_d)
+        tau = np.clip(np.asarray(tau, dtype=float), applied - self._max_step, applied + self._max_step)
         try:
-            self._control.writeOnce(self._lib.Torques(np.asarray(tau, dtype=float).tolist()))
+            self._control.writeOnce(self._lib.Torques(tau.tolist()))
         except self._lib.ControlException as err:
             self._control = None
             raise FrankaFault(f"{err} {self.errors()}") from None
@@ -139,9 +147,11 @@ class FrankaBackend(RobotBackend):
         self.start()
 
     def close(self) -> None:
-        if self._control is not None:
-            try:
+        """Leave torque control and drop the connection."""
+        try:
+            if self._control is not None:
                 self.robot.stop()
-            finally:
-                self._control = None
+        finally:
+            self._control = None
+            self.robot = None
 

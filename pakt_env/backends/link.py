@@ -100,8 +100,16 @@ class StackLink(RobotLink):
             self.stack.command_action(delta)
 
     def tick(self) -> None:
-        """One 1 kHz tick: read the state, compute the torque, write it, advance."""
+        """One 1 kHz tick: :meth:`control`, then :meth:`advance`."""
+        self.control()
+        self.advance()
+
+    def control(self) -> None:
+        """Read the state, compute this tick's torque, write it."""
         self.backend.write_torque(self.stack.tick(self.backend.read_state()))
+
+    def advance(self) -> None:
+        """Advance to the next tick (a real robot: wait for its next state)."""
         self.backend.tick()
 
     #: Whether :meth:`reset` places the robot at once (simulation) rather than moving it there.
@@ -148,13 +156,17 @@ class StackLink(RobotLink):
 class RealRobot(StackLink):
     """A real robot: no ground truth, and a reset *moves* the TCP to the requested pose through
     a reference generator with conservative ``reset_limits`` (whatever the run's controller and
-    limits), the run's controller tracking the moving pose, until within ``tolerance``
-    ``(m, rad)``; a move that does not arrive within ``timeout_s`` raises ``TimeoutError``.
-    A real-time server ticks the link itself: it calls :meth:`begin_reset` and keeps ticking
-    until :attr:`moving` is False."""
+    limits), the run's controller tracking the moving pose. The move ends once the reference
+    has arrived and the TCP has come to rest (below 1 mm/s for ``SETTLE_TICKS``); the pose then
+    reached is what the episode starts from (unmodelled friction leaves a static offset), and
+    ``reset_error`` holds its distance ``(m, rad)`` to the request. A rest farther than
+    ``tolerance`` from it, or a move longer than ``timeout_s``, raises ``TimeoutError``. A
+    real-time server ticks the link itself: it calls :meth:`begin_reset` and keeps ticking until
+    :attr:`moving` is False."""
 
     ground_truth = False
     teleports = False
+    SETTLE_TICKS = 100
 
     def __init__(self, stack: ControlStack, backend: RobotBackend, model: PandaModel, ticks_per_period: int, *,
                  reset_limits: MotionLimits, reset_bandwidth: float, tolerance: tuple[float, float],
@@ -162,8 +174,9 @@ class RealRobot(StackLink):
         super().__init__(stack, backend, model, ticks_per_period)
         self.mover = ReferenceGenerator(reset_bandwidth, reset_limits, backend.dt)
         self.tolerance, self.timeout_ticks = tolerance, int(round(timeout_s / backend.dt))
+        self.reset_error = (0.0, 0.0)
         self._goal: tuple[np.ndarray, np.ndarray] | None = None
-        self._move_ticks = 0
+        self._move_ticks = self._still_ticks = 0
         self._zero6 = np.zeros(6)
 
     @property
@@ -175,29 +188,38 @@ class RealRobot(StackLink):
         keeps its last torque: resetting it mid-control would be a torque step)."""
         self.stack.hold()
         self.mover.reset(self.stack.dyn.p, self.stack.dyn.R)
-        self._goal, self._move_ticks = (np.array(p, float), np.array(R, float)), 0
+        self._goal, self._move_ticks, self._still_ticks = (np.array(p, float), np.array(R, float)), 0, 0
 
-    def tick(self) -> None:
-        if self._goal is not None:
-            p, R = self._goal
-            self.mover.step(p, R, self._zero6, self._zero6)
-            self.stack.command_pose(self.mover.p, self.mover.R)
-        super().tick()
-        if self._goal is not None:
-            self._move_ticks += 1
-            e = pose_error(p, R, self.stack.dyn.p, self.stack.dyn.R)
-            settled = np.linalg.norm(self.stack.dyn.twist[:3]) < 1e-3  # m/s
-            if np.linalg.norm(e[:3]) < self.tolerance[0] and np.linalg.norm(e[3:]) < self.tolerance[1] and settled:
-                self._goal = None
-                self.stack.hold()
-            elif self._move_ticks >= self.timeout_ticks:
-                self._goal = None
-                self.stack.hold()
-                raise TimeoutError(f"reset move did not reach the pose within {self.timeout_ticks} ticks "
-                                   f"(error {np.linalg.norm(e[:3]) * 1e3:.1f} mm, {np.linalg.norm(e[3:]):.3f} rad)")
+    def control(self) -> None:
+        if self._goal is None:
+            super().control()
+            return
+        p, R = self._goal
+        self.mover.step(p, R, self._zero6, self._zero6)
+        self.stack.command_pose(self.mover.p, self.mover.R)
+        super().control()
+        self._move_ticks += 1
+        arrived = np.linalg.norm(pose_error(p, R, self.mover.p, self.mover.R)) < 1e-6
+        still = np.linalg.norm(self.stack.dyn.twist[:3]) < 1e-3  # m/s
+        self._still_ticks = self._still_ticks + 1 if arrived and still else 0
+        e = pose_error(p, R, self.stack.dyn.p, self.stack.dyn.R)
+        self.reset_error = (float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:])))
+        if self._still_ticks >= self.SETTLE_TICKS or self._move_ticks >= self.timeout_ticks:
+            self._goal = None
+            self.stack.hold()
+            far = self.reset_error[0] > self.tolerance[0] or self.reset_error[1] > self.tolerance[1]
+            if far or self._still_ticks < self.SETTLE_TICKS:
+                raise TimeoutError(f"reset move ended {self.reset_error[0] * 1e3:.1f} mm, {self.reset_error[1]:.3f} "
+                                   f"rad from the pose after {self._move_ticks} ticks (tolerance "
+                                   f"{self.tolerance[0] * 1e3:.0f} mm, {self.tolerance[1]} rad)")
 
     def reset(self, p: np.ndarray, R: np.ndarray) -> LinkState:
         self.begin_reset(p, R)
         while self.moving:
             self.tick()
         return self.report()
+
+    def report(self) -> LinkState:
+        state = super().report()
+        state.server["reset_error"] = list(self.reset_error)
+        return state

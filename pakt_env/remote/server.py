@@ -25,7 +25,9 @@ Every request gets one reply; a malformed one gets an ``error`` reply and change
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
+import sys
 import threading
 import time
 from collections import deque
@@ -86,7 +88,10 @@ def franka_link(config: dict, robot_ip: str | None, commanded_torque: bool = Fal
     if commanded_torque:  # a simulator whose tau_J mirrors the command: add the compensated gravity
         gravity_model = PandaModel(robot, payload=task.payload)
         gravity_of = lambda q: gravity_model.update(q, np.zeros(7)).g  # noqa: E731
-    backend = FrankaBackend(robot_ip, collision=CollisionBehavior.load(), gravity_of=gravity_of)
+    backend = FrankaBackend(robot_ip, collision=CollisionBehavior.load(), torque_rate_limit=robot.torque_rate_limit,
+                            gravity_of=gravity_of)
+    stack.reset(backend.read_state())
+    stack.tick(backend.read_state())  # load the compiled kernels before the robot waits for torques
     backend.start()
     stack.reset(backend.read_state())
     return RealRobot(stack, backend, model, robot.ticks_per_action,
@@ -130,7 +135,8 @@ class ControlServer:
         self.late_ticks = self.missed_ticks = 0
         self.max_late = 0.0
         self.intervals: deque = deque(maxlen=10_000)
-        self.last_command = time.perf_counter()
+        self.last_command = time.perf_counter()  # the last step's reply (or another command)
+        self.stepping = False
         self._stop = threading.Event()
         self._loop: threading.Thread | None = None
 
@@ -163,16 +169,29 @@ class ControlServer:
             self.intervals.append(now - last_start)
             last_start = now
             with self.lock:
-                if not self.holding and now - self.last_command > timeout and not getattr(self.link, "moving", False):
+                silent = not self.stepping and now - self.last_command > timeout
+                if silent and not self.holding and not getattr(self.link, "moving", False):
                     self._hold("no command for %.0f ms" % (1e3 * (now - self.last_command)))
                 try:
-                    self.link.tick()
+                    self.link.control()
                 except (RuntimeError, TimeoutError) as err:  # FrankaFault (reflex, communication), reset timeout
-                    self.fault = str(err)
-                    log.error("robot fault, holding off until recover: %s", err)
+                    self._on_fault(err)
+                    continue
+            try:
+                self.link.advance()  # outside the lock: a robot's readOnce blocks until its next state
+            except RuntimeError as err:
+                with self.lock:
+                    self._on_fault(err)
+                continue
+            with self.lock:
                 self.ticks += 1
                 self.lock.notify_all()
             deadline += dt
+
+    def _on_fault(self, err: Exception) -> None:
+        self.fault = str(err)
+        log.error("robot fault, holding off until recover: %s", err)
+        self.lock.notify_all()
 
     def _hold(self, why: str) -> None:
         self.link.hold()
@@ -195,7 +214,7 @@ class ControlServer:
 
     def _state(self, state=None) -> dict:
         state = state if state is not None else self.link.report()
-        state.server = self._server_info()
+        state.server = {**state.server, **self._server_info()}
         return {"type": "state", "state": protocol.state_to_wire(state)}
 
     # -- requests -------------------------------------------------------------------------
@@ -271,6 +290,8 @@ class ControlServer:
         self._stop_loop()
         if self.link is not None:
             self.link.close()
+            self.link = None  # a robot takes one connection: release it before connecting again
+            gc.collect()
         self.link = BACKENDS[self.backend](config, self.options)
         self.fault = None
         self.ticks = self.late_ticks = self.missed_ticks = self.holds = 0
@@ -278,6 +299,9 @@ class ControlServer:
         self.intervals.clear()
         self.last_command = time.perf_counter()
         if self.realtime:
+            # pylibfranka's readOnce keeps the GIL while it waits: switch often enough that
+            # requests are answered within a tick or two.
+            sys.setswitchinterval(2e-4)
             self._stop.clear()
             self._loop = threading.Thread(target=self._control_loop, name="pakt-1kHz", daemon=True)
             self._loop.start()
@@ -291,11 +315,17 @@ class ControlServer:
         with self.lock:
             self.link.command(delta)
             self.holding = False
-            self.last_command = time.perf_counter()
+            self.stepping = True  # the heartbeat counts from the reply: a slow period is not a silent client
             end = self.ticks + self.link.ticks_per_period
-            while self.ticks < end:
-                if not self.lock.wait(timeout=1.0):
-                    raise RuntimeError("the control loop stopped ticking")
+            try:
+                while self.ticks < end and self.fault is None:
+                    if not self.lock.wait(timeout=1.0):
+                        raise RuntimeError("the control loop stopped ticking")
+            finally:
+                self.stepping = False
+                self.last_command = time.perf_counter()
+            if self.fault is not None:
+                raise ProtocolError(f"robot fault during the step: {self.fault}; send recover")
             return self._state()
 
     # -- serving --------------------------------------------------------------------------

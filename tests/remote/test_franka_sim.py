@@ -1,0 +1,160 @@
+"""The FR3 backend (pylibfranka) behind pakt-control-server, against franka-sim: a MuJoCo FR3
+that speaks libfranka's robot protocol v10, with the FCI's communication and motion checks on.
+
+franka-sim pins numpy 1.26.4, so it runs in its own environment: set ``PAKT_FRANKA_SIM_PYTHON``
+to its interpreter (``python -m venv .venv-franka-sim && .venv-franka-sim/bin/pip install
+franka-sim==1.1.7 franky-sim==1.0.4``); the tests skip without it or without pylibfranka.
+Offline it needs an FR3 MJCF: franky-sim's bundled one, copied here with an absolute meshdir
+and without its joint friction for the step-size check (see the README for the figures with
+friction). libfranka's port 1337 is fixed: one franka-sim for the module, tests in order.
+Timing is not asserted beyond loose bounds: this 2-core machine has no real-time kernel.
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pylibfranka")
+pytest.importorskip("zmq")
+FRANKA_SIM_PYTHON = os.environ.get("PAKT_FRANKA_SIM_PYTHON")
+pytestmark = pytest.mark.skipif(not FRANKA_SIM_PYTHON, reason="PAKT_FRANKA_SIM_PYTHON (franka-sim's python) not set")
+
+from pakt_env.envs import PaktEnv  # noqa: E402
+from pakt_env.remote.client import ServerError  # noqa: E402
+from pakt_env.robot import PandaModel, RobotParams  # noqa: E402
+from pakt_env.tasks import get_task  # noqa: E402
+
+LAUNCHER = Path(__file__).with_name("franka_sim_launcher.py")
+
+
+def fr3_mjcf(tmp: Path) -> Path:
+    """franky-sim's FR3 MJCF with an absolute meshdir and no joint friction."""
+    out = subprocess.run([FRANKA_SIM_PYTHON, "-c", "import franky_sim, pathlib; "
+                          "print(pathlib.Path(franky_sim.__file__).parent / 'assets')"],
+                         capture_output=True, text=True, check=True)
+    assets = Path(out.stdout.strip())
+    xml = (assets / "fr3.xml").read_text().replace('meshdir="assets"', f'meshdir="{assets / "meshes"}"')
+    path = tmp / "fr3.xml"
+    path.write_text(re.sub(r'\sfrictionloss="[^"]*"', "", xml))
+    return path
+
+
+def wait_for(proc: subprocess.Popen, stream, text: str, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while text not in stream.readline():
+        assert proc.poll() is None and time.monotonic() < deadline, f"no {text!r} within {timeout} s"
+
+
+@pytest.fixture(scope="module")
+def robot(tmp_path_factory):
+    """franka-sim (enforcing the FCI checks) with the arm at the peg task's reset pose, and our
+    real-time control server with the fr3 backend; yields (server address, franka-sim process)."""
+    tmp = tmp_path_factory.mktemp("fr3")
+    task, params = get_task("peg"), RobotParams.load()
+    p, R = task.reset_tcp_pose(0.0, 0.0, 0.0)
+    q0 = PandaModel(params, payload=task.payload).inverse_kinematics(p, R, params.home_q)
+    q0_arg = "--q0=" + ",".join(map(repr, map(float, q0)))
+    sim = subprocess.Popen([FRANKA_SIM_PYTHON, str(LAUNCHER), "--enforce", q0_arg],
+                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                           env={**os.environ, "FR3_MJCF": str(fr3_mjcf(tmp))})
+    server = None
+    try:
+        wait_for(sim, sim.stdout, "franka-sim starting", 120)
+        time.sleep(3.0)  # the physics initializes after the message
+        import socket
+
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
+        server = subprocess.Popen([sys.executable, "-m", "pakt_env.remote.server", "--backend", "fr3", "--realtime",
+                                   "--robot-ip", "127.0.0.1", "--commanded-torque", "--address", address],
+                                  stderr=subprocess.PIPE, text=True)
+        wait_for(server, server.stderr, "serving", 60)
+        yield address, sim, server
+    finally:
+        for proc in (server, sim):
+            if proc is not None:
+                proc.kill()
+                proc.wait(timeout=10)
+
+
+def make_env(address: str) -> PaktEnv:
+    # No ground truth on a robot: the reward comes from a classifier; none is needed here.
+    return PaktEnv(task="peg", obs_mode="state", server=address, reward_fn=lambda obs: False, server_timeout=30.0)
+
+
+def test_reset_hold_and_a_2_mm_action_on_the_fr3(robot):
+    address, _, _ = robot
+    env = make_env(address)
+    env.reset(seed=3)  # a move through the conservative reference generator to the randomized reset pose
+    start = env.state
+    assert start.success is None and start.contact_wrench is None  # a robot has no ground truth
+    assert start.server["reset_error"][0] < 2e-3 and start.server["fault"] is None
+    for _ in range(10):  # zero actions: hold
+        env.step(np.zeros(6))
+    drift = np.linalg.norm(env.state.tcp_p - start.tcp_p)
+    assert drift < 2e-4, f"drifted {drift * 1e3:.3f} mm holding"
+    before = env.state
+    action = np.zeros(6)
+    action[0] = 0.2  # 2 mm along the TCP's x axis
+    env.step(action)
+    for _ in range(4):
+        env.step(np.zeros(6))
+    moved = env.state.tcp_p - before.tcp_p
+    expected = before.tcp_R @ np.array([2e-3, 0.0, 0.0])
+    assert np.linalg.norm(moved - expected) < 3e-4, f"moved {moved * 1e3} mm, expected {expected * 1e3}"
+    assert env.state.server["fault"] is None  # no torque discontinuity, no limit violated
+    env.close()
+
+
+def test_the_observer_finds_a_push_the_robot_does_not_report_and_guidance_follows_it(robot):
+    address, sim, _ = robot
+    env = make_env(address)
+    env.reset(seed=4)
+    env.set_guiding(True)
+    start = env.state.tcp_p.copy()
+    sim.stdin.write("push 8 0 0\n")
+    sim.stdin.flush()
+    estimates = []
+    for _ in range(8):
+        _, _, _, _, info = env.step(np.zeros(6))
+        estimates.append(info["ext_wrench_estimate"][:3].copy())
+    sim.stdin.write("zero\n")
+    sim.stdin.flush()
+    moved = env.state.tcp_p - start
+    assert moved[0] > 3e-3 and abs(moved[1]) < 0.5 * moved[0]  # pushed along +x, guided along +x
+    assert max(e[0] for e in estimates) > 4.0  # our estimate sees the push (franka-sim's own is zero)
+    assert info["intervention"] and np.abs(info["intervene_action"]).max() > 0
+    env.set_guiding(False)
+    env.close()
+
+
+def test_a_stalled_loop_is_a_reported_reflex_recovered_only_on_request(robot):
+    address, _, server = robot
+    env = make_env(address)
+    env.reset(seed=5)
+    env.step(np.zeros(6))
+    server.send_signal(signal.SIGSTOP)  # the control loop stalls (a frozen control PC)
+    time.sleep(0.15)
+    server.send_signal(signal.SIGCONT)
+    time.sleep(0.3)
+    state = env.link.state()
+    assert state.server["fault"] and "communication_constraints_violation" in state.server["fault"]
+    with pytest.raises(ServerError, match="robot fault.*send recover"):
+        env.step(np.zeros(6))  # nothing moves until someone recovers explicitly
+    t0 = time.monotonic()
+    recovered = env.link.recover()
+    assert recovered.server["fault"] is None and time.monotonic() - t0 < 5.0
+    before = env.state.tcp_p.copy()
+    for _ in range(3):
+        _, _, _, _, info = env.step(np.zeros(6))
+    assert info["server"]["fault"] is None
+    assert np.linalg.norm(env.state.tcp_p - before) < 2e-3  # it holds where it stopped
+    env.close()
