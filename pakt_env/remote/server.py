@@ -186,6 +186,9 @@ class ControlServer:
             with self.lock:
                 self.ticks += 1
                 self.lock.notify_all()
+            if self.ticks == 1:  # the first tick loads the compiled kernels: the schedule starts after it
+                self.intervals.clear()
+                deadline = last_start = time.perf_counter()
             deadline += dt
 
     def _on_fault(self, err: Exception) -> None:
