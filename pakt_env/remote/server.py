@@ -174,15 +174,18 @@ class ControlServer:
                     self._hold("no command for %.0f ms" % (1e3 * (now - self.last_command)))
                 try:
                     self.link.control()
+                    if not paced:  # a simulator steps under the lock: requests must not see it mid-step
+                        self.link.advance()
                 except (RuntimeError, TimeoutError) as err:  # FrankaFault (reflex, communication), reset timeout
                     self._on_fault(err)
                     continue
-            try:
-                self.link.advance()  # outside the lock: a robot's readOnce blocks until its next state
-            except RuntimeError as err:
-                with self.lock:
-                    self._on_fault(err)
-                continue
+            if paced:
+                try:  # outside the lock: a robot's readOnce blocks (keeping the GIL) until its next state
+                    self.link.advance()
+                except RuntimeError as err:
+                    with self.lock:
+                        self._on_fault(err)
+                    continue
             with self.lock:
                 self.ticks += 1
                 self.lock.notify_all()
