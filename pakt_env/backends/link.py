@@ -183,6 +183,19 @@ class RealRobot(StackLink):
     def moving(self) -> bool:
         return self._goal is not None
 
+    def warm_up(self) -> None:
+        """Run the loop's compiled kernels once without commanding the robot (the first call
+        of each loads it: hundreds of ms a robot in torque control would not wait). Ends with
+        the stack reset to the measured state."""
+        state = self.backend.read_state()
+        self.stack.reset(state)
+        self.stack.tick(state)
+        self.mover.reset(self.stack.dyn.p, self.stack.dyn.R)
+        self.mover.step(self.stack.dyn.p, self.stack.dyn.R, self._zero6, self._zero6)
+        pose_error(self.stack.dyn.p, self.stack.dyn.R, self.mover.p, self.mover.R)
+        self.report()
+        self.stack.reset(state)
+
     def begin_reset(self, p: np.ndarray, R: np.ndarray) -> None:
         """Start the move to ``(p, R)`` from the measured pose, in policy mode (the safety layer
         keeps its last torque: resetting it mid-control would be a torque step)."""

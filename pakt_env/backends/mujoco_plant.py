@@ -81,6 +81,9 @@ def build_panda_spec(
 ) -> mujoco.MjSpec:
     """MjSpec of the Panda on a fixed base at the world origin, with motors and a TCP site."""
     # MuJoCo's URDF extension block: keep the fixed-joint bodies (hand, TCP) as bodies.
+    if not robot.urdf.startswith("example-robot-data/"):
+        raise ValueError(f"the simulated plant is the Panda of example-robot-data; robot urdf {robot.urdf!r} "
+                         "is for a real robot's controller model (pakt-control-server --backend fr3)")
     urdf = re.sub(r"(<robot [^>]*>)", r"\1" + _MUJOCO_URDF_EXTENSION, panda_urdf(robot.urdf), count=1)
     spec = mujoco.MjSpec.from_string(urdf)
     spec.option.timestep = timestep

@@ -90,14 +90,14 @@ def franka_link(config: dict, robot_ip: str | None, commanded_torque: bool = Fal
         gravity_of = lambda q: gravity_model.update(q, np.zeros(7)).g  # noqa: E731
     backend = FrankaBackend(robot_ip, collision=CollisionBehavior.load(), torque_rate_limit=robot.torque_rate_limit,
                             gravity_of=gravity_of)
-    stack.reset(backend.read_state())
-    stack.tick(backend.read_state())  # load the compiled kernels before the robot waits for torques
-    backend.start()
-    stack.reset(backend.read_state())
-    return RealRobot(stack, backend, model, robot.ticks_per_action,
+    link = RealRobot(stack, backend, model, robot.ticks_per_action,
                      reset_limits=MotionLimits.from_groups(**hardware["reset_limits"]),
                      reset_bandwidth=ControllerParams.load("pakt").reference_bandwidth,
                      tolerance=tuple(hardware["reset_tolerance"]), timeout_s=hardware["reset_timeout_s"])
+    link.warm_up()  # load every compiled kernel of the loop before the robot waits for torques
+    backend.start()
+    stack.reset(backend.read_state())
+    return link
 
 
 BACKENDS = {"mujoco": lambda config, options: simulated_link(config),

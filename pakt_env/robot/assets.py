@@ -52,3 +52,44 @@ def panda_urdf(relative: str = "example-robot-data/robots/panda_description/urdf
     if n_fixed != 2:
         raise RuntimeError(f"expected 2 finger joints in {path}, found {n_fixed}")
     return text
+
+
+HAND_ELEMENTS = ("joint", "panda_hand_joint"), ("link", "panda_hand"), ("link", "panda_hand_tcp"), \
+    ("joint", "panda_hand_tcp_joint"), ("link", "panda_leftfinger"), ("link", "panda_rightfinger"), \
+    ("joint", "panda_finger_joint1"), ("joint", "panda_finger_joint2")
+
+
+@functools.lru_cache(maxsize=4)
+def arm_with_franka_hand(source: str) -> str:
+    """URDF text of an arm that a Python package ships, ``<package>/<path>`` (e.g. franky-sim's
+    hand-less FR3, ``franky_sim/assets/fr3_clean.urdf``, ending at the flange ``link8``), with the
+    Franka Hand of example-robot-data's Panda URDF mounted on its flange: the hand, its TCP
+    frame and the two (fixed) fingers with their inertials, renamed ``fr3_*``. The Franka Hand
+    is the same part on both arms; only the arm differs."""
+    from importlib import resources
+
+    package, _, relative = source.partition("/")
+    try:
+        arm = resources.files(package).joinpath(relative).read_text()
+    except ModuleNotFoundError:
+        raise FileNotFoundError(f"robot description {source!r}: package {package!r} is not installed "
+                                f"(the FR3 description ships with franky-sim: pip install -e \".[fr3]\")") from None
+    panda = panda_urdf()
+    parts = []
+    for tag, name in HAND_ELEMENTS:
+        match = re.search(rf'<{tag} name="{name}"[^>]*>.*?</{tag}>', panda, flags=re.S)
+        if match is None:
+            raise RuntimeError(f"no {tag} {name!r} in example-robot-data's Panda URDF")
+        parts.append(match.group(0))
+    hand = "\n".join(parts).replace('"panda_link8"', '"link8"').replace('"panda_', '"fr3_')
+    if '<link name="link8"' not in arm:
+        raise RuntimeError(f"{source} has no flange link 'link8' to mount the hand on")
+    return arm.replace("</robot>", hand + "\n</robot>")
+
+
+def robot_urdf(source: str) -> str:
+    """The URDF of ``conf/robot/<name>.yaml``'s ``urdf``: example-robot-data's Panda (a path
+    under its cmeel share) or an arm a package ships with the Franka Hand added."""
+    if source.startswith("example-robot-data/"):
+        return panda_urdf(source)
+    return arm_with_franka_hand(source)

@@ -14,7 +14,7 @@ from numba import njit
 
 from pakt_env.control.lie import pose_error
 from pakt_env.control.linalg import spd_inverse
-from pakt_env.robot.assets import panda_urdf
+from pakt_env.robot.assets import robot_urdf
 from pakt_env.robot.params import RobotParams
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -56,7 +56,7 @@ class PandaModel:
         """``payload``: mass [kg] and centre of mass [m] in the TCP frame of a grasped part,
         added to the last link (like the Franka's payload setting); a point mass."""
         self.params = params or RobotParams.load()
-        self.model = pin.buildModelFromXML(urdf or panda_urdf(self.params.urdf))
+        self.model = pin.buildModelFromXML(urdf or robot_urdf(self.params.urdf))
         if self.model.nq != self.nq:
             raise RuntimeError(f"expected a 7-DoF arm, the URDF has nq={self.model.nq}")
         if not self.model.existFrame(self.params.tcp_frame):

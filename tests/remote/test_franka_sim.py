@@ -27,6 +27,7 @@ pytest.importorskip("zmq")
 FRANKA_SIM_PYTHON = os.environ.get("PAKT_FRANKA_SIM_PYTHON")
 pytestmark = pytest.mark.skipif(not FRANKA_SIM_PYTHON, reason="PAKT_FRANKA_SIM_PYTHON (franka-sim's python) not set")
 
+from pakt_env.config import load_config  # noqa: E402
 from pakt_env.envs import PaktEnv  # noqa: E402
 from pakt_env.remote.client import ServerError  # noqa: E402
 from pakt_env.robot import PandaModel, RobotParams  # noqa: E402
@@ -58,7 +59,7 @@ def robot(tmp_path_factory):
     """franka-sim (enforcing the FCI checks) with the arm at the peg task's reset pose, and our
     real-time control server with the fr3 backend; yields (server address, franka-sim process)."""
     tmp = tmp_path_factory.mktemp("fr3")
-    task, params = get_task("peg"), RobotParams.load()
+    task, params = get_task("peg"), RobotParams.load("fr3")
     p, R = task.reset_tcp_pose(0.0, 0.0, 0.0)
     q0 = PandaModel(params, payload=task.payload).inverse_kinematics(p, R, params.home_q)
     q0_arg = "--q0=" + ",".join(map(repr, map(float, q0)))
@@ -88,7 +89,8 @@ def robot(tmp_path_factory):
 
 def make_env(address: str) -> PaktEnv:
     # No ground truth on a robot: the reward comes from a classifier; none is needed here.
-    return PaktEnv(task="peg", obs_mode="state", server=address, reward_fn=lambda obs: False, server_timeout=30.0)
+    return PaktEnv(task="peg", obs_mode="state", server=address, reward_fn=lambda obs: False, server_timeout=30.0,
+                   robot_params=load_config("robot/fr3"))  # the FR3 controller model (conf/robot/fr3.yaml)
 
 
 def test_reset_hold_and_a_2_mm_action_on_the_fr3(robot):
@@ -98,6 +100,7 @@ def test_reset_hold_and_a_2_mm_action_on_the_fr3(robot):
     start = env.state
     assert start.success is None and start.contact_wrench is None  # a robot has no ground truth
     assert start.server["reset_error"][0] < 2e-3 and start.server["fault"] is None
+    assert np.linalg.norm(start.wrench_estimate[:3]) < 1.0  # N at rest: the FR3 model fits the FR3
     for _ in range(10):  # zero actions: hold
         env.step(np.zeros(6))
     drift = np.linalg.norm(env.state.tcp_p - start.tcp_p)
