@@ -79,6 +79,10 @@ class RobotLink(abc.ABC):
         """Inject a physical wrench at the TCP (simulation only)."""
         raise NotImplementedError(f"{type(self).__name__} cannot inject forces: a person pushes the real robot")
 
+    def render(self, camera: str, size: int) -> np.ndarray:
+        """RGB image (size, size, 3) uint8 of a named camera."""
+        raise NotImplementedError(f"{type(self).__name__} has no cameras")
+
     def close(self) -> None:  # noqa: B027 (most links hold nothing to release)
         """Release the link's resources."""
 

@@ -9,6 +9,7 @@ joint configuration of the requested TCP pose directly (inverse kinematics, no m
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from typing import Any
 
@@ -47,6 +48,7 @@ class SimulatedRobot(StackLink):
                              robot=robot, model=model, gravity_by_robot=gravity_by_robot,
                              workspace=task.workspace_box())
         super().__init__(stack, self.plant, model, robot.ticks_per_action)
+        self._renderer: mujoco.Renderer | None = None
 
     def _build_scene(self, spec: mujoco.MjSpec) -> None:
         self.task.build_scene(spec, self.robot.tcp_frame)
@@ -85,3 +87,33 @@ class SimulatedRobot(StackLink):
         """Physical wrench at the TCP (world axes): a (6,) array or a per-tick callable
         ``f(plant) -> (6,)``. The controller sees it only through its estimate."""
         self.plant.set_tcp_wrench(wrench)
+
+    def render(self, camera: str, size: int) -> np.ndarray:
+        """RGB image (size, size, 3) uint8 of ``camera`` (``wrist_1``, ``wrist_2``, ``overview``)."""
+        if self._renderer is None or self._renderer.height != size:
+            if self._renderer is not None:
+                self._renderer.close()
+            try:
+                self._renderer = mujoco.Renderer(self.plant.model, size, size)
+            except mujoco.FatalError as err:
+                raise RuntimeError(
+                    "no OpenGL context for offscreen rendering; headless machines need "
+                    "MUJOCO_GL=egl (or osmesa) set before mujoco is first imported "
+                    f"(now MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}); obs_mode='state' needs none"
+                ) from err
+            # Shadows and reflections triple the cost of a frame on a CPU (Mesa) renderer.
+            for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+                self._renderer.scene.flags[flag] = False
+        self._renderer.update_scene(self.plant.data, camera)
+        return self._renderer.render().copy()
+
+    def close_renderer(self) -> None:
+        """Release the offscreen renderer (from the thread that rendered: its GL context is
+        bound to it)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def close(self) -> None:
+        self.close_renderer()
+        super().close()

@@ -52,7 +52,6 @@ reset pose above the insertion site, offset uniformly by +-``reset_xy_range`` in
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -110,9 +109,6 @@ class PaktEnv(gym.Env):
                                        plant_params=plant_params, gravity_by_robot=gravity_by_robot,
                                        physics_timestep=physics_timestep)
         else:
-            if obs_mode == "pixels":
-                raise ValueError("obs_mode='pixels' needs the embedded simulation: cameras are not served over "
-                                 "the control-server link yet; use obs_mode='state' with server=")
             from pakt_env.remote.client import RemoteRobot
 
             self.link = RemoteRobot(server, timeout=server_timeout, configuration={
@@ -132,7 +128,6 @@ class PaktEnv(gym.Env):
             for cam in CAMERAS:
                 spaces[cam] = gym.spaces.Box(0, 255, (image_size, image_size, 3), np.uint8)
         self.observation_space = gym.spaces.Dict(spaces)
-        self._renderer = None
         self._viewer = None
         self.guiding = False
         self.steps = 0
@@ -217,7 +212,7 @@ class PaktEnv(gym.Env):
         }
         if self.obs_mode == "pixels":
             for cam in CAMERAS:
-                obs[cam] = self._render_camera(cam, self.image_size)
+                obs[cam] = self.camera_image(cam, self.image_size)
         return obs
 
     def _info(self, clipped, guide_action) -> dict:
@@ -250,29 +245,14 @@ class PaktEnv(gym.Env):
         self.link.set_hand_wrench(wrench)
 
     # -- rendering ------------------------------------------------------------------------
-    def _render_camera(self, camera: str, size: int) -> np.ndarray:
-        import mujoco
-
-        if self._renderer is None or self._renderer.height != size:
-            if self._renderer is not None:
-                self._renderer.close()
-            try:
-                self._renderer = mujoco.Renderer(self.plant.model, size, size)
-            except mujoco.FatalError as err:
-                raise RuntimeError(
-                    "no OpenGL context for offscreen rendering; headless machines need "
-                    "MUJOCO_GL=egl (or osmesa) set before mujoco is first imported "
-                    f"(now MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}); obs_mode='state' needs none"
-                ) from err
-            # Shadows and reflections triple the cost of a frame on a CPU (Mesa) renderer.
-            for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
-                self._renderer.scene.flags[flag] = False
-        self._renderer.update_scene(self.plant.data, camera)
-        return self._renderer.render().copy()
+    def camera_image(self, camera: str, size: int) -> np.ndarray:
+        """RGB image (size, size, 3) uint8 of ``camera`` from the robot side (the simulator's
+        renderer, here or on a control server)."""
+        return self.link.render(camera, size)
 
     def render(self):
         if self.render_mode == "rgb_array":
-            return self._render_camera("overview", max(256, self.image_size))
+            return self.camera_image("overview", max(256, self.image_size))
         if self.render_mode == "human":
             if self._viewer is None:
                 self.launch_viewer()
@@ -290,9 +270,6 @@ class PaktEnv(gym.Env):
 
     def close(self):
         self.link.close()
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None

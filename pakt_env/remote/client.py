@@ -45,6 +45,9 @@ class RemoteRobot(RobotLink):
 
     def request(self, message: dict) -> dict:
         """Send one request, return its reply (``ok`` or ``state``)."""
+        return self._exchange(message)[0]
+
+    def _exchange(self, message: dict) -> tuple[dict, list[bytes]]:
         import zmq
 
         if self.socket is None:
@@ -54,10 +57,11 @@ class RemoteRobot(RobotLink):
             self.close()
             raise ServerUnavailable(f"control server {self.address} did not answer a {message['type']!r} request "
                                     f"within {self.timeout:g} s (is pakt-control-server running?)")
-        reply = protocol.decode(self.socket.recv(), ("ok", "state", "error"))
+        header, *frames = self.socket.recv_multipart()
+        reply = protocol.decode(header, ("ok", "state", "image", "error"))
         if reply["type"] == "error":
             raise ServerError(f"control server {self.address}: {reply.get('error')}")
-        return reply
+        return reply, frames
 
     def _state(self, message: dict) -> LinkState:
         reply = self.request(message)
@@ -82,6 +86,11 @@ class RemoteRobot(RobotLink):
             raise TypeError("a per-tick wrench callback runs only in the embedded simulation; "
                             "send a constant (6,) wrench to a control server")
         self.request({"type": "wrench", "wrench": np.asarray(wrench, float).tolist()})
+
+    def render(self, camera: str, size: int) -> np.ndarray:
+        """The served robot's camera image (size, size, 3) uint8 (a simulated server renders it)."""
+        reply, frames = self._exchange({"type": "image", "camera": camera, "size": int(size)})
+        return protocol.image_from_wire(reply, frames)
 
     def state(self) -> LinkState:
         """The state now, without a command (not a heartbeat)."""

@@ -21,6 +21,9 @@ request type   fields                                            reply
 ``wrench``     ``wrench`` (6) [N, Nm] at the TCP, world axes     ``ok`` (simulated robots only)
 ``state``      (none): the state now; not a heartbeat            ``state``
 ``recover``    (none): clear a hold or fault, hold the pose      ``state``
+``image``      ``camera`` (str), ``size`` (int, pixels)          ``image``: ``shape`` (S, S, 3),
+                                                                 then the raw uint8 RGB bytes as
+                                                                 a second message frame
 =============  ================================================  ==============================
 
 A ``state`` reply carries ``state``: ``tcp_p`` (3), ``tcp_R`` (9), ``tcp_twist`` (6),
@@ -43,7 +46,8 @@ from typing import Any
 import numpy as np
 
 VERSION = 1
-REQUESTS = ("hello", "configure", "reset", "step", "guide", "wrench", "state", "recover")
+REQUESTS = ("hello", "configure", "reset", "step", "guide", "wrench", "state", "recover", "image")
+MAX_IMAGE_SIZE = 1024
 
 
 class ProtocolError(ValueError):
@@ -90,6 +94,24 @@ def rotation(message: dict, key: str) -> np.ndarray:
     if np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
         raise ProtocolError(f"{message.get('type')}.{key} is not a rotation matrix")
     return R
+
+
+def image_request(message: dict) -> tuple[str, int]:
+    """``(camera, size)`` of an ``image`` request."""
+    camera, size = message.get("camera"), message.get("size")
+    if not isinstance(camera, str):
+        raise ProtocolError(f"image.camera must be a camera name, got {camera!r}")
+    if isinstance(size, bool) or not isinstance(size, int) or not 16 <= size <= MAX_IMAGE_SIZE:
+        raise ProtocolError(f"image.size must be an integer in [16, {MAX_IMAGE_SIZE}], got {size!r}")
+    return camera, size
+
+
+def image_from_wire(header: dict, frames: list[bytes]):
+    """The (S, S, 3) uint8 image of an ``image`` reply and its binary frame."""
+    shape = tuple(header.get("shape", ()))
+    if len(frames) != 1 or len(shape) != 3 or shape[2] != 3 or len(frames[0]) != int(np.prod(shape)):
+        raise ProtocolError(f"malformed image reply (shape {shape}, {len(frames)} binary frames)")
+    return np.frombuffer(frames[0], dtype=np.uint8).reshape(shape).copy()
 
 
 def flag(message: dict, key: str) -> bool:

@@ -224,15 +224,26 @@ class ControlServer:
         return {"type": "state", "state": protocol.state_to_wire(state)}
 
     # -- requests -------------------------------------------------------------------------
-    def handle(self, raw: bytes) -> dict:
-        """One request -> its reply (never raises for a bad request)."""
+    def handle(self, raw: bytes) -> tuple[dict, list[bytes]]:
+        """One request -> its reply and the reply's binary frames (images); never raises for a
+        bad request."""
         try:
             message = protocol.decode(raw, protocol.REQUESTS)
-            return self._dispatch(message)
+            if message["type"] == "image":
+                return self._image(message)
+            return self._dispatch(message), []
         except ProtocolError as err:
-            return {"type": "error", "error": str(err)}
+            return {"type": "error", "error": str(err)}, []
         except (ValueError, TypeError, KeyError, NotImplementedError) as err:
-            return {"type": "error", "error": f"{type(err).__name__}: {err}"}
+            return {"type": "error", "error": f"{type(err).__name__}: {err}"}, []
+
+    def _image(self, message: dict) -> tuple[dict, list[bytes]]:
+        camera, size = protocol.image_request(message)
+        if self.link is None:
+            raise ProtocolError("image before configure")
+        with self.lock:
+            image = self.link.render(camera, size)
+        return {"type": "image", "shape": list(image.shape)}, [np.ascontiguousarray(image, dtype=np.uint8).tobytes()]
 
     def _dispatch(self, message: dict) -> dict:
         kind = message["type"]
@@ -343,12 +354,21 @@ class ControlServer:
         answered = 0
         poller = zmq.Poller()
         poller.register(self.socket, zmq.POLLIN)
-        while (stop is None or not stop.is_set()) and (max_requests is None or answered < max_requests):
-            if not poller.poll(poll_ms):
-                continue
-            raw = self.socket.recv()
-            self.socket.send(protocol.encode(self.handle(raw)))
-            answered += 1
+        try:
+            while (stop is None or not stop.is_set()) and (max_requests is None or answered < max_requests):
+                if not poller.poll(poll_ms):
+                    continue
+                request = self.socket.recv_multipart()
+                if len(request) == 1:
+                    reply, frames = self.handle(request[0])
+                else:
+                    reply, frames = {"type": "error", "error": f"a request is one frame, got {len(request)}"}, []
+                self.socket.send_multipart([protocol.encode(reply), *frames])
+                answered += 1
+        finally:  # images are rendered in this thread, so its GL context is released here
+            release = getattr(self.link, "close_renderer", None)
+            if release is not None:
+                release()
         return answered
 
     def _stop_loop(self) -> None:

@@ -16,7 +16,7 @@ IDS = list(ENV_IDS)
 def test_check_env_state_mode(env_id):
     env = gym.make(env_id, obs_mode="state")
     check_env(env.unwrapped, skip_render_check=True)
-    assert env.unwrapped._renderer is None  # a state-only env never creates a GL context
+    assert env.unwrapped.link._renderer is None  # a state-only env never creates a GL context
 
 
 @pytest.mark.parametrize("env_id", IDS)

@@ -75,15 +75,42 @@ def test_a_server_answers_bad_requests_with_an_error_and_keeps_serving(serve):
             reply = ask(raw)
             assert reply["type"] == "error" and message in reply["error"], reply
         assert ask(protocol.encode({"type": "hello", "client": "test"}))["backend"] == "mujoco"
+        sock.send_multipart([protocol.encode({"type": "hello"}), b"extra"])
+        assert sock.poll(10_000)
+        assert "a request is one frame, got 2" in protocol.decode(sock.recv())["error"]
     finally:
         sock.close(0)
     env = PaktEnv(task="peg", obs_mode="state", server=server.address)
     env.reset(seed=0)
+    with pytest.raises(ServerError, match=r"image.size must be an integer in \[16, 1024\]"):
+        env.link.render("wrist_1", 4096)
+    with pytest.raises(ServerError, match="nope"):
+        env.link.render("nope", 32)
     with pytest.raises(ServerError, match="unknown controller 'nope'; available: c2"):  # checked by the server
         PaktEnv(task="peg", controller="nope", obs_mode="state", server=server.address)
+    with pytest.raises(ServerError, match="step before configure"):  # a failed configure leaves no robot
+        env.step(np.zeros(6))
     with pytest.raises(TypeError, match="per-tick wrench callback runs only in the embedded simulation"):
         env.set_hand_wrench(lambda plant: np.zeros(6))
     env.close()
+
+
+def test_pixels_through_a_server_are_the_embedded_images(serve):
+    """A simulated server renders the wrist cameras; they arrive as raw bytes (no pickle) and
+    equal the embedded env's images, observation and rgb_array frame alike."""
+    server = serve()
+    kwargs = dict(task="peg", obs_mode="pixels", image_size=32, render_mode="rgb_array")
+    embedded, remote = PaktEnv(**kwargs), PaktEnv(**kwargs, server=server.address)
+    for env in (embedded, remote):
+        env.reset(seed=2)
+    for action in (np.zeros(6), np.full(6, 0.5)):
+        a, b = embedded.step(action)[0], remote.step(action)[0]
+        for cam in ("wrist_1", "wrist_2"):
+            assert b[cam].shape == (32, 32, 3) and b[cam].dtype == np.uint8
+            np.testing.assert_array_equal(a[cam], b[cam])
+        assert a["wrist_1"].std() > 1  # a real image, not a blank
+    np.testing.assert_array_equal(embedded.render(), remote.render())
+    remote.close()
 
 
 def test_the_env_through_a_lockstep_server_reproduces_the_embedded_env(serve):
