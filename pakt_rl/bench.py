@@ -4,10 +4,14 @@ with raw images (random crop + frozen ResNet-10 per batch, the paper) or cached 
 Writes ``agent.json``. ``--thread-study`` instead times state and cached-pixel gradient steps
 with 1 and 2 torch threads, alone and beside one busy process (the load a second run or any
 other job puts on a 2-core machine), and writes ``threads.json``: the measurement behind the
-``threads`` default of ``conf/train.yaml``. Usage::
+``threads`` default of ``conf/train.yaml``. ``--training-throughput`` runs short state-mode
+training runs of the peg task in ``mode=sync`` and ``mode=async`` side by side and writes their env
+steps per second once training has started (one gradient step per env step) to
+``training_throughput.json``. Usage::
 
     pakt-bench-agent --out results/agent --steps 200 --pixel-steps 3
     pakt-bench-agent --out results/agent --thread-study
+    pakt-bench-agent --out results/agent --training-throughput --env-steps 800
 """
 
 from __future__ import annotations
@@ -87,6 +91,42 @@ def thread_study(n: int, size: int, steps: int) -> dict:
     return {"batch_size": n, "image_size": size, "rows": rows}
 
 
+def training_throughput(env_steps: int, training_starts: int = 100) -> dict:
+    """Env steps/s of ``mode=sync`` and ``mode=async`` training (peg, PAKT condition, state
+    observations, one thread, 5 demonstrations), timed from the first gradient step on."""
+    import tempfile
+
+    from pakt_rl.config import TrainConfig
+    from pakt_rl.trainer import Trainer
+
+    rows = []
+    for mode, frames in (("sync", 1), ("async", 1), ("async", 10)):
+        with tempfile.TemporaryDirectory() as out:
+            cfg = TrainConfig.compose("peg", ["obs=state", f"mode={mode}", f"async_frames_per_batch={frames}",
+                                              "num_demos=5", f"max_env_steps={env_steps}",
+                                              f"training_starts={training_starts}", "eval_period=1000000000",
+                                              "checkpoint_period=1000000000", "progress=false"], out_dir=out)
+            trainer = Trainer(cfg)
+            update, first = trainer.agent.update, {}
+
+            def timed(sample_batch, update=update, first=first, trainer=trainer):
+                first.setdefault("t", time.perf_counter())
+                first.setdefault("step", trainer.counters["env_step"])
+                return update(sample_batch)
+
+            trainer.agent.update = timed
+            trainer.run()
+            elapsed = time.perf_counter() - first["t"]
+            steps = trainer.counters["env_step"] - first["step"]
+            grads = trainer.agent.gradient_steps
+            rows.append({"mode": mode, "async_frames_per_batch": frames, "env_steps_timed": steps,
+                         "gradient_steps": grads, "seconds": elapsed, "env_steps_per_s": steps / elapsed})
+            print(f"{mode} ({frames} frames/batch): {steps / elapsed:.1f} env steps/s ({steps} steps, {grads} "
+                  f"gradient steps, {elapsed:.1f} s)")
+    return {"task": "peg", "condition": "pakt", "obs": "state", "threads": 1, "rows": rows,
+            "async_over_sync": [r["env_steps_per_s"] / rows[0]["env_steps_per_s"] for r in rows[1:]]}
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/agent")
@@ -95,7 +135,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--image-size", type=int, default=128)
     parser.add_argument("--thread-study", action="store_true", help="only the threads x load study (threads.json)")
+    parser.add_argument("--training-throughput", action="store_true",
+                        help="only sync vs async training env steps/s (training_throughput.json)")
+    parser.add_argument("--env-steps", type=int, default=800, help="env steps per training-throughput run")
     args = parser.parse_args(argv)
+    if args.training_throughput:
+        atomic_write_json(Path(args.out) / "training_throughput.json", training_throughput(args.env_steps))
+        return
     if args.thread_study:
         atomic_write_json(Path(args.out) / "threads.json", thread_study(args.batch_size, args.image_size, args.steps))
         return
