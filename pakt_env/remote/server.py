@@ -15,11 +15,17 @@ Two clocks:
   are counted and reported; a general-purpose machine without a real-time kernel cannot hold hard
   real time, so these counts are figures, not guarantees.
 
+Backends: ``mujoco`` (the task's :class:`~pakt_env.backends.simulated.SimulatedRobot`, either
+clock) and ``fr3`` (a real FR3 through :mod:`pakt_env.backends.franka`, realtime only: the
+robot's ``readOnce`` paces the loop; reset moves through a conservative reference generator).
+
 Safety on the server, whatever the client does: no ``step`` for ``heartbeat_periods`` policy
-periods -> leave guide mode, hold the measured pose and report ``holding`` until the next
-command (a simulated hand, injected for tests, lets go too); every torque passes the stack's
-safety layer (non-finite commands refused, 1 Nm per tick rate limit, joint torque limits).
-Every request gets one reply; a malformed one gets an ``error`` reply and changes nothing.
+periods after the last reply -> leave guide mode, hold the measured pose and report ``holding``
+until the next command (a simulated hand, injected for tests, lets go too); every torque passes
+the stack's safety layer (non-finite commands refused, rate limit, joint torque limits), on the
+FR3 also bounded against the torque the robot reports it applied; a robot fault (reflex,
+communication error) stops the loop and is reported until an explicit ``recover``. Every
+request gets one reply; a malformed one gets an ``error`` reply and changes nothing.
 """
 
 from __future__ import annotations
@@ -50,10 +56,6 @@ def simulated_link(config: dict):
     from pakt_env.robot import RobotParams
     from pakt_env.tasks import get_task
 
-    missing = [k for k in CONFIG_KEYS if k not in config]
-    unknown = [k for k in config if k not in CONFIG_KEYS]
-    if missing or unknown:
-        raise ProtocolError(f"configure.config: missing {missing}, unknown {unknown}")
     task = get_task(config["task"], config["task_params"] or None)
     return SimulatedRobot(task, config["controller"], robot=RobotParams.load(**(config["robot_params"] or {})),
                           controller_params=config["controller_params"] or None,
@@ -304,6 +306,10 @@ class ControlServer:
             return self._state()
 
     def _configure(self, config: dict) -> None:
+        missing = [k for k in CONFIG_KEYS if k not in config]
+        unknown = [k for k in config if k not in CONFIG_KEYS]
+        if missing or unknown:
+            raise ProtocolError(f"configure.config: missing {missing}, unknown {unknown}")
         self._stop_loop()
         if self.link is not None:
             self.link.close()
