@@ -1,6 +1,14 @@
 """Input devices, simulated operators and the intervention rule (no Gymnasium import)."""
 
-from pakt_env.operators.devices import InputDevice, KeyboardDevice, PySpaceMouseDevice, ScriptedDevice
+from pakt_env.operators.devices import (
+    EvdevSwitch,
+    InputDevice,
+    KeyboardDevice,
+    PySpaceMouseDevice,
+    ScriptedDevice,
+    ScriptedSwitch,
+    Switch,
+)
 from pakt_env.operators.intervention import InterventionMonitor, InterventionRule
 from pakt_env.operators.simulated import (
     HandModel,
@@ -11,7 +19,7 @@ from pakt_env.operators.simulated import (
 )
 
 __all__ = [
-    "HandModel", "InputDevice", "InsertionPath", "InterventionMonitor", "InterventionRule",
-    "KeyboardDevice", "KinestheticOperator", "PySpaceMouseDevice", "ScriptedDevice",
-    "SpaceMouseModel", "SpaceMouseOperator",
+    "EvdevSwitch", "HandModel", "InputDevice", "InsertionPath", "InterventionMonitor", "InterventionRule",
+    "KeyboardDevice", "KinestheticOperator", "PySpaceMouseDevice", "ScriptedDevice", "ScriptedSwitch",
+    "SpaceMouseModel", "SpaceMouseOperator", "Switch",
 ]

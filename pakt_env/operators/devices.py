@@ -85,3 +85,35 @@ class PySpaceMouseDevice:
         s = self._pyspacemouse.read()
         raw = np.array([s.x, s.y, s.z, s.roll, s.pitch, s.yaw]) * self.axis_signs
         return apply_deadzone(raw, self.deadzone)
+
+
+class Switch(Protocol):
+    """A dead-man button or foot switch: held or not, read once per env step."""
+
+    def pressed(self) -> bool: ...
+
+
+class ScriptedSwitch:
+    """A switch driven by a function (tests, replays)."""
+
+    def __init__(self, fn: Callable[[], bool]):
+        self.fn = fn
+
+    def pressed(self) -> bool:
+        return bool(self.fn())
+
+
+class EvdevSwitch:
+    """A key of a Linux input device held down: a USB foot pedal (most enumerate as a keyboard)
+    or a keyboard key, e.g. ``EvdevSwitch("/dev/input/by-id/usb-...-event-kbd", "KEY_B")``.
+    Needs the ``evdev`` package (``pip install -e ".[teaching]"``) and read access to the device
+    node. Not exercised here: this machine has no input device."""
+
+    def __init__(self, path: str, key: str | int):
+        import evdev
+
+        self.device = evdev.InputDevice(path)
+        self.code = key if isinstance(key, int) else evdev.ecodes.ecodes[key]
+
+    def pressed(self) -> bool:
+        return self.code in self.device.active_keys()
