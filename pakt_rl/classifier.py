@@ -34,7 +34,7 @@ HOLD_STEPS = 10  # steps recorded after success with the part held seated
 
 
 def _frame(env: PaktEnv) -> np.ndarray:
-    return np.stack([env._render_camera(cam, env.image_size) for cam in CAMERAS])
+    return np.stack([env.camera_image(cam, env.image_size) for cam in CAMERAS])
 
 
 def collect_dataset(task: str, n_pos: int, n_neg: int, seed: int, image_size: int,
