@@ -27,7 +27,8 @@ wrist_1/2     (S, S, 3) uint8  RGB images of the two hand-mounted cameras (pixel
 
 Reward: 1 on success (terminates the episode), else 0; the source is the ground-truth
 success test unless a ``reward_fn(obs) -> bool`` (e.g. a learned classifier) is given.
-``truncated`` at the task's episode length. ``info``: ``success``, ``status`` (near-miss
+``truncated`` at the task's episode length. ``info``: ``success`` (the ground-truth test; on a
+robot without one, the ``reward_fn``'s decision), ``status`` (near-miss
 label), ``intervention``, ``intervene_action``, ``ext_wrench_estimate`` (observer, TCP),
 ``contact_wrench`` (ground truth, part/robot vs environment, moments about the TCP),
 ``saturation`` (ticks of this step on the reference velocity / acceleration / jerk limit),
@@ -188,6 +189,8 @@ class PaktEnv(gym.Env):
         reward_success = bool(self.reward_fn(obs)) if self.reward_fn is not None else self.state.success
         guide_action = self._guide_action(start, self.state) if self.guiding else None
         info = self._info(clipped, guide_action)
+        if self.state.success is None:  # a real robot: success is what the classifier says
+            info["success"] = reward_success
         if self.render_mode == "human":
             self.render()
         return obs, float(reward_success), reward_success, self.steps >= self.task.episode_length, info

@@ -41,6 +41,9 @@ class OperatorSession(gym.Wrapper):
             self.operator = SpaceMouseOperator(env, model=model, seed=seed, active=False)
             interface = SpaceMouseIntervention(env, self.operator)
         super().__init__(interface)
+        if rule is not None and not self.robot_env.link.ground_truth:
+            raise ValueError("the simulated supervisor decides from the simulator's ground truth, which a robot "
+                             "does not have: interventions=false on a robot (a person intervenes there)")
         self.monitor = InterventionMonitor(self.robot_env.task, rule) if rule is not None else None
         self.active = False
 

@@ -190,3 +190,32 @@ def test_torchrl_gym_env_passes_check_env_specs():
     check_env_specs(env, seed=0)
     td = env.rollout(3)
     assert td["next", "tcp_pose"].shape == (3, 6)
+
+
+def test_without_ground_truth_success_is_the_reward_functions_decision(monkeypatch):
+    """On a robot (no ground truth) the classifier decides success: reward, termination and
+    ``info["success"]`` alike, so evaluation and demonstrations count what it says."""
+    from pakt_env.backends.simulated import SimulatedRobot
+
+    report = SimulatedRobot.report
+
+    def robot_report(self):  # what a real robot reports: no task test, no contact ground truth
+        state = report(self)
+        state.success = state.status = state.contact_wrench = None
+        return state
+
+    monkeypatch.setattr(SimulatedRobot, "report", robot_report)
+    monkeypatch.setattr(SimulatedRobot, "ground_truth", False)
+    with pytest.raises(ValueError, match="no ground-truth success: pass reward_fn"):
+        PaktEnv(task="peg", obs_mode="state")
+    calls = iter([False, False, True])
+    env = PaktEnv(task="peg", obs_mode="state", reward_fn=lambda obs: next(calls))
+    env.reset(seed=0)
+    results = [env.step(np.zeros(6)) for _ in range(3)]
+    assert [r[4]["success"] for r in results] == [False, False, True]
+    assert [r[1] for r in results] == [0.0, 0.0, 1.0] and results[2][2] is True
+    from pakt_env.operators.intervention import InterventionRule
+    from pakt_env.operators.session import OperatorSession
+
+    with pytest.raises(ValueError, match="the simulated supervisor decides from the simulator's ground truth"):
+        OperatorSession(env, "spacemouse", seed=0, rule=InterventionRule.load())
