@@ -174,17 +174,17 @@ def relative_change(new: float | None, old: float | None) -> float | None:
     return None if new is None or old is None or old == 0 else new / old - 1.0
 
 
-def summary_table(task: str, rows: list[dict], conditions: list[str]) -> dict:
+def _mean(rows: list[dict], key: str) -> float | None:
+    vals = [r[key] for r in rows if r[key] is not None]
+    return float(np.mean(vals)) if vals else None
+
+
+def summary_table(rows: list[dict], conditions: list[str]) -> dict:
     """Means over seeds per condition; the success interval pools every seed's trials."""
     table = {}
     for c in conditions:
         mine = [r for r in rows if r["condition"] == c]
-
-        def mean(key, mine=mine):
-            vals = [r[key] for r in mine if r[key] is not None]
-            return float(np.mean(vals)) if vals else None
-
-        entry = {k: mean(k) for k in ("initial_demo_time_s", "final_success_rate", "final_cycle_time_s",
+        entry = {k: _mean(mine, k) for k in ("initial_demo_time_s", "final_success_rate", "final_cycle_time_s",
                                       "cumulative_interventions", "intervention_events")}
         if all(r["trials"] for r in mine):
             trials = sum(r["trials"] for r in mine)
@@ -287,7 +287,7 @@ def main(argv: list[str] | None = None) -> None:
         rows = [run_row(out / f"{c}_seed{s}", c, s) for s in args.seeds for c in args.conditions]
     except FileNotFoundError as err:
         raise SystemExit(f"pakt-experiment: error: {err}") from None
-    table = summary_table(args.task, rows, args.conditions)
+    table = summary_table(rows, args.conditions)
     changes = relative_changes(args.task, table)
     md = markdown(args.task, args, rows, table, changes)
     atomic_write_text(out / "results.md", md)

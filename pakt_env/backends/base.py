@@ -29,6 +29,10 @@ class RobotBackend(abc.ABC):
 
     #: True when the robot adds gravity compensation to the commanded torque itself (Franka).
     gravity_by_robot: bool = False
+    #: True when :meth:`tick` blocks until the robot's next state (a real robot keeps the time).
+    paced_by_robot: bool = False
+    #: Controller periods the robot reports missed (a real robot's count; a simulator misses none).
+    missed_ticks: int = 0
 
     @abc.abstractmethod
     def read_state(self) -> RobotState:

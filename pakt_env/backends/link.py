@@ -118,6 +118,8 @@ class StackLink(RobotLink):
 
     #: Whether :meth:`reset` places the robot at once (simulation) rather than moving it there.
     teleports = True
+    #: Whether a reset move is under way (only a robot that moves to its reset pose has one).
+    moving = False
 
     def hold(self) -> None:
         """Leave guide mode if engaged and hold the measured pose (lost heartbeat, faults)."""

@@ -10,40 +10,14 @@ as their own processes (``python -m pakt_env.remote.server``) on 127.0.0.1. Writ
 from __future__ import annotations
 
 import argparse
-import socket
-import subprocess
-import sys
 import time
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from pakt_env.envs import PaktEnv
 from pakt_env.io import atomic_save_figure, atomic_write_json
-
-
-def free_address() -> str:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return f"tcp://127.0.0.1:{s.getsockname()[1]}"
-
-
-@contextmanager
-def server_process(*args: str, startup_s: float = 60.0):
-    """A ``pakt-control-server`` process on a free loopback port; yields its address."""
-    address = free_address()
-    proc = subprocess.Popen([sys.executable, "-m", "pakt_env.remote.server", "--address", address, *args],
-                            stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + startup_s
-        while "serving" not in proc.stderr.readline():
-            if proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"pakt-control-server did not start (exit status {proc.poll()})")
-        yield address
-    finally:
-        proc.kill()
-        proc.wait(timeout=10)
+from pakt_env.remote.server import local_server
 
 
 def steps_per_second(env: PaktEnv, n: int) -> float:
@@ -128,11 +102,11 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     out = Path(args.out)
     embedded = steps_per_second(PaktEnv(task=args.task, obs_mode="state"), args.steps)
-    with server_process() as address:
+    with local_server() as (address, _):
         served = PaktEnv(task=args.task, obs_mode="state", server=address)
         lockstep = steps_per_second(served, args.steps)
         served.close()
-    with server_process("--realtime") as address:
+    with local_server("--realtime") as (address, _):
         realtime = realtime_run(address, args.seconds, args.task)
     result = {"task": args.task, "embedded_steps_per_s": embedded, "lockstep_server_steps_per_s": lockstep,
               "lockstep_overhead_ms_per_step": 1e3 * (1 / lockstep - 1 / embedded), "realtime": realtime}

@@ -40,7 +40,7 @@ class RemoteRobot(RobotLink):
         self.socket.connect(address)
         hello = self.request({"type": "hello", "client": "pakt_env"})
         self.server_info = {k: hello.get(k) for k in ("server", "backend", "mode", "version")}
-        self.ground_truth = hello.get("backend") == "mujoco"
+        self.ground_truth = bool(hello.get("ground_truth"))
         self.request({"type": "configure", "config": configuration})
 
     def request(self, message: dict) -> dict:

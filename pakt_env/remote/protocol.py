@@ -10,7 +10,8 @@ TCP frame). Every request gets exactly one reply: ``state``, ``ok`` or ``error``
 request type   fields                                            reply
 =============  ================================================  ==============================
 ``hello``      ``client`` (str)                                  ``ok``: ``server``, ``backend``,
-                                                                 ``mode``, ``version``
+                                                                 ``mode``, ``version``,
+                                                                 ``ground_truth`` (bool)
 ``configure``  ``config``: task, task_params, controller,        ``ok``
                controller_params, robot_params, plant_params,
                gravity_by_robot, physics_timestep

@@ -33,10 +33,13 @@ from __future__ import annotations
 import argparse
 import gc
 import logging
+import socket
+import subprocess
 import sys
 import threading
 import time
 from collections import deque
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -106,6 +109,7 @@ BACKENDS = {"mujoco": lambda config, options: simulated_link(config),
             "fr3": lambda config, options: franka_link(config, options.get("robot_ip"),
                                                        options.get("commanded_torque", False))}
 REAL_TIME_ONLY = ("fr3",)  # a robot's clock does not wait for commands
+SIMULATED = ("mujoco",)  # backends that report the simulator's ground truth (contact, task success)
 
 
 class ControlServer:
@@ -146,7 +150,7 @@ class ControlServer:
     def _control_loop(self) -> None:
         robot = self.link.stack.robot
         dt, timeout = robot.control_dt, self.heartbeat_periods * robot.policy_dt
-        paced = getattr(self.link.backend, "paced_by_robot", False)  # the robot's readOnce keeps time
+        paced = self.link.backend.paced_by_robot  # the robot's readOnce keeps time
         deadline = last_start = time.perf_counter()
         while not self._stop.is_set():
             if self.fault is not None:  # stopped: nothing is commanded until an explicit recover
@@ -172,7 +176,7 @@ class ControlServer:
             last_start = now
             with self.lock:
                 silent = not self.stepping and now - self.last_command > timeout
-                if silent and not self.holding and not getattr(self.link, "moving", False):
+                if silent and not self.holding and not self.link.moving:
                     self._hold("no command for %.0f ms" % (1e3 * (now - self.last_command)))
                 try:
                     self.link.control()
@@ -203,14 +207,14 @@ class ControlServer:
 
     def _hold(self, why: str) -> None:
         self.link.hold()
-        if getattr(self.link, "ground_truth", False):
+        if self.link.ground_truth:
             self.link.set_hand_wrench(np.zeros(6))  # a simulated hand lets go with its client
         self.holding = True
         self.holds += 1
         log.warning("holding the measured pose: %s", why)
 
     def _server_info(self) -> dict:
-        robot_missed = getattr(self.link.backend, "missed_ticks", 0) if self.link is not None else 0
+        robot_missed = self.link.backend.missed_ticks if self.link is not None else 0
         info = {"mode": "realtime" if self.realtime else "lockstep", "holding": self.holding, "holds": self.holds,
                 "ticks": self.ticks, "late_ticks": self.late_ticks, "missed_ticks": self.missed_ticks + robot_missed,
                 "max_late_ms": 1e3 * self.max_late, "fault": self.fault}
@@ -251,7 +255,8 @@ class ControlServer:
         kind = message["type"]
         if kind == "hello":
             return {"type": "ok", "server": "pakt-control-server", "backend": self.backend,
-                    "mode": "realtime" if self.realtime else "lockstep", "version": protocol.VERSION}
+                    "mode": "realtime" if self.realtime else "lockstep", "version": protocol.VERSION,
+                    "ground_truth": self.backend in SIMULATED}
         if kind == "configure":
             config = message.get("config")
             if not isinstance(config, dict):
@@ -388,6 +393,33 @@ class ControlServer:
         if self.link is not None:
             self.link.close()
         self.socket.close(0)
+
+
+def free_loopback_address() -> str:
+    """A ``tcp://127.0.0.1:PORT`` address with a port free right now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp://127.0.0.1:{s.getsockname()[1]}"
+
+
+@contextmanager
+def local_server(*args: str, startup_s: float = 60.0):
+    """A ``pakt-control-server`` process (``args``: its options) on a free loopback port, for
+    tests and benchmarks; yields ``(address, process)`` once it serves, kills it at exit. Its
+    log is drained in the background, so a talkative server never blocks on a full pipe."""
+    address = free_loopback_address()
+    proc = subprocess.Popen([sys.executable, "-m", "pakt_env.remote.server", "--address", address, *args],
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + startup_s
+        while "serving" not in proc.stderr.readline():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"pakt-control-server did not start (exit status {proc.poll()})")
+        threading.Thread(target=proc.stderr.read, daemon=True).start()
+        yield address, proc
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
 
 
 def main(argv: list[str] | None = None) -> None:

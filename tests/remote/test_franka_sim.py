@@ -15,7 +15,6 @@ import os
 import re
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -30,6 +29,7 @@ pytestmark = pytest.mark.skipif(not FRANKA_SIM_PYTHON, reason="PAKT_FRANKA_SIM_P
 from pakt_env.config import load_config  # noqa: E402
 from pakt_env.envs import PaktEnv  # noqa: E402
 from pakt_env.remote.client import ServerError  # noqa: E402
+from pakt_env.remote.server import local_server  # noqa: E402
 from pakt_env.robot import PandaModel, RobotParams  # noqa: E402
 from pakt_env.tasks import get_task  # noqa: E402
 
@@ -66,25 +66,15 @@ def robot(tmp_path_factory):
     sim = subprocess.Popen([FRANKA_SIM_PYTHON, str(LAUNCHER), "--enforce", q0_arg],
                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                            env={**os.environ, "FR3_MJCF": str(fr3_mjcf(tmp))})
-    server = None
     try:
         wait_for(sim, sim.stdout, "franka-sim starting", 120)
         time.sleep(3.0)  # the physics initializes after the message
-        import socket
-
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            address = f"tcp://127.0.0.1:{s.getsockname()[1]}"
-        server = subprocess.Popen([sys.executable, "-m", "pakt_env.remote.server", "--backend", "fr3", "--realtime",
-                                   "--robot-ip", "127.0.0.1", "--commanded-torque", "--address", address],
-                                  stderr=subprocess.PIPE, text=True)
-        wait_for(server, server.stderr, "serving", 60)
-        yield address, sim, server
+        with local_server("--backend", "fr3", "--realtime", "--robot-ip", "127.0.0.1", "--commanded-torque") as (
+                address, server):
+            yield address, sim, server
     finally:
-        for proc in (server, sim):
-            if proc is not None:
-                proc.kill()
-                proc.wait(timeout=10)
+        sim.kill()
+        sim.wait(timeout=10)
 
 
 def make_env(address: str) -> PaktEnv:

@@ -16,7 +16,7 @@ zmq = pytest.importorskip("zmq")
 from pakt_env.envs import PaktEnv  # noqa: E402
 from pakt_env.remote import protocol  # noqa: E402
 from pakt_env.remote.client import ServerError, ServerUnavailable  # noqa: E402
-from pakt_env.remote.server import ControlServer  # noqa: E402
+from pakt_env.remote.server import ControlServer, local_server  # noqa: E402
 
 
 @pytest.fixture
@@ -172,17 +172,8 @@ def test_a_realtime_server_holds_the_pose_when_the_client_goes_silent(serve):
     env.close()
 
 
-def test_the_env_raises_a_clear_error_when_the_server_dies(tmp_path):
-    with __import__("socket").socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    address = f"tcp://127.0.0.1:{port}"
-    proc = subprocess.Popen([sys.executable, "-m", "pakt_env.remote.server", "--address", address],
-                            stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 60
-        while "serving" not in proc.stderr.readline():
-            assert time.monotonic() < deadline and proc.poll() is None, "server did not start"
+def test_the_env_raises_a_clear_error_when_the_server_dies():
+    with local_server() as (address, proc):
         env = PaktEnv(task="peg", obs_mode="state", server=address, server_timeout=2.0)
         env.reset(seed=0)
         env.step(np.zeros(6))
@@ -195,9 +186,6 @@ def test_the_env_raises_a_clear_error_when_the_server_dies(tmp_path):
         assert time.monotonic() - t0 < 3.0
         with pytest.raises(ServerUnavailable, match="closed"):  # and stays closed, no hang
             env.step(np.zeros(6))
-    finally:
-        proc.kill()
-        proc.wait(timeout=10)
 
 
 def test_training_through_a_server_gives_the_embedded_run_history(serve, tmp_path):
