@@ -1,6 +1,9 @@
 # pakt-eval +task=ram checkpoint=PATH trials=100
 # Controller, task parameters and observation mode are the checkpoint's own; a checkpoint of
 # another task (or of another obs mode, when obs is given) is refused.
+defaults:
+  - cameras: link          # link: the simulator's renderer (here or on a control server) | realsense: this PC's cameras
+  - _self_
 checkpoint: ???
 trials: 100
 seed: 123456

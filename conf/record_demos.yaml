@@ -4,10 +4,12 @@ defaults:
   - plant: perfect        # the simulated plant's fidelity effects (perfect | franka)
   - controller: pakt
   - operator: kinesthetic
+  - cameras: link          # link: the simulator's renderer (here or on a control server) | realsense: this PC's cameras
   - _self_
 num_demos: 20
 obs: state              # "pixels" stores the wrist images too
 image_size: 128
 server: null            # tcp://HOST:PORT of a pakt-control-server (robot or simulation); null: the embedded MuJoCo simulation
+classifier: null        # a classifier.pt whose decision is success (a real robot has no ground truth); needs obs=pixels
 seed: 0
 out: null               # default: <run dir>/demos.safetensors

@@ -12,6 +12,7 @@ defaults:
   - operator: kinesthetic
   - supervisor: default
   - condition: pakt        # baseline | hybrid | pakt: sets controller and operator
+  - cameras: link          # link: the simulator's renderer (here or on a control server) | realsense: this PC's cameras
   - _self_
 
 obs: pixels             # "pixels": wrist images + state (paper); "state": tcp_pose/tcp_vel only (fast CPU runs)

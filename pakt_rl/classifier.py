@@ -11,6 +11,10 @@ steps after success while the operator holds the part seated (positives); (b) st
 directly (``InsertionTask.sample_pose``): seated parts (positives) and the task's named near
 misses — incomplete, asymmetric, misaligned, wrong slot — and free states (hard negatives).
 Every label comes from the ground-truth test, never from the intended kind.
+
+On a real cell (``collect_labelled_frames``) a person labels: the person moves the robot by hand
+(dead-man switch) through successes, near misses and free states and holds the success key while
+the task is done, as the paper's operator does.
 """
 
 from __future__ import annotations
@@ -25,9 +29,9 @@ from torch import nn
 from pakt_env.envs import PaktEnv
 from pakt_env.envs.pakt_env import CAMERAS
 from pakt_env.io import atomic_write_bytes
-from pakt_env.operators import KinestheticOperator
+from pakt_env.operators import KinestheticOperator, Switch
 from pakt_env.tasks.base import NEAR_MISS_LABELS
-from pakt_env.wrappers import GuideMode
+from pakt_env.wrappers import DeadManGuidance, GuideMode
 from pakt_rl.encoders import FrozenEncoder, SpatialLearnedEmbeddings
 
 HOLD_STEPS = 10  # steps recorded after success with the part held seated
@@ -80,6 +84,45 @@ def collect_dataset(task: str, n_pos: int, n_neg: int, seed: int, image_size: in
     env.close()
     kind = np.array(labels)
     return {"images": np.stack(images), "label": kind == 0, "kind": kind}
+
+
+def never_success(obs: dict) -> bool:
+    """The reward while a person labels frames: no episode ends on success."""
+    return False
+
+
+def collect_labelled_frames(env: PaktEnv, dead_man: Switch, success: Switch, n_pos: int, n_neg: int,
+                            seed: int = 0, max_steps: int = 20_000) -> dict:
+    """Frames a person labels on ``env`` (pixel mode; on a robot with ``reward_fn=never_success``):
+    the robot follows the person's push while ``dead_man`` is held and holds still otherwise; each
+    10 Hz step's wrist images are stored with ``success.pressed()`` as the label until there are
+    ``n_pos`` positives and ``n_neg`` negatives (frames of a class already complete are skipped).
+    An episode ends at the task's length and the robot moves to the next reset pose. Returns
+    :func:`collect_dataset`'s fields; ``kind`` is 0 for positives and -1 (not known) for negatives.
+    More than ``max_steps`` steps raise ``TimeoutError``."""
+    if env.obs_mode != "pixels":
+        raise ValueError("labelled frames need an env with obs_mode='pixels'")
+    guidance = DeadManGuidance(env, dead_man)
+    episode = 0
+    guidance.reset(seed=seed)
+    images, labels = [], []
+    count = {True: 0, False: 0}
+    wanted = {True: n_pos, False: n_neg}
+    for _ in range(max_steps):
+        obs, _, terminated, truncated, _ = guidance.step(np.zeros(6))
+        label = success.pressed()
+        if count[label] < wanted[label]:
+            images.append(np.stack([obs[cam] for cam in CAMERAS]))
+            labels.append(label)
+            count[label] += 1
+            if count == wanted:
+                positive = np.array(labels)
+                return {"images": np.stack(images), "label": positive, "kind": np.where(positive, 0, -1)}
+        if terminated or truncated:
+            episode += 1
+            guidance.reset(seed=seed + episode)
+    raise TimeoutError(f"{count[True]} of {n_pos} positives and {count[False]} of {n_neg} negatives labelled in "
+                       f"{max_steps} steps")
 
 
 class SuccessClassifier(nn.Module):

@@ -44,13 +44,16 @@ def _run_dir() -> Path:
 
 def _remove_if_empty(run_dir: Path) -> None:
     """Drop a run folder that holds nothing but Hydra's own files (and Hydra's date folder
-    above it, ``outputs/<date>/<time>``, when that is left empty)."""
+    above it, ``outputs/<date>/<time>``, when that is left empty; never the parent of a
+    ``hydra.run.dir`` the user chose)."""
     if run_dir.is_dir() and all(p.name == ".hydra" or p.suffix == ".log" for p in run_dir.iterdir()):
         shutil.rmtree(run_dir, ignore_errors=True)
-        try:
-            run_dir.parent.rmdir()  # only if empty
-        except OSError:
-            pass
+        chosen = any(o.startswith("hydra.run.dir=") for o in HydraConfig.get().overrides.hydra)
+        if not chosen:
+            try:
+                run_dir.parent.rmdir()  # only if empty
+            except OSError:
+                pass
 
 
 def command(name: str):
@@ -78,16 +81,33 @@ def _task(cfg: DictConfig) -> str:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="record_demos")
 @command("pakt-record-demos")
 def record_demos_main(cfg: DictConfig) -> None:
+    from pakt_env.envs import PaktEnv
     from pakt_rl.demos import record_demos, save_demos
 
     task = _task(cfg)
     c = OmegaConf.to_container(cfg, resolve=True)
     operator, model = c["operator"]["name"], operator_model(c["operator"])
-    kwargs = env_kwargs(c["task"], c["controller"], c["robot"], c["plant"], c["obs"], c["image_size"], c["server"])
+    kwargs = env_kwargs(c["task"], c["controller"], c["robot"], c["plant"], c["obs"], c["image_size"], c["server"],
+                        c["cameras"])
+    reward_fn = None
+    if cfg.classifier:  # on a robot: success is the classifier's decision
+        from pakt_rl.classifier import ClassifierReward, load_classifier
+
+        if cfg.obs != "pixels":
+            raise UserError("classifier= needs obs=pixels (the classifier reads the wrist images)")
+        classifier, meta = load_classifier(cfg.classifier)
+        if meta["image_size"] != cfg.image_size:
+            raise UserError(f"the classifier was trained on {meta['image_size']} px images, not image_size="
+                            f"{cfg.image_size}")
+        reward_fn = ClassifierReward(classifier, meta["threshold"])
     out = Path(cfg.out) if cfg.out else _run_dir() / "demos.safetensors"
     log.info("recording %d %s demonstrations of %s with %s -> %s", cfg.num_demos, operator, task,
              c["controller"]["name"], out)
-    demos = record_demos(kwargs, operator, cfg.num_demos, seed=cfg.seed, operator_model=model)
+    env = PaktEnv(**kwargs, reward_fn=reward_fn)
+    try:
+        demos = record_demos(env, operator, cfg.num_demos, seed=cfg.seed, operator_model=model)
+    finally:
+        env.close()
     save_demos(demos, out)
     times = [e["demo_time_s"] for e in demos["episodes"]]
     print(f"{len(times)} demonstrations of {task} ({operator}, {c['controller']['name']}) in "
@@ -147,14 +167,40 @@ def train_classifier_main(cfg: DictConfig) -> None:
     )
 
     task = _task(cfg)
-    task_params = OmegaConf.to_container(cfg.task, resolve=True)
+    c = OmegaConf.to_container(cfg, resolve=True)
+    task_params = c["task"]
     out = _run_dir()
-    log.info("collecting %d + %d training frames and %d + %d held-out frames of %s", cfg.num_positives,
-             cfg.num_negatives, cfg.heldout_positives, cfg.heldout_negatives, task)
-    train = collect_dataset(task, cfg.num_positives, cfg.num_negatives, seed=cfg.seed, image_size=cfg.image_size,
-                            task_params=task_params)
-    heldout = collect_dataset(task, cfg.heldout_positives, cfg.heldout_negatives, seed=cfg.seed + 1,
-                              image_size=cfg.image_size, task_params=task_params)
+    log.info("collecting %d + %d training frames and %d + %d held-out frames of %s (%s labels)", cfg.num_positives,
+             cfg.num_negatives, cfg.heldout_positives, cfg.heldout_negatives, task, cfg.labels)
+    if cfg.labels == "simulated":
+        if cfg.server is not None or c["cameras"]["name"] != "link":
+            raise UserError("labels=simulated places simulated states: server= and cameras= need labels=person")
+        train = collect_dataset(task, cfg.num_positives, cfg.num_negatives, seed=cfg.seed,
+                                image_size=cfg.image_size, task_params=task_params)
+        heldout = collect_dataset(task, cfg.heldout_positives, cfg.heldout_negatives, seed=cfg.seed + 1,
+                                  image_size=cfg.image_size, task_params=task_params)
+    elif cfg.labels == "person":
+        from pakt_env.envs import PaktEnv
+        from pakt_rl.classifier import collect_labelled_frames, never_success
+
+        if c["operator"]["name"] != "person":
+            raise UserError("labels=person needs operator=person (its dead-man switch and success key)")
+        switches = operator_model(c["operator"])
+        dead_man, success = switches.open("dead_man"), switches.open("success")
+        env = PaktEnv(**env_kwargs(c["task"], {"name": "pakt"}, c["robot"], {"name": "perfect"}, "pixels",
+                                   cfg.image_size, cfg.server, c["cameras"]), reward_fn=never_success)
+        try:
+            print(f"label {cfg.num_positives} success and {cfg.num_negatives} other frames: guide the robot while "
+                  "holding the dead-man switch, hold the success key while the task is done")
+            train = collect_labelled_frames(env, dead_man, success, cfg.num_positives, cfg.num_negatives,
+                                            seed=cfg.seed, max_steps=cfg.max_label_steps)
+            print(f"now the held-out set: {cfg.heldout_positives} success and {cfg.heldout_negatives} other frames")
+            heldout = collect_labelled_frames(env, dead_man, success, cfg.heldout_positives, cfg.heldout_negatives,
+                                              seed=cfg.seed + 1, max_steps=cfg.max_label_steps)
+        finally:
+            env.close()
+    else:
+        raise UserError(f"unknown labels {cfg.labels!r}; valid: simulated, person")
     model = SuccessClassifier(cfg.image_size, cfg.encoder_weights, seed=cfg.seed)
     losses = train_classifier(model, train, cfg.iterations, cfg.batch_size, cfg.lr, seed=cfg.seed)
     report = {"task": task, "train": {"n": int(len(train["label"])), "positives": int(train["label"].sum()),
@@ -181,7 +227,8 @@ def eval_main(cfg: DictConfig) -> None:
         raise UserError(f"{cfg.checkpoint} was trained on {run.task_name}, not {task}")
     if cfg.obs is not None and cfg.obs != run.obs:
         raise UserError(f"{cfg.checkpoint} was trained with obs={run.obs}, not obs={cfg.obs}")
-    run = dataclasses.replace(run, server=cfg.server)  # the robot evaluated on is this command's
+    # The robot and the cameras evaluated with are this command's.
+    run = dataclasses.replace(run, server=cfg.server, cameras=OmegaConf.to_container(cfg.cameras, resolve=True))
     env = PaktEnv(**run.env_kwargs())
     log.info("evaluating %s (%s, obs=%s) over %d trials", cfg.checkpoint, run.controller["name"], run.obs, cfg.trials)
     result = evaluate(policy, env, cfg.trials, seed=cfg.seed)

@@ -21,7 +21,7 @@ import torch
 from pakt_env.backends.mujoco_plant import PlantFidelity
 from pakt_env.config import available, build_dataclass
 from pakt_env.control.params import ControllerParams
-from pakt_env.operators import HandModel, InterventionRule, SpaceMouseModel
+from pakt_env.operators import HandModel, InterventionRule, PersonSwitches, SpaceMouseModel
 from pakt_env.robot import RobotParams
 from pakt_env.tasks.base import TaskParams
 from pakt_rl.agent import RLPDConfig
@@ -30,10 +30,12 @@ CONF_DIR = str(resources.files("pakt_env.conf"))
 OBS = ("state", "pixels")
 MODES = ("sync", "async")
 CONDITIONS = tuple(available("condition"))  # conf/condition/*.yaml
-OPERATOR_MODELS = {"kinesthetic": ("hand", HandModel), "spacemouse": ("device", SpaceMouseModel)}
+CAMERA_SOURCES = tuple(available("cameras"))  # conf/cameras/*.yaml
+OPERATOR_MODELS = {"kinesthetic": ("hand", HandModel), "spacemouse": ("device", SpaceMouseModel),
+                   "person": ("switches", PersonSwitches)}
 
 
-def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel:
+def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel | PersonSwitches:
     """The simulated operator's model from a composed ``operator`` group
     (``conf/operator/<name>.yaml``: ``name`` and ``hand`` or ``device``)."""
     name = operator["name"]
@@ -47,18 +49,23 @@ def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel:
 
 
 def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Mapping[str, Any],
-               plant: Mapping[str, Any], obs_mode: str, image_size: int, server: str | None = None) -> dict[str, Any]:
+               plant: Mapping[str, Any], obs_mode: str, image_size: int, server: str | None = None,
+               cameras: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Keyword arguments of :class:`~pakt_env.envs.PaktEnv` from composed ``task``,
-    ``controller``, ``robot`` and ``plant`` groups (plain data: overrides of their files) and the
-    ``server`` address of a ``pakt-control-server`` (None: the embedded simulation)."""
+    ``controller``, ``robot``, ``plant`` and ``cameras`` groups (plain data: overrides of their
+    files) and the ``server`` address of a ``pakt-control-server`` (None: the embedded simulation)."""
     kwargs = {"task": task["name"], "controller": controller["name"], "obs_mode": obs_mode, "image_size": image_size,
               "task_params": dict(task), "controller_params": dict(controller), "robot_params": dict(robot),
               "plant_params": dict(plant)}
-    return kwargs if server is None else {**kwargs, "server": server}
+    if server is not None:
+        kwargs["server"] = server
+    if cameras is not None and cameras["name"] != "link":
+        kwargs.update(cameras=cameras["name"], camera_params=dict(cameras))
+    return kwargs
 
 
 # Settings added after runs were stored, with the value that means "as before".
-ADDED_SETTINGS = {"server": None, "stop_at_eval_success": None}
+ADDED_SETTINGS = {"server": None, "stop_at_eval_success": None, "cameras": {"name": "link"}}
 
 
 @dataclass(frozen=True)
@@ -78,6 +85,7 @@ class TrainConfig:
     obs: str
     image_size: int
     server: str | None
+    cameras: dict[str, Any]
     device: str
     mode: str
     async_frames_per_batch: int
@@ -108,9 +116,13 @@ class TrainConfig:
             raise ValueError(f"unknown obs {self.obs!r}; valid: {', '.join(OBS)}")
         if self.mode not in MODES:
             raise ValueError(f"unknown mode {self.mode!r}; valid: {', '.join(MODES)}")
-        if self.server is not None and self.mode != "sync":
-            raise ValueError("a run against a control server acts in this process: mode=sync (one server is one "
-                             "robot, and the async acting process would be a second client)")
+        if self.one_cell and self.mode != "sync":
+            raise ValueError("a run on one robot cell (server= or cameras=) acts in this process: mode=sync (the "
+                             "async acting process would be a second client of the robot and its cameras)")
+        if self.cameras["name"] not in CAMERA_SOURCES:
+            raise ValueError(f"unknown cameras {self.cameras['name']!r}; valid: {', '.join(CAMERA_SOURCES)}")
+        if self.cameras["name"] != "link" and self.obs != "pixels":
+            raise ValueError(f"cameras={self.cameras['name']} needs obs=pixels")
         if self.condition not in CONDITIONS:
             raise ValueError(f"unknown condition {self.condition!r}; valid: {', '.join(CONDITIONS)}")
         for key in ("image_size", "threads", "num_demos", "max_env_steps", "max_gradient_steps", "batch_size",
@@ -122,6 +134,8 @@ class TrainConfig:
             raise ValueError("training_starts and final_eval_trials must be >= 0")
         if self.stop_at_eval_success is not None and not 0.0 < self.stop_at_eval_success <= 1.0:
             raise ValueError(f"stop_at_eval_success must be in (0, 1] or null, got {self.stop_at_eval_success}")
+        if self.operator["name"] == "person" and self.interventions:
+            raise ValueError("operator=person decides when to intervene (the dead-man switch): interventions=false")
         if not 0.0 < self.demo_fraction < 1.0:
             raise ValueError(f"demo_fraction must be in (0, 1), got {self.demo_fraction}")
         # Build every configured object once, so that a bad value fails here, not mid-run.
@@ -150,7 +164,7 @@ class TrainConfig:
         return self.operator["name"]
 
     @property
-    def operator_model(self) -> HandModel | SpaceMouseModel:
+    def operator_model(self) -> HandModel | SpaceMouseModel | PersonSwitches:
         return operator_model(self.operator)
 
     @property
@@ -170,7 +184,13 @@ class TrainConfig:
     def env_kwargs(self, obs_mode: str | None = None) -> dict[str, Any]:
         """Keyword arguments of :class:`~pakt_env.envs.PaktEnv` for this run."""
         return env_kwargs(self.task, self.controller, self.robot, self.plant, obs_mode or self.obs, self.image_size,
-                          self.server)
+                          self.server, self.cameras)
+
+    @property
+    def one_cell(self) -> bool:
+        """The run acts on one robot cell (a control server, or the cell's own cameras): training,
+        evaluation and demonstrations share one env, in this process."""
+        return self.server is not None or self.cameras["name"] != "link"
 
     # -- construction -----------------------------------------------------------------------------
     @classmethod

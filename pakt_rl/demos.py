@@ -1,15 +1,16 @@
-"""Scripted demonstration recording; the file format is :mod:`pakt_rl.demo_file`."""
+"""Demonstration recording (a simulated operator, or a person at a real cell); the file format is
+:mod:`pakt_rl.demo_file`."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import torch
 from tensordict import TensorDict
 
 from pakt_env.envs import PaktEnv
+from pakt_env.operators import Switch
 from pakt_env.operators.session import OperatorSession
 from pakt_rl.demo_file import SEPARATOR, read_demo_file, write_demo_file
 from pakt_rl.transitions import ObservationFields, transition
@@ -19,14 +20,15 @@ class DemonstrationError(RuntimeError):
     """The simulated operator did not succeed often enough (e.g. episodes too short)."""
 
 
-def record_demos(env_kwargs: dict[str, Any], operator: str, num_demos: int, seed: int = 0,
-                 operator_model=None, max_attempts: int | None = None) -> dict:
-    """Record ``num_demos`` successful scripted demonstrations in a :class:`PaktEnv` built from
-    ``env_kwargs`` (failed attempts are discarded and counted, as the paper excludes practice
-    rollouts); ``obs_mode="pixels"`` stores the wrist images too. Returns ``transitions``
-    (TensorDict [N]), ``episodes`` and ``meta`` (see the module docstring)."""
-    env = PaktEnv(**env_kwargs)
-    session = OperatorSession(env, operator, seed, model=operator_model)
+def record_demos(env: PaktEnv, operator: str, num_demos: int, seed: int = 0, operator_model=None,
+                 max_attempts: int | None = None, dead_man: Switch | None = None) -> dict:
+    """Record ``num_demos`` successful demonstrations in ``env`` (failed attempts are discarded
+    and counted, as the paper excludes practice rollouts); an env with ``obs_mode="pixels"``
+    stores the wrist images too. A ``person`` guides the robot while holding the dead-man switch
+    (``dead_man``, default: opened from ``operator_model``); the steps between presses hold the
+    robot and are stored as zero actions; success is the env's (on a robot: its classifier's).
+    Returns ``transitions`` (TensorDict [N]), ``episodes`` and ``meta``."""
+    session = OperatorSession(env, operator, seed, model=operator_model, dead_man=dead_man)
     pixels = env.obs_mode == "pixels"
     fields = ObservationFields(env.task, pixels=pixels)
     rows, episodes, attempts = [], [], 0
@@ -45,11 +47,10 @@ def record_demos(env_kwargs: dict[str, Any], operator: str, num_demos: int, seed
             current = after
             if terminated or truncated:
                 break
-        if info["success"]:
+        if reward > 0:  # the env's success: the ground-truth test, or its reward_fn (a classifier) where given
             episodes.append({"start": len(rows), "length": len(episode), "success": True,
                              "seed": episode_seed, "demo_time_s": len(episode) * env.robot.policy_dt})
             rows.extend(episode)
-    env.close()
     if len(episodes) < num_demos:
         raise DemonstrationError(f"only {len(episodes)} of {num_demos} demonstrations succeeded in {attempts} "
                                  f"attempts of at most {env.task.episode_length} steps")

@@ -127,8 +127,8 @@ class Trainer:
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.env = make_training_env(cfg)
-        # One control server is one robot: a run against a server evaluates on its training env.
-        self.eval_env = self.env if cfg.server else PaktEnv(**cfg.env_kwargs())
+        # One robot cell (a control server, the cell's cameras): the run evaluates on its training env.
+        self.eval_env = self.env if cfg.one_cell else PaktEnv(**cfg.env_kwargs())
         self.session = make_session(cfg, self.env, cfg.seed)
         self.agent = make_agent(cfg, self.generator)
         self.acting_actor = copy.deepcopy(self.agent.actor).requires_grad_(False)
@@ -208,8 +208,15 @@ class Trainer:
         else:
             log.info("recording %d %s demonstrations (%s, %s) -> %s", cfg.num_demos, cfg.operator_name,
                      cfg.task_name, cfg.controller["name"], path)
-            demos = record_demos(cfg.env_kwargs(), cfg.operator_name, cfg.num_demos, seed=cfg.seed,
-                                 operator_model=cfg.operator_model)
+            # On one robot cell the demonstrations are recorded on the run's own env; in simulation
+            # on a fresh one (with the ground-truth success, whatever the run's reward).
+            env = self.env if cfg.one_cell else PaktEnv(**cfg.env_kwargs())
+            try:
+                demos = record_demos(env, cfg.operator_name, cfg.num_demos, seed=cfg.seed,
+                                     operator_model=cfg.operator_model)
+            finally:
+                if env is not self.env:
+                    env.close()
             save_demos(demos, path)
         self.buffers.add_demo(self.agent.storable(demos["transitions"]))
         self.demo_time_s = float(sum(e["demo_time_s"] for e in demos["episodes"]))

@@ -40,7 +40,11 @@ Configuration: ``task``, ``controller`` and the robot are the names of ``conf/``
 ``task_params``, ``controller_params`` and ``robot_params`` override any of their keys (unknown
 keys and wrong types raise ``ValueError``); ``plant_params`` selects and overrides the plant's
 fidelity effects (``conf/plant/<name>.yaml``, default ``perfect``; ``{"name": "franka"}``).
-Every keyword is plain data, so ``env.spec`` round-trips through ``gym.make(env.spec)``. The
+``server`` (``tcp://HOST:PORT``) drives a ``pakt-control-server`` instead of the embedded
+simulation; ``cameras="realsense"`` reads the wrist images from the cell's RealSense cameras on
+this PC (``camera_params`` override ``conf/cameras/realsense.yaml``, e.g. the serials) instead of
+the robot link's renderer (``"link"``, the default). Every keyword is plain data, so ``env.spec``
+round-trips through ``gym.make(env.spec)``. The
 registered ids state the paper's episode length as ``max_episode_steps``; the env also
 truncates itself at ``task.episode_length``, so pass ``max_episode_steps`` to ``gym.make``
 when you lengthen episodes with ``task_params``.
@@ -92,6 +96,8 @@ class PaktEnv(gym.Env):
         plant_params: Mapping[str, Any] | None = None,
         server: str | None = None,
         server_timeout: float = 5.0,
+        cameras: str = "link",
+        camera_params: Mapping[str, Any] | None = None,
     ):
         if obs_mode not in OBS_MODES:
             raise ValueError(f"unknown obs_mode {obs_mode!r}; valid: {', '.join(OBS_MODES)}")
@@ -104,6 +110,20 @@ class PaktEnv(gym.Env):
         self.reward_fn = reward_fn
         self.robot = RobotParams.load(**(robot_params or {}))
         self.controller_name = controller
+        self.cameras = None  # None: the link's images
+        if cameras == "realsense":
+            if obs_mode != "pixels":
+                raise ValueError("cameras='realsense' needs obs_mode='pixels' (state observations use no camera)")
+            from pakt_env.backends.cameras import RealSenseCameras, RealSenseParams
+
+            params = RealSenseParams.load(**{k: v for k, v in (camera_params or {}).items() if k != "name"})
+            missing = sorted(set(CAMERAS) - set(params.devices))
+            if missing:
+                raise ValueError(f"cameras.devices lacks {', '.join(missing)} (the observation's cameras: "
+                                 f"{', '.join(CAMERAS)})")
+            self.cameras = RealSenseCameras(params)
+        elif cameras != "link":
+            raise ValueError(f"unknown cameras {cameras!r}; valid: link, realsense")
         self.link: RobotLink
         if server is None:
             self.link = SimulatedRobot(self.task, controller, robot=self.robot, controller_params=controller_params,
@@ -249,8 +269,11 @@ class PaktEnv(gym.Env):
 
     # -- rendering ------------------------------------------------------------------------
     def camera_image(self, camera: str, size: int) -> np.ndarray:
-        """RGB image (size, size, 3) uint8 of ``camera`` from the robot side (the simulator's
-        renderer, here or on a control server)."""
+        """RGB image (size, size, 3) uint8 of ``camera``: from the cell's own cameras where the
+        env has them (``cameras="realsense"``), else from the robot side (the simulator's renderer,
+        here or on a control server)."""
+        if self.cameras is not None and camera in CAMERAS:
+            return self.cameras.image(camera, size)
         return self.link.render(camera, size)
 
     def render(self):
@@ -273,6 +296,8 @@ class PaktEnv(gym.Env):
 
     def close(self):
         self.link.close()
+        if self.cameras is not None:
+            self.cameras.close()
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None

@@ -10,6 +10,7 @@ from pakt_env.operators.devices import (
     Switch,
 )
 from pakt_env.operators.intervention import InterventionMonitor, InterventionRule
+from pakt_env.operators.person import PersonSwitches
 from pakt_env.operators.simulated import (
     HandModel,
     InsertionPath,
@@ -20,6 +21,6 @@ from pakt_env.operators.simulated import (
 
 __all__ = [
     "EvdevSwitch", "HandModel", "InputDevice", "InsertionPath", "InterventionMonitor", "InterventionRule",
-    "KeyboardDevice", "KinestheticOperator", "PySpaceMouseDevice", "ScriptedDevice", "ScriptedSwitch",
+    "KeyboardDevice", "KinestheticOperator", "PersonSwitches", "PySpaceMouseDevice", "ScriptedDevice", "ScriptedSwitch",
     "SpaceMouseModel", "SpaceMouseOperator", "Switch",
 ]

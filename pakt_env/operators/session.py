@@ -1,7 +1,9 @@
-"""OperatorSession: a simulated operator attached to a PaktEnv through its real interface.
+"""OperatorSession: an operator attached to a PaktEnv through its real interface.
 
-Guide mode for ``kinesthetic`` (the hand model pushes the robot), the SpaceMouse wrapper for
-``spacemouse``. ``take_over()`` and ``hand_back()`` toggle who acts; with an intervention rule
+Guide mode for ``kinesthetic`` (the simulated hand pushes the robot), the SpaceMouse wrapper for
+``spacemouse``, the dead-man switch for ``person`` (a person at a real cell guides the robot by
+hand while holding it; the person, not a rule, decides when, and ``take_over``/``hand_back`` do
+nothing). ``take_over()`` and ``hand_back()`` toggle who acts; with an intervention rule
 every step first asks the :class:`~pakt_env.operators.InterventionMonitor` and toggles
 accordingly, from task state only (TCP pose and the ground-truth contact force, never the
 controller's estimate). While a SpaceMouse operator has taken over, a zero device reading holds
@@ -17,24 +19,34 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from pakt_env.operators.devices import Switch
 from pakt_env.operators.intervention import InterventionMonitor, InterventionRule
+from pakt_env.operators.person import PersonSwitches
 from pakt_env.operators.simulated import HandModel, KinestheticOperator, SpaceMouseModel, SpaceMouseOperator
-from pakt_env.wrappers import GuideMode, SpaceMouseIntervention
+from pakt_env.wrappers import DeadManGuidance, GuideMode, SpaceMouseIntervention
 
-OPERATORS = ("kinesthetic", "spacemouse")
+OPERATORS = ("kinesthetic", "spacemouse", "person")
 
 
 class OperatorSession(gym.Wrapper):
-    """``operator``: ``kinesthetic`` or ``spacemouse``; ``model``: its :class:`HandModel` /
-    :class:`SpaceMouseModel` (None: ``conf/operator/<operator>.yaml``); ``rule``: when to
-    intervene (None: only on explicit :meth:`take_over`)."""
+    """``operator``: ``kinesthetic``, ``spacemouse`` or ``person``; ``model``: its
+    :class:`HandModel` / :class:`SpaceMouseModel` / :class:`PersonSwitches` (None:
+    ``conf/operator/<operator>.yaml``); ``rule``: when a simulated operator intervenes (None:
+    only on explicit :meth:`take_over`); ``dead_man``: the person's switch (None: opened from
+    ``model``)."""
 
     def __init__(self, env, operator: str, seed: int, rule: InterventionRule | None = None,
-                 model: HandModel | SpaceMouseModel | None = None):
+                 model: HandModel | SpaceMouseModel | PersonSwitches | None = None, dead_man: Switch | None = None):
         if operator not in OPERATORS:
             raise ValueError(f"unknown operator {operator!r}; valid: {', '.join(OPERATORS)}")
         self.kind, self.robot_env = operator, env.unwrapped
-        if operator == "kinesthetic":
+        if operator == "person":
+            if rule is not None:
+                raise ValueError("a person decides when to intervene (the dead-man switch): interventions=false")
+            self.operator = None
+            interface = DeadManGuidance(env, dead_man if dead_man is not None
+                                        else (model or PersonSwitches.load()).open("dead_man"))
+        elif operator == "kinesthetic":
             interface = GuideMode(env)
             self.operator = KinestheticOperator(interface, hand=model, seed=seed)
         else:
@@ -56,12 +68,15 @@ class OperatorSession(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self.hand_back()
         obs, info = self.env.reset(seed=seed, options=options)
-        self.operator.reset()
+        if self.operator is not None:
+            self.operator.reset()
         if self.monitor is not None:
             self.monitor.reset(self.robot_env.state.tcp_p)
         return obs, info
 
     def take_over(self) -> None:
+        if self.kind == "person":
+            return
         if not self.active:
             if self.kind == "kinesthetic":
                 self.operator.engage(self.env)
@@ -93,7 +108,8 @@ class OperatorSession(gym.Wrapper):
         if holding and not info["intervention"]:  # zero reading: the operator holds the robot
             info["intervention"] = True
             info["intervene_action"] = np.zeros(6, np.float32)
-        info["takeover"] = takeover
+        if self.kind != "person":  # the person's takeovers are the dead-man switch's presses
+            info["takeover"] = takeover
         info["executed_action"] = (info["intervene_action"] if info["intervention"]
                                    else np.asarray(policy_action, np.float32))
         return obs, reward, terminated, truncated, info

@@ -13,7 +13,9 @@ from pakt_rl.demos import load_demos, record_demos, save_demos
 @pytest.fixture(scope="module")
 def pixel_demos():
     kwargs = dict(task="peg", controller="pakt", obs_mode="pixels", image_size=32)
-    return record_demos(kwargs, "kinesthetic", 2, seed=0), kwargs
+    env = PaktEnv(**kwargs)
+    yield record_demos(env, "kinesthetic", 2, seed=0), kwargs
+    env.close()
 
 
 def test_demonstrations_round_trip_bit_identically(tmp_path, pixel_demos):

@@ -12,6 +12,7 @@ import textwrap
 
 import pytest
 
+from pakt_env.envs import PaktEnv
 from pakt_rl.demos import record_demos, save_demos
 from pakt_rl.lerobot_export import features
 
@@ -47,7 +48,9 @@ CHECK = textwrap.dedent("""
 
 @pytest.fixture(scope="module")
 def demo_file(tmp_path_factory):
-    demos = record_demos(dict(task="peg", controller="pakt", obs_mode="pixels", image_size=32), "kinesthetic", 2)
+    env = PaktEnv(task="peg", controller="pakt", obs_mode="pixels", image_size=32)
+    demos = record_demos(env, "kinesthetic", 2)
+    env.close()
     return save_demos(demos, tmp_path_factory.mktemp("demos") / "demos.safetensors"), demos
 
 

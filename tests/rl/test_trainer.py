@@ -190,6 +190,14 @@ def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
     assert acting._env.unwrapped.reward_fn is not None and "pixels" not in acting.observation_spec.keys()
 
 
+def test_train_classifier_on_a_cell_needs_the_persons_switches(tmp_path):
+    out = _cli("train_classifier_main", "+task=peg", "labels=person", f"hydra.run.dir={tmp_path / 'a'}", cwd=tmp_path)
+    assert out.returncode == 2 and "operator.switches.dead_man.device is not set" in out.stderr
+    out = _cli("train_classifier_main", "+task=peg", "server=tcp://127.0.0.1:1", f"hydra.run.dir={tmp_path / 'b'}",
+               cwd=tmp_path)
+    assert out.returncode == 2 and "server= and cameras= need labels=person" in out.stderr
+
+
 def test_pixel_train_and_eval_cli(tmp_path):
     run = tmp_path / "run"
     out = _cli("train_main", "+task=peg", "obs=pixels", "image_size=32", "agent.image_features=cached", "num_demos=1",

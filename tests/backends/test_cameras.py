@@ -1,0 +1,187 @@
+"""RealSense cameras (pakt_env.backends.cameras) against pyrealsense2's software devices: real
+librealsense sensors, streams and frame queues fed with frames of known content."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+rs = pytest.importorskip("pyrealsense2")
+pytest.importorskip("cv2")
+
+from pakt_env.backends.cameras import RealSenseCameras, RealSenseParams  # noqa: E402
+
+W, H, FPS = 160, 90, 15
+
+
+def option_range(low, high, step, default):
+    bounds = rs.option_range()  # fields by name: the positional constructor's order is not (min, max, step, default)
+    bounds.min, bounds.max, bounds.step, bounds.default = low, high, step, default
+    return bounds
+
+
+class SoftwareCamera:
+    """A software RealSense device with one RGB8 colour stream and exposure options."""
+
+    def __init__(self, serial: str):
+        self.device = rs.software_device()
+        self.device.register_info(rs.camera_info.serial_number, serial)
+        self.sensor = self.device.add_sensor("Stereo Module")
+        intr = rs.intrinsics()
+        intr.width, intr.height, intr.fx, intr.fy, intr.ppx, intr.ppy = W, H, 100.0, 100.0, W / 2, H / 2
+        intr.model, intr.coeffs = rs.distortion.none, [0.0] * 5
+        stream = rs.video_stream()
+        stream.type, stream.index, stream.uid, stream.width, stream.height = rs.stream.color, 0, 0, W, H
+        stream.fps, stream.bpp, stream.fmt, stream.intrinsics = FPS, 3, rs.format.rgb8, intr
+        self.profile = self.sensor.add_video_stream(stream).as_video_stream_profile()
+        self.sensor.add_option(rs.option.exposure, option_range(1, 200000, 1, 8500), True)
+        self.sensor.add_option(rs.option.enable_auto_exposure, option_range(0, 1, 1, 1), True)
+        self.frames = 0
+
+    def send(self, image: np.ndarray) -> None:
+        frame = rs.software_video_frame()
+        frame.pixels, frame.bpp, frame.stride = np.ascontiguousarray(image), 3, W * 3
+        frame.timestamp, frame.domain = self.frames * 1000.0 / FPS, rs.timestamp_domain.hardware_clock
+        frame.frame_number, frame.profile = self.frames, self.profile
+        self.sensor.on_video_frame(frame)
+        self.frames += 1
+
+
+def frame_with_centre(value: int) -> np.ndarray:
+    """White borders outside the central square, ``value`` inside it."""
+    image = np.full((H, W, 3), 255, np.uint8)
+    x0 = (W - H) // 2
+    image[:, x0:x0 + H] = value
+    return image
+
+
+def params(**devices) -> RealSenseParams:
+    return RealSenseParams.load(width=W, height=H, fps=FPS, timeout_s=0.3, devices=devices)
+
+
+def settle():
+    time.sleep(0.05)  # software frames reach the queue on librealsense's dispatcher thread
+
+
+def test_newest_frame_centre_crop_resize_and_manual_exposure():
+    cams = [SoftwareCamera("SW-1"), SoftwareCamera("SW-2")]
+    cameras = RealSenseCameras(params(wrist_1={"serial": "SW-1", "crop": None},
+                                      wrist_2={"serial": "SW-2", "crop": [0, 0, 40, 30]}),
+                               devices=[c.device for c in cams])
+    try:
+        for sensor in (c.sensor for c in cams):
+            assert sensor.get_option(rs.option.exposure) == 40000  # the paper's exposure, set manually
+            assert sensor.get_option(rs.option.enable_auto_exposure) == 0
+        for value in (10, 20, 30):
+            cams[0].send(frame_with_centre(value))
+            cams[1].send(frame_with_centre(value))
+        settle()
+        image = cameras.image("wrist_1", 32)
+        assert image.shape == (32, 32, 3) and image.dtype == np.uint8
+        assert (image == 30).all()  # the newest frame's central square only, no white border
+        corner = cameras.image("wrist_2", 16)  # top-left 40 x 30 px: white border, then the centre
+        x_edge = round(((W - H) // 2) / 40 * 16)
+        assert (corner[:, :x_edge - 1] == 255).all() and (corner[:, x_edge + 1:] == 30).all()
+        with pytest.raises(ValueError, match="unknown camera 'overview'"):
+            cameras.image("overview", 32)
+    finally:
+        cameras.close()
+
+
+def test_a_stalled_camera_raises_naming_it_and_the_timeout():
+    cam, other = SoftwareCamera("SW-3"), SoftwareCamera("SW-3b")
+    cameras = RealSenseCameras(params(wrist_1={"serial": "SW-3", "crop": None},
+                                      wrist_2={"serial": "SW-3b", "crop": None}), devices=[cam.device, other.device])
+    try:
+        cam.send(frame_with_centre(50))
+        settle()
+        assert (cameras.image("wrist_1", 8) == 50).all()
+        start = time.monotonic()
+        with pytest.raises(TimeoutError, match=r"camera wrist_1 \(serial SW-3\) delivered no frame in 0.3 s"):
+            cameras.image("wrist_1", 8)  # that frame was taken; no newer one arrives
+        assert 0.25 < time.monotonic() - start < 2.0
+        feeder = threading.Timer(0.1, cam.send, args=(frame_with_centre(70),))
+        feeder.start()
+        assert (cameras.image("wrist_1", 8) == 70).all()  # waits for the next frame
+        feeder.join()
+    finally:
+        cameras.close()
+
+
+def test_configuration_errors_name_the_camera():
+    cam = SoftwareCamera("SW-4")
+    second = {"serial": "SW-4", "crop": None}
+    with pytest.raises(ValueError, match=r"camera wrist_1: no RealSense with serial NOPE is connected "
+                                         r"\(connected: SW-4\)"):
+        RealSenseCameras(params(wrist_1={"serial": "NOPE", "crop": None}, wrist_2=second), devices=[cam.device])
+    with pytest.raises(ValueError, match="cameras.devices.wrist_2.serial is not set"):
+        params(wrist_1=second)  # the file's wrist_2 has no serial
+    with pytest.raises(ValueError, match=r"crop \[0, 0, 200, 30\] is not inside the 160 x 90 frame"):
+        params(wrist_1={"serial": "SW-4b", "crop": [0, 0, 200, 30]}, wrist_2=second)
+    with pytest.raises(ValueError, match="each camera needs its own serial"):
+        params(wrist_1=second, wrist_2=second)
+    with pytest.raises(ValueError, match="no RGB8 colour stream of 1280 x 720 at 15 fps"):
+        full_hd = RealSenseParams.load(devices={"wrist_1": second, "wrist_2": {"serial": "SW-4c", "crop": None}})
+        RealSenseCameras(full_hd, devices=[cam.device])
+
+
+def test_the_env_observes_the_cells_cameras(monkeypatch):
+    """``cameras="realsense"``: the observation's wrist images are the cameras' (the plant's
+    renderer is not used); the devices come from pyrealsense2's context, here two software devices."""
+    cams = [SoftwareCamera("SW-5"), SoftwareCamera("SW-6")]
+
+    class Context:
+        def query_devices(self):
+            return [c.device for c in cams]
+
+    monkeypatch.setattr(rs, "context", Context)
+    from pakt_env.envs import PaktEnv
+
+    camera_params = {"width": W, "height": H, "fps": FPS, "devices": {
+        "wrist_1": {"serial": "SW-5", "crop": None}, "wrist_2": {"serial": "SW-6", "crop": None}}}
+    env = PaktEnv("peg", obs_mode="pixels", image_size=16, cameras="realsense", camera_params=camera_params)
+    try:
+        cams[0].send(frame_with_centre(80))
+        cams[1].send(frame_with_centre(90))
+        settle()
+        obs, _ = env.reset(seed=0)
+        assert (obs["wrist_1"] == 80).all() and (obs["wrist_2"] == 90).all()
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="needs obs_mode='pixels'"):
+        PaktEnv("peg", obs_mode="state", cameras="realsense", camera_params=camera_params)
+    with pytest.raises(ValueError, match="unknown cameras 'usb'; valid: link, realsense"):
+        PaktEnv("peg", obs_mode="pixels", cameras="usb")
+
+
+def test_the_hydra_cameras_group_reaches_the_env(monkeypatch, tmp_path):
+    """``cameras=realsense`` and its keys on the command line reach the env that a run builds."""
+    from pakt_env.envs import PaktEnv
+    from pakt_rl.config import TrainConfig
+
+    cams = [SoftwareCamera("SW-7"), SoftwareCamera("SW-8")]
+
+    class Context:
+        def query_devices(self):
+            return [c.device for c in cams]
+
+    monkeypatch.setattr(rs, "context", Context)
+    overrides = ["obs=pixels", "image_size=16", "cameras=realsense", f"cameras.width={W}", f"cameras.height={H}",
+                 "cameras.devices.wrist_1.serial=SW-7", "cameras.devices.wrist_2.serial=SW-8",
+                 "cameras.devices.wrist_2.crop=[0,0,30,30]"]
+    cfg = TrainConfig.compose("peg", overrides, out_dir=str(tmp_path))
+    assert cfg.one_cell
+    env = PaktEnv(**cfg.env_kwargs())
+    try:
+        cams[0].send(frame_with_centre(40))
+        cams[1].send(frame_with_centre(60))
+        settle()
+        obs, _ = env.reset(seed=0)
+        assert (obs["wrist_1"] == 40).all() and (obs["wrist_2"] == 255).all()  # wrist_2: its top-left border
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="cameras=realsense needs obs=pixels"):
+        TrainConfig.compose("peg", ["obs=state", *overrides[2:]], out_dir=str(tmp_path))
+    with pytest.raises(ValueError, match="mode=sync"):
+        TrainConfig.compose("peg", ["mode=async", *overrides], out_dir=str(tmp_path))
