@@ -1,21 +1,23 @@
-"""A real Franka Research 3 as a :class:`~pakt_env.backends.base.RobotBackend`, through
-``pylibfranka`` (libfranka's own Python bindings, robot server protocol 10; FR3 only).
+"""Real Franka robots as :class:`~pakt_env.backends.base.RobotBackend` s, in torque control.
 
-Torque control: the robot adds gravity compensation itself (``gravity_by_robot``), so the
-stack must not. The robot paces the loop: :meth:`FrankaBackend.tick` blocks in ``readOnce``
-until the next 1 ms state (``paced_by_robot``); a period longer than one tick counts the ticks
-missed. ``writeOnce`` does not rate-limit torques: the stack's safety layer does, and this backend
-bounds each command once more against the torque the robot last applied (``tau_J_d``); a step
-over 1 Nm per cycle trips ``controller_torque_discontinuity``. The measured joint torque ``tau_J``
-feeds our momentum observer; the robot's own ``O_F_ext_hat_K`` is reported beside our estimate
-with its sign flipped, because libfranka's is the wrench the robot exerts on the environment and
-ours the one the environment exerts on the robot (design notes 5). A reflex or a communication
-error raises :class:`FrankaFault`; :meth:`FrankaBackend.recover` runs libfranka's automatic error
-recovery and restarts torque control, and is only called on an explicit request.
+:class:`FrankaBackend`: a Franka Research 3 through ``pylibfranka`` (libfranka's own Python
+bindings, robot server protocol 10; FR3 only). :class:`~pakt_env.backends.panda.PandaBackend`:
+a Panda (system 4.x) through ``panda-python``'s libfranka 0.9 bindings. What both share
+(:class:`LibfrankaBackend`): the robot adds gravity compensation itself (``gravity_by_robot``),
+so the stack must not; the robot paces the loop: ``tick`` blocks until the next 1 ms state
+(``paced_by_robot``), and a period longer than one tick counts the ticks missed. Each command is
+bounded once more against the torque the robot last applied (``tau_J_d``), beside the stack's
+safety layer: a step over 1 Nm per cycle trips ``controller_torque_discontinuity``. The
+measured joint torque ``tau_J`` feeds our momentum observer; the robot's own ``O_F_ext_hat_K`` is
+reported beside our estimate with its sign flipped, because libfranka's is the wrench the robot
+exerts on the environment and ours the one the environment exerts on the robot (design notes 5).
+A reflex or a communication error raises :class:`FrankaFault`; ``recover`` runs libfranka's
+automatic error recovery and restarts torque control, and is only called on an explicit request.
 """
 
 from __future__ import annotations
 
+import abc
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +32,7 @@ class FrankaFault(RuntimeError):
 
 @dataclass(frozen=True)
 class CollisionBehavior:
-    """``set_collision_behavior`` thresholds (values: ``conf/hardware/fr3.yaml``): joint torques
+    """``set_collision_behavior`` thresholds (values: ``conf/hardware/<robot>.yaml``): joint torques
     (7) [Nm] and Cartesian forces/torques (6) [N, Nm]; above ``upper`` the robot stops with a
     reflex, above ``lower`` it reports contact."""
 
@@ -49,43 +51,36 @@ class CollisionBehavior:
             raise ValueError("hardware.collision: every lower threshold must be <= its upper one")
 
     @classmethod
-    def load(cls, overrides=None) -> CollisionBehavior:
-        return build_with_overrides(cls, load_config("hardware/fr3")["collision"], overrides, "hardware.collision")
+    def load(cls, overrides=None, robot: str = "fr3") -> CollisionBehavior:
+        return build_with_overrides(cls, load_config(f"hardware/{robot}")["collision"], overrides,
+                                    "hardware.collision")
 
 
 def _error_names(errors) -> list[str]:
     return sorted(name for name in dir(errors) if not name.startswith("_") and getattr(errors, name) is True)
 
 
-class FrankaBackend(RobotBackend):
-    """An FR3 at ``ip`` in torque control. ``realtime`` makes libfranka enforce a real-time
-    scheduler (``RealtimeConfig.kEnforce``; needs an RT kernel), else it is ignored."""
+class LibfrankaBackend(RobotBackend):
+    """What the libfranka robots share: the last robot state ``_state`` (libfranka's
+    ``RobotState``), the torque bound against ``tau_J_d``, error names and the robot's own wrench
+    estimate. ``gravity_of(q) -> (7,)``: only for simulators whose ``tau_J`` mirrors the command
+    (franka-sim, franky-sim): the measured torque is then the command plus the gravity the robot
+    compensates; a real robot's torque sensors measure it directly (None). ``torque_rate_limit``
+    [Nm/s] bounds every command against the torque the robot reports it applied (``tau_J_d``),
+    as libfranka's ``limitRate`` does: the stack's safety layer bounds the change between *our*
+    commands, but after a late cycle the robot may not have applied the previous one."""
 
     gravity_by_robot = True
     paced_by_robot = True
+    #: ``conf/hardware/<hardware>.yaml`` holds the robot's default collision thresholds.
+    hardware = "fr3"
 
-    def __init__(self, ip: str, *, realtime: bool = False, collision: CollisionBehavior | None = None,
-                 torque_rate_limit: float = 950.0, gravity_of=None):
-        """``gravity_of(q) -> (7,)``: only for simulators whose ``tau_J`` mirrors the command
-        (franka-sim, franky-sim): the measured torque is then the command plus the gravity
-        the robot compensates; a real FR3's torque sensors measure it directly (None).
-        ``torque_rate_limit`` [Nm/s] bounds every command against the torque the robot reports
-        it applied (``tau_J_d``), as libfranka's ``limitRate`` does: the stack's safety layer
-        bounds the change between *our* commands, but after a late cycle the robot may not have
-        applied the previous one."""
-        import pylibfranka
-
-        self._lib = pylibfranka
-        config = pylibfranka.RealtimeConfig.kEnforce if realtime else pylibfranka.RealtimeConfig.kIgnore
-        try:
-            self.robot = pylibfranka.Robot(ip, config)
-        except pylibfranka.NetworkException as err:
-            raise FrankaFault(f"cannot reach the robot at {ip}: {err}") from None
-        c = collision or CollisionBehavior.load()
-        self.robot.set_collision_behavior(list(c.lower_torque), list(c.upper_torque), list(c.lower_force),
-                                          list(c.upper_force))
-        self._state = self.robot.read_once()
-        self._control = None
+    def __init__(self, robot, collision: CollisionBehavior | None, torque_rate_limit: float, gravity_of=None):
+        c = collision or CollisionBehavior.load(robot=self.hardware)
+        robot.set_collision_behavior(list(c.lower_torque), list(c.upper_torque), list(c.lower_force),
+                                     list(c.upper_force))
+        self.robot = robot
+        self._state = robot.read_once()
         self._gravity_of = gravity_of
         self._max_step = torque_rate_limit * self.dt
         self.missed_ticks = 0
@@ -93,6 +88,63 @@ class FrankaBackend(RobotBackend):
     @property
     def dt(self) -> float:
         return 1e-3
+
+    def read_state(self) -> RobotState:
+        s = self._state
+        q, tau = np.array(s.q), np.array(s.tau_J)
+        if self._gravity_of is not None:
+            tau = tau + self._gravity_of(q)
+        return RobotState(q=q, dq=np.array(s.dq), tau_motor=tau, time=s.time.to_sec())
+
+    def bounded(self, tau: np.ndarray) -> list[float]:
+        """``tau`` within ``torque_rate_limit * dt`` of the torque the robot last applied."""
+        applied = np.array(self._state.tau_J_d)
+        return np.clip(np.asarray(tau, dtype=float), applied - self._max_step, applied + self._max_step).tolist()
+
+    def count_missed(self, period_s: float) -> None:
+        self.missed_ticks += max(0, int(round(period_s / self.dt)) - 1)
+
+    @staticmethod
+    def error_flags(state) -> list[str]:
+        """The current and last-motion error flags set in a libfranka ``RobotState``."""
+        return sorted(set(_error_names(state.current_errors)) | set(_error_names(state.last_motion_errors)))
+
+    def errors(self) -> list[str]:
+        """The robot's error flags that are set."""
+        return self.error_flags(self._state if self.controlling else self.robot.read_once())
+
+    def robot_wrench_estimate(self) -> np.ndarray:
+        """The robot's own external-wrench estimate, flipped to our sign (on the robot), TCP
+        point, base axes."""
+        return -np.array(self._state.O_F_ext_hat_K)
+
+    @property
+    @abc.abstractmethod
+    def controlling(self) -> bool:
+        """Torque control is running."""
+
+
+class FrankaBackend(LibfrankaBackend):
+    """An FR3 at ``ip`` in torque control through pylibfranka: ``readOnce`` / ``writeOnce``
+    (``writeOnce`` itself does not rate-limit). ``realtime`` makes libfranka enforce a
+    real-time scheduler (``RealtimeConfig.kEnforce``; needs an RT kernel), else it is ignored."""
+
+    def __init__(self, ip: str, *, realtime: bool = False, collision: CollisionBehavior | None = None,
+                 torque_rate_limit: float = 950.0, gravity_of=None):
+        import pylibfranka
+
+        self._lib = pylibfranka
+        config = pylibfranka.RealtimeConfig.kEnforce if realtime else pylibfranka.RealtimeConfig.kIgnore
+        try:
+            robot = pylibfranka.Robot(ip, config)
+        except pylibfranka.NetworkException as err:
+            raise FrankaFault(f"cannot reach the robot at {ip}: {err}") from None
+        self._control = None
+        super().__init__(robot, collision, torque_rate_limit, gravity_of)
+
+    @property
+    def controlling(self) -> bool:
+        return self._control is not None
 
     def start(self) -> None:
         """Enter torque control (the robot must be idle, its brakes open, FCI active)."""
@@ -102,20 +154,11 @@ class FrankaBackend(RobotBackend):
         except (self._lib.ControlException, self._lib.CommandException) as err:
             raise FrankaFault(f"cannot start torque control: {err}") from None
 
-    def read_state(self) -> RobotState:
-        s = self._state
-        q, tau = np.array(s.q), np.array(s.tau_J)
-        if self._gravity_of is not None:
-            tau = tau + self._gravity_of(q)
-        return RobotState(q=q, dq=np.array(s.dq), tau_motor=tau, time=s.time.to_sec())
-
     def write_torque(self, tau: np.ndarray) -> None:
         if self._control is None:
             raise FrankaFault("torque control is not running (start() or recover() first)")
-        applied = np.array(self._state.tau_J_d)
-        tau = np.clip(np.asarray(tau, dtype=float), applied - self._max_step, applied + self._max_step)
         try:
-            self._control.writeOnce(self._lib.Torques(tau.tolist()))
+            self._control.writeOnce(self._lib.Torques(self.bounded(tau)))
         except self._lib.ControlException as err:
             self._control = None
             raise FrankaFault(f"{err} {self.errors()}") from None
@@ -126,17 +169,7 @@ class FrankaBackend(RobotBackend):
         except self._lib.ControlException as err:
             self._control = None
             raise FrankaFault(f"{err} {self.errors()}") from None
-        self.missed_ticks += max(0, int(round(period.to_sec() / self.dt)) - 1)
-
-    def errors(self) -> list[str]:
-        """The robot's current and last-motion error flags that are set."""
-        s = self.robot.read_once() if self._control is None else self._state
-        return sorted(set(_error_names(s.current_errors)) | set(_error_names(s.last_motion_errors)))
-
-    def robot_wrench_estimate(self) -> np.ndarray:
-        """The robot's own external-wrench estimate, flipped to our sign (on the robot), TCP
-        point, base axes."""
-        return -np.array(self._state.O_F_ext_hat_K)
+        self.count_missed(period.to_sec())
 
     def recover(self) -> None:
         """libfranka's automatic error recovery, then torque control again."""
@@ -154,4 +187,3 @@ class FrankaBackend(RobotBackend):
         finally:
             self._control = None
             self.robot = None
-

@@ -16,8 +16,9 @@ Two clocks:
   real time, so these counts are figures, not guarantees.
 
 Backends: ``mujoco`` (the task's :class:`~pakt_env.backends.simulated.SimulatedRobot`, either
-clock) and ``fr3`` (a real FR3 through :mod:`pakt_env.backends.franka`, realtime only: the
-robot's ``readOnce`` paces the loop; reset moves through a conservative reference generator).
+clock), ``fr3`` (a real FR3 through :mod:`pakt_env.backends.franka`) and ``panda`` (a real Panda
+through :mod:`pakt_env.backends.panda`), both realtime only: the robot paces the loop; reset
+moves go through a conservative reference generator.
 
 Safety on the server, whatever the client does: no ``step`` for ``heartbeat_periods`` policy
 periods after the last reply -> leave guide mode, hold the measured pose and report ``holding``
@@ -67,11 +68,11 @@ def simulated_link(config: dict):
                           physics_timestep=float(config["physics_timestep"]))
 
 
-def franka_link(config: dict, robot_ip: str | None, commanded_torque: bool = False):
-    """The FR3 backend (pylibfranka): the run's stack with the robot compensating gravity,
-    reset moves with ``conf/hardware/fr3.yaml``'s conservative limits. The client's plant
-    settings (simulation only) are ignored."""
-    from pakt_env.backends.franka import CollisionBehavior, FrankaBackend
+def franka_link(config: dict, robot_ip: str | None, commanded_torque: bool = False, hardware_name: str = "fr3"):
+    """A real Franka (``hardware_name`` ``fr3``: pylibfranka; ``panda``: panda-python): the run's
+    stack with the robot compensating gravity, reset moves with ``conf/hardware/<name>.yaml``'s
+    conservative limits. The client's plant settings (simulation only) are ignored."""
+    from pakt_env.backends.franka import CollisionBehavior
     from pakt_env.backends.link import RealRobot
     from pakt_env.config import load_config
     from pakt_env.control.limits import MotionLimits
@@ -81,9 +82,9 @@ def franka_link(config: dict, robot_ip: str | None, commanded_torque: bool = Fal
     from pakt_env.tasks import get_task
 
     if not robot_ip:
-        raise ProtocolError("the fr3 backend needs the robot's address (pakt-control-server --robot-ip)")
+        raise ProtocolError(f"the {hardware_name} backend needs the robot's address (pakt-control-server --robot-ip)")
     task = get_task(config["task"], config["task_params"] or None)
-    hardware = load_config("hardware/fr3")
+    hardware = load_config(f"hardware/{hardware_name}")
     robot = RobotParams.load(**{**(config["robot_params"] or {}), "torque_rate_limit": hardware["torque_rate_limit"]})
     model = PandaModel(robot, payload=task.payload)
     stack = ControlStack(ControllerParams.load(config["controller"], config["controller_params"] or None),
@@ -93,8 +94,17 @@ def franka_link(config: dict, robot_ip: str | None, commanded_torque: bool = Fal
     if commanded_torque:  # a simulator whose tau_J mirrors the command: add the compensated gravity
         gravity_model = PandaModel(robot, payload=task.payload)
         gravity_of = lambda q: gravity_model.update(q, np.zeros(7)).g  # noqa: E731
-    backend = FrankaBackend(robot_ip, collision=CollisionBehavior.load(), torque_rate_limit=robot.torque_rate_limit,
-                            gravity_of=gravity_of)
+    collision = CollisionBehavior.load(robot=hardware_name)
+    if hardware_name == "panda":
+        from pakt_env.backends.panda import PandaBackend
+
+        backend = PandaBackend(robot_ip, collision=collision, torque_rate_limit=robot.torque_rate_limit,
+                               gravity_of=gravity_of, reply_budget_s=hardware["reply_budget_s"])
+    else:
+        from pakt_env.backends.franka import FrankaBackend
+
+        backend = FrankaBackend(robot_ip, collision=collision, torque_rate_limit=robot.torque_rate_limit,
+                                gravity_of=gravity_of)
     link = RealRobot(stack, backend, model, robot.ticks_per_action,
                      reset_limits=MotionLimits.from_groups(**hardware["reset_limits"]),
                      reset_bandwidth=ControllerParams.load("pakt").reference_bandwidth,
@@ -107,8 +117,10 @@ def franka_link(config: dict, robot_ip: str | None, commanded_torque: bool = Fal
 
 BACKENDS = {"mujoco": lambda config, options: simulated_link(config),
             "fr3": lambda config, options: franka_link(config, options.get("robot_ip"),
-                                                       options.get("commanded_torque", False))}
-REAL_TIME_ONLY = ("fr3",)  # a robot's clock does not wait for commands
+                                                       options.get("commanded_torque", False), "fr3"),
+            "panda": lambda config, options: franka_link(config, options.get("robot_ip"),
+                                                         options.get("commanded_torque", False), "panda")}
+REAL_TIME_ONLY = ("fr3", "panda")  # a robot's clock does not wait for commands
 SIMULATED = ("mujoco",)  # backends that report the simulator's ground truth (contact, task success)
 
 
@@ -430,7 +442,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--realtime", action="store_true", help="tick at 1 kHz of wall time (default: lockstep)")
     parser.add_argument("--heartbeat-periods", type=float, default=2.0,
                         help="policy periods without a command before the server holds the pose")
-    parser.add_argument("--robot-ip", default=None, help="the robot's address (fr3 backend)")
+    parser.add_argument("--robot-ip", default=None, help="the robot's address (fr3 and panda backends)")
     parser.add_argument("--commanded-torque", action="store_true",
                         help="the robot's tau_J mirrors the command (franka-sim, franky-sim): add model gravity")
     args = parser.parse_args(argv)
