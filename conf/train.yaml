@@ -20,8 +20,12 @@ image_size: 128         # network image size (pixels)
 server: null            # tcp://HOST:PORT of a pakt-control-server (robot or simulation); null: the embedded MuJoCo simulation
 device: auto            # "auto": cuda if available, else cpu
 mode: sync              # sync: acting and learning in one process (reproducible); async: acting in its own
-                        # process (TorchRL AsyncCollector, weights pushed every publish_interval steps)
-async_frames_per_batch: 1
+                        # process (TorchRL AsyncCollector, weights pushed every publish_interval steps);
+                        # distributed: `actors` acting processes on Ray (TorchRL RayCollector) feed this learner
+async_frames_per_batch: 1   # env steps per batch an acting process sends (async, distributed)
+actors: 1               # acting processes of mode=distributed, each with its own env and operator
+ray_address: null       # mode=distributed: null starts a local Ray instance on 127.0.0.1; "auto" or
+                        # "ray://HEAD:10001" joins a running cluster (its actors may run on other machines)
 seed: 0
 threads: 1              # torch threads of this run (results/agent/threads.json); in a sweep n_jobs x threads
                         # must not exceed the machine's cores

@@ -1,9 +1,12 @@
-"""The asynchronous acting side (``mode=async``, for the real robot): the environment, the
-simulated or human operator and the policy run in their own process through TorchRL's
-:class:`~torchrl.collectors.AsyncCollector`; the learner pushes the actor's weights to it with
-:class:`~torchrl.weight_update.MultiProcessWeightSyncScheme` every ``publish_interval`` env
-steps. Results are not reproducible step for step (the learner and the actor race), which is
-why the default ``mode=sync`` runs both in one process.
+"""The acting side in processes of its own: the environment, the simulated or human operator
+and the policy. ``mode=async``: one acting process through TorchRL's
+:class:`~torchrl.collectors.AsyncCollector`, weights pushed with
+:class:`~torchrl.weight_update.MultiProcessWeightSyncScheme`; ``mode=distributed``: ``actors``
+acting processes on Ray through :class:`~torchrl.collectors.distributed.RayCollector` (local, or
+on the machines of a Ray cluster), weights pushed through Ray's object store. Both push every
+``publish_interval`` env steps. Results are not reproducible step for step (the learner and the
+actors race), which is why the default ``mode=sync`` runs both in one process. Every step says
+which acting process (``actor``) made it, so that episodes of several actors stay apart.
 
 The acting env emits the stored observation fields directly (``observation``, ``pixels``), so a
 collected step becomes a replay transition by renaming (:func:`collected_transitions`).
@@ -26,24 +29,24 @@ from pakt_rl.encoders import FrozenEncoder
 from pakt_rl.networks import pixel_observation
 from pakt_rl.transitions import ObservationFields
 
-INFO_KEYS = ("success", "intervention", "takeover", "executed_action")
+INFO_KEYS = ("success", "intervention", "takeover", "executed_action", "actor")
 
 
 class FieldsObservation(gym.Wrapper):
     """Emits the stored observation fields instead of the env's observation dict, and the
     :data:`INFO_KEYS` as numpy values (their defaults at reset) for TorchRL's info reader."""
 
-    def __init__(self, env: gym.Env, fields: ObservationFields, image_size: int):
+    def __init__(self, env: gym.Env, fields: ObservationFields, image_size: int, actor: int = 0):
         super().__init__(env)
-        self.fields = fields
+        self.fields, self.actor = fields, actor
         self.observation_space = fields.space(image_size)
 
-    @staticmethod
-    def _info(info: dict) -> dict:
+    def _info(self, info: dict) -> dict:
         return {"success": np.asarray(bool(info.get("success", False))),
                 "intervention": np.asarray(bool(info.get("intervention", False))),
                 "takeover": np.asarray(bool(info.get("takeover", False))),
-                "executed_action": np.asarray(info.get("executed_action", np.zeros(6)), np.float32)}
+                "executed_action": np.asarray(info.get("executed_action", np.zeros(6)), np.float32),
+                "actor": np.asarray(self.actor, np.int64)}
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
@@ -54,10 +57,10 @@ class FieldsObservation(gym.Wrapper):
         return self.fields.arrays(obs), reward, terminated, truncated, self._info(info)
 
 
-def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = None) -> GymWrapper:
+def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = None, actor: int = 0) -> GymWrapper:
     """The acting side's TorchRL env for a run's config (:meth:`TrainConfig.as_dict`, plain
     data for the process boundary): the training env -> operator session (its supervisor's time
-    budget from ``demo_mean_steps``) -> stored fields."""
+    budget from ``demo_mean_steps``) -> stored fields, tagged with the acting process ``actor``."""
     from pakt_rl.trainer import make_session, make_training_env
 
     cfg = TrainConfig.from_mapping(config)
@@ -65,10 +68,12 @@ def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = Non
     env = make_training_env(cfg)
     session = make_session(cfg, env, seed)
     session.set_demo_time(demo_mean_steps)
-    wrapped = GymWrapper(FieldsObservation(session, ObservationFields(env.task, pixels=cfg.pixels), cfg.image_size))
+    fields = ObservationFields(env.task, pixels=cfg.pixels)
+    wrapped = GymWrapper(FieldsObservation(session, fields, cfg.image_size, actor))
     spec = Composite(success=Unbounded(shape=(), dtype=torch.bool), intervention=Unbounded(shape=(), dtype=torch.bool),
                      takeover=Unbounded(shape=(), dtype=torch.bool),
-                     executed_action=Unbounded(shape=(6,), dtype=torch.float32))
+                     executed_action=Unbounded(shape=(6,), dtype=torch.float32),
+                     actor=Unbounded(shape=(), dtype=torch.int64))
     wrapped.set_info_dict_reader(default_info_dict_reader(list(INFO_KEYS), spec=spec))
     wrapped.set_seed(seed)
     return wrapped
@@ -115,7 +120,8 @@ def collected_transitions(data: TensorDict) -> TensorDict:
     }, batch_size=data.batch_size)
 
 
-def episode_flags(data: TensorDict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per collected step: episode done, success, and whether an intervention event began."""
+def episode_flags(data: TensorDict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per collected step: episode done, success, whether an intervention event began, and the
+    acting process that made it."""
     nxt = data["next"]
-    return nxt["done"].reshape(-1).numpy(), nxt["success"].reshape(-1).numpy(), nxt["takeover"].reshape(-1).numpy()
+    return tuple(nxt[k].reshape(-1).numpy() for k in ("done", "success", "takeover", "actor"))

@@ -5,9 +5,9 @@ Writes ``agent.json``. ``--thread-study`` instead times state and cached-pixel g
 with 1 and 2 torch threads, alone and beside one busy process (the load a second run or any
 other job puts on a 2-core machine), and writes ``threads.json``: the measurement behind the
 ``threads`` default of ``conf/train.yaml``. ``--training-throughput`` runs short state-mode
-training runs of the peg task in ``mode=sync`` and ``mode=async`` side by side and writes their env
-steps per second once training has started (one gradient step per env step) to
-``training_throughput.json``. Usage::
+training runs of the peg task in ``mode=sync``, ``mode=async`` and ``mode=distributed`` with 1 and
+2 local Ray actors side by side and writes their env steps per second once training has started
+(one gradient step per env step) to ``training_throughput.json``. Usage::
 
     pakt-bench-agent --out results/agent --steps 200 --pixel-steps 3
     pakt-bench-agent --out results/agent --thread-study
@@ -17,6 +17,7 @@ steps per second once training has started (one gradient step per env step) to
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import time
@@ -92,17 +93,20 @@ def thread_study(n: int, size: int, steps: int) -> dict:
 
 
 def training_throughput(env_steps: int, training_starts: int = 100) -> dict:
-    """Env steps/s of ``mode=sync`` and ``mode=async`` training (peg, PAKT condition, state
-    observations, one thread, 5 demonstrations), timed from the first gradient step on."""
+    """Env steps/s of ``mode=sync``, ``mode=async`` and ``mode=distributed`` (1 and 2 local
+    actors) training (peg, PAKT condition, state observations, one thread, 5 demonstrations),
+    timed from the first gradient step on."""
     import tempfile
 
     from pakt_rl.config import TrainConfig
     from pakt_rl.trainer import Trainer
 
     rows = []
-    for mode, frames in (("sync", 1), ("async", 1), ("async", 10)):
+    for mode, frames, actors in (("sync", 1, 1), ("async", 1, 1), ("async", 10, 1), ("distributed", 1, 1),
+                                 ("distributed", 1, 2)):
         with tempfile.TemporaryDirectory() as out:
             cfg = TrainConfig.compose("peg", ["obs=state", f"mode={mode}", f"async_frames_per_batch={frames}",
+                                              f"actors={actors}",
                                               "num_demos=5", f"max_env_steps={env_steps}",
                                               f"training_starts={training_starts}", "eval_period=1000000000",
                                               "checkpoint_period=1000000000", "progress=false"], out_dir=out)
@@ -119,12 +123,12 @@ def training_throughput(env_steps: int, training_starts: int = 100) -> dict:
             elapsed = time.perf_counter() - first["t"]
             steps = trainer.counters["env_step"] - first["step"]
             grads = trainer.agent.gradient_steps
-            rows.append({"mode": mode, "async_frames_per_batch": frames, "env_steps_timed": steps,
+            rows.append({"mode": mode, "async_frames_per_batch": frames, "actors": actors, "env_steps_timed": steps,
                          "gradient_steps": grads, "seconds": elapsed, "env_steps_per_s": steps / elapsed})
-            print(f"{mode} ({frames} frames/batch): {steps / elapsed:.1f} env steps/s ({steps} steps, {grads} "
-                  f"gradient steps, {elapsed:.1f} s)")
-    return {"task": "peg", "condition": "pakt", "obs": "state", "threads": 1, "rows": rows,
-            "async_over_sync": [r["env_steps_per_s"] / rows[0]["env_steps_per_s"] for r in rows[1:]]}
+            print(f"{mode} ({frames} frames/batch, {actors} actors): {steps / elapsed:.1f} env steps/s ({steps} "
+                  f"steps, {grads} gradient steps, {elapsed:.1f} s)")
+    return {"task": "peg", "condition": "pakt", "obs": "state", "threads": 1, "cores": os.cpu_count(), "rows": rows,
+            "over_sync": [r["env_steps_per_s"] / rows[0]["env_steps_per_s"] for r in rows[1:]]}
 
 
 def main(argv: list[str] | None = None) -> None:

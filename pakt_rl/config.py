@@ -28,7 +28,7 @@ from pakt_rl.agent import RLPDConfig
 
 CONF_DIR = str(resources.files("pakt_env.conf"))
 OBS = ("state", "pixels")
-MODES = ("sync", "async")
+MODES = ("sync", "async", "distributed")
 CONDITIONS = tuple(available("condition"))  # conf/condition/*.yaml
 CAMERA_SOURCES = tuple(available("cameras"))  # conf/cameras/*.yaml
 OPERATOR_MODELS = {"kinesthetic": ("hand", HandModel), "spacemouse": ("device", SpaceMouseModel),
@@ -65,7 +65,8 @@ def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Ma
 
 
 # Settings added after runs were stored, with the value that means "as before".
-ADDED_SETTINGS = {"server": None, "stop_at_eval_success": None, "cameras": {"name": "link"}}
+ADDED_SETTINGS = {"server": None, "stop_at_eval_success": None, "cameras": {"name": "link"}, "actors": 1,
+                  "ray_address": None}
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,8 @@ class TrainConfig:
     device: str
     mode: str
     async_frames_per_batch: int
+    actors: int
+    ray_address: str | None
     seed: int
     threads: int
     num_demos: int
@@ -119,6 +122,8 @@ class TrainConfig:
         if self.one_cell and self.mode != "sync":
             raise ValueError("a run on one robot cell (server= or cameras=) acts in this process: mode=sync (the "
                              "async acting process would be a second client of the robot and its cameras)")
+        if self.actors > 1 and self.mode != "distributed":
+            raise ValueError(f"actors={self.actors} needs mode=distributed")
         if self.cameras["name"] not in CAMERA_SOURCES:
             raise ValueError(f"unknown cameras {self.cameras['name']!r}; valid: {', '.join(CAMERA_SOURCES)}")
         if self.cameras["name"] != "link" and self.obs != "pixels":
@@ -127,7 +132,7 @@ class TrainConfig:
             raise ValueError(f"unknown condition {self.condition!r}; valid: {', '.join(CONDITIONS)}")
         for key in ("image_size", "threads", "num_demos", "max_env_steps", "max_gradient_steps", "batch_size",
                     "buffer_capacity", "updates_per_step", "publish_interval", "eval_period", "eval_rollouts",
-                    "checkpoint_period", "async_frames_per_batch"):
+                    "checkpoint_period", "async_frames_per_batch", "actors"):
             if getattr(self, key) < 1:
                 raise ValueError(f"{key} must be >= 1, got {getattr(self, key)}")
         if self.training_starts < 0 or self.final_eval_trials < 0:

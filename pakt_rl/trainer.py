@@ -251,8 +251,8 @@ class Trainer:
         return self.cfg.seed * 1_000_003 + self.counters["episode"]
 
     def _sync_steps(self):
-        """Acting in this process: yields (transition [1], success, done, takeover) per env step;
-        the acting actor is refreshed by :meth:`publish`."""
+        """Acting in this process: yields (transition [1], success, done, takeover, actor) per
+        env step (actor 0: the only one); the acting actor is refreshed by :meth:`publish`."""
         self.publish = lambda: self.acting_actor.load_state_dict(self.agent.actor.state_dict())
         obs, _ = self.session.reset(seed=self._episode_seed())
         observed = self.policy.observe(obs)
@@ -265,7 +265,7 @@ class Trainer:
             next_observed = self.policy.observe(next_obs)
             step = transition(observed, info["executed_action"], reward, terminated, truncated,
                               info["intervention"], next_observed)
-            yield torch.stack([step]), info["success"], terminated or truncated, info["takeover"]
+            yield torch.stack([step]), info["success"], terminated or truncated, info["takeover"], 0
             observed = next_observed
             if terminated or truncated:
                 obs, _ = self.session.reset(seed=self._episode_seed())
@@ -279,7 +279,7 @@ class Trainer:
         from torchrl.collectors import AsyncCollector
         from torchrl.weight_update import MultiProcessWeightSyncScheme
 
-        from pakt_rl.acting import acting_policy, collected_transitions, episode_flags, make_acting_env
+        from pakt_rl.acting import acting_policy, make_acting_env
 
         cfg = self.cfg
         make_env = partial(make_acting_env, cfg.as_dict(), self._episode_seed(), self.demo_mean_steps)
@@ -288,13 +288,46 @@ class Trainer:
                                    weight_sync_schemes={"policy": MultiProcessWeightSyncScheme()})
         self.publish = collector.update_policy_weights_
         try:
-            for data in collector:
-                done, success, takeover = episode_flags(data)
-                steps = collected_transitions(data)
-                for i in range(len(steps)):
-                    yield steps[i:i + 1], bool(success[i]), bool(done[i]), bool(takeover[i])
+            yield from self._collected(collector)
         finally:
             collector.shutdown()
+
+    def _distributed_steps(self):
+        """``actors`` acting processes on Ray (TorchRL RayCollector), each with its own env,
+        operator and seed; :meth:`publish` pushes the actor's weights to all of them."""
+        from functools import partial
+
+        from torchrl.collectors.distributed import RayCollector
+
+        from pakt_rl.acting import acting_policy, make_acting_env
+
+        cfg = self.cfg
+        makers = [partial(make_acting_env, cfg.as_dict(), self._episode_seed() + 100_003 * actor, self.demo_mean_steps,
+                          actor) for actor in range(cfg.actors)]
+        ray_init = ({"address": None, "num_cpus": cfg.actors, "_node_ip_address": "127.0.0.1"}
+                    if cfg.ray_address is None else {"address": cfg.ray_address})
+        policy = acting_policy(self.agent.actor, self.agent.encoder)
+        collector = RayCollector(makers, policy, frames_per_batch=cfg.async_frames_per_batch,
+                                 total_frames=2 * cfg.max_env_steps * cfg.actors, sync=False,
+                                 ray_init_config={**ray_init, "include_dashboard": False, "log_to_driver": False},
+                                 remote_configs={"num_cpus": 1, "num_gpus": 0, "memory": None})
+        self.publish = lambda: collector.update_policy_weights_(policy)
+        self.publish()
+        try:
+            yield from self._collected(collector)
+        finally:
+            collector.shutdown(shutdown_ray=cfg.ray_address is None)  # a local instance is this run's
+
+    @staticmethod
+    def _collected(collector):
+        """A collector's batches as single steps (transition [1], success, done, takeover, actor)."""
+        from pakt_rl.acting import collected_transitions, episode_flags
+
+        for data in collector:
+            done, success, takeover, actor = episode_flags(data)
+            steps = collected_transitions(data)
+            for i in range(len(steps)):
+                yield steps[i:i + 1], bool(success[i]), bool(done[i]), bool(takeover[i]), int(actor[i])
 
     # -- loop -----------------------------------------------------------------------------
     def _open_log(self, resumed: bool):
@@ -342,20 +375,22 @@ class Trainer:
         bar = tqdm(total=cfg.max_env_steps, initial=self.counters["env_step"], disable=not cfg.progress,
                    desc=f"{cfg.task_name}/{cfg.controller['name']}/{cfg.operator_name}")
         t0, wall0 = time.perf_counter(), self.counters["wall_s"]
-        steps = self._async_steps() if cfg.mode == "async" else self._sync_steps()
-        ep_steps = ep_interventions = ep_takeovers = 0
+        acting = {"sync": self._sync_steps, "async": self._async_steps, "distributed": self._distributed_steps}
+        steps = acting[cfg.mode]()
+        episodes: dict[int, dict[str, int]] = {}  # per acting process: the running episode's counts
         reached = None  # env step of the evaluation that met stop_at_eval_success
         try:
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
                    and self._stop_signal is None and reached is None):
-                step, success, done, takeover = next(steps)
+                step, success, done, takeover, actor = next(steps)
                 intervened = bool(step["intervention"][0])
                 self.buffers.add(self.agent.storable(step))
                 self.counters["env_step"] += 1
-                ep_steps += 1
-                ep_interventions += int(intervened)
+                episode = episodes.setdefault(actor, {"steps": 0, "interventions": 0, "takeovers": 0})
+                episode["steps"] += 1
+                episode["interventions"] += int(intervened)
                 self.counters["cumulative_interventions"] += int(intervened)
-                ep_takeovers += int(takeover)
+                episode["takeovers"] += int(takeover)
                 self.counters["cumulative_takeovers"] += int(takeover)
                 bar.update(1)
                 if len(self.buffers.online) >= cfg.training_starts:
@@ -370,11 +405,12 @@ class Trainer:
                     done = self._interrupted = True  # evaluated on the same robot: the episode ends here
                 if done:
                     self.counters["episode"] += 1
+                    episode = episodes.pop(actor)
                     row = {"episode": self.counters["episode"], "success": int(success),
-                           "cycle_time_s": ep_steps * self.env.robot.policy_dt if success else "",
-                           "interventions": ep_interventions, "intervention_rate": ep_interventions / ep_steps,
-                           "takeovers": ep_takeovers}
-                    ep_steps = ep_interventions = ep_takeovers = 0
+                           "cycle_time_s": episode["steps"] * self.env.robot.policy_dt if success else "",
+                           "interventions": episode["interventions"],
+                           "intervention_rate": episode["interventions"] / episode["steps"],
+                           "takeovers": episode["takeovers"]}
                 if evaluating:
                     ev = evaluate(self.eval_policy, self.eval_env, cfg.eval_rollouts,
                                   seed=10_000 + self.counters["env_step"])

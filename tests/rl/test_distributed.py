@@ -1,0 +1,68 @@
+"""Several acting processes, one learner (``mode=distributed``): two simulated actors on a local
+Ray instance bound to 127.0.0.1 (TorchRL RayCollector), a small bounded budget."""
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("ray")
+
+from pakt_rl.demos import load_demos  # noqa: E402
+from pakt_rl.trainer import Trainer  # noqa: E402
+from tests.rl.helpers import train_config  # noqa: E402
+
+
+def distributed_config(tmp_path, **kw):
+    cfg = dict(obs="state", mode="distributed", actors=2, num_demos=1, max_env_steps=120, training_starts=20,
+               eval_period=10**9, checkpoint_period=10**6, batch_size=16, buffer_capacity=500, publish_interval=10,
+               progress=False)
+    return train_config(tmp_path, **{**cfg, **kw})
+
+
+def test_two_actors_feed_one_learner_with_their_interventions_and_take_its_weights(tmp_path):
+    trainer = Trainer(distributed_config(tmp_path))
+    steps = trainer._distributed_steps()
+    try:
+        delivered = set()
+        for _ in range(400):  # one actor may start faster than the other
+            delivered.add(next(steps)[-1])
+            if delivered == {0, 1}:
+                break
+        assert delivered == {0, 1}  # both acting processes deliver
+        actor = trainer.agent.actor
+        with torch.no_grad():  # a deterministic policy: a = tanh(0.5) in every dimension
+            actor.mean.weight.zero_()
+            actor.mean.bias.fill_(0.5)
+            actor.log_std.weight.zero_()
+            actor.log_std.bias.fill_(-30.0)
+        trainer.publish()
+        late = [next(steps) for _ in range(60)]
+    finally:
+        steps.close()
+    target = torch.full((6,), float(np.tanh(0.5)))
+    policy_steps = [(s["action"][0], a) for s, *_, a in late[-30:] if not bool(s["intervention"][0])]
+    # Steps in flight may use the old weights; after them every actor's own action is the new policy's.
+    assert {a for _, a in policy_steps} == {0, 1}
+    assert all(torch.allclose(action, target, atol=1e-3) for action, _ in policy_steps)
+
+
+def test_distributed_training_stores_every_actors_interventions_in_both_buffers(tmp_path):
+    trainer = Trainer(distributed_config(tmp_path))
+    source, seen = trainer._distributed_steps, []  # (actor, intervened) of every step the learner took
+
+    def recorded():
+        for item in source():
+            seen.append((item[-1], bool(item[0]["intervention"][0])))
+            yield item
+
+    trainer._distributed_steps = recorded
+    summary = trainer.run()
+    online = trainer.buffers.online[:]
+    corrective = online["intervention"]
+    assert {actor for actor, intervened in seen[:120] if intervened} == {0, 1}  # both actors' operators took over
+    assert summary["env_steps"] == 120 and len(online) == 120 and summary["gradient_steps"] > 0
+    assert corrective.any() and trainer.counters["cumulative_interventions"] == int(corrective.sum())
+    demos = len(load_demos(tmp_path / "demos.safetensors")["transitions"])
+    assert len(trainer.buffers.demo) == demos + int(corrective.sum())
+    with pytest.raises(ValueError, match="actors=2 needs mode=distributed"):
+        distributed_config(tmp_path / "b", mode="async")
