@@ -133,9 +133,10 @@ class RLPDAgent(torch.nn.Module):
         self.target_critic = copy.deepcopy(self.critic).requires_grad_(False)
         self.log_alpha = torch.nn.Parameter(torch.tensor(float(config.init_temperature)).log())
         self.target_entropy = (-act_dim / 2.0 if config.target_entropy is None else config.target_entropy)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.lr)
-        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=config.lr)
+        # Fused Adam: one kernel per optimizer step instead of ~10 tensor ops per parameter.
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=config.lr, fused=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=config.lr, fused=True)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=config.lr, fused=True)
         self.gradient_steps = 0
 
     @property
@@ -231,9 +232,8 @@ class RLPDAgent(torch.nn.Module):
 
     @torch.no_grad()
     def soft_update(self) -> None:
-        tau = self.config.tau
-        for p, p_target in zip(self.critic.parameters(), self.target_critic.parameters()):
-            p_target.lerp_(p, tau)
+        """Polyak averaging ``target <- target + tau (critic - target)`` of every parameter at once."""
+        torch._foreach_lerp_(list(self.target_critic.parameters()), list(self.critic.parameters()), self.config.tau)
 
     # -- checkpoints ----------------------------------------------------------------------
     def state_dict_full(self) -> dict:

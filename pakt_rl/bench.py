@@ -1,6 +1,7 @@
 """RLPD gradient steps per second on this machine with the paper's batch 256, networks and
-critic-to-actor ratio 2, for state observations and for pixels (two 128 x 128 wrist views)
-with raw images (random crop + frozen ResNet-10 per batch, the paper) or cached encoder maps.
+critic-to-actor ratio 2, for state observations (the agent's update and, in the same run, its
+straightforward form :class:`ReferenceAgent`) and for pixels (two 128 x 128 wrist views) with raw
+images (random crop + frozen ResNet-10 per batch, the paper) or cached encoder maps.
 Writes ``agent.json``. ``--thread-study`` instead times state and cached-pixel gradient steps
 with 1 and 2 torch threads, alone and beside one busy process (the load a second run or any
 other job puts on a 2-core machine), and writes ``threads.json``: the measurement behind the
@@ -21,6 +22,7 @@ import os
 import subprocess
 import sys
 import time
+import types
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
@@ -32,6 +34,31 @@ from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
 from pakt_env.io import atomic_write_json
 from pakt_rl.agent import RLPDAgent, RLPDConfig
 from pakt_rl.transitions import StateEncoder
+
+
+def _tanh_normal_sample(actor, obs):
+    dist = actor.distribution(obs)
+    action = dist.rsample()
+    return action, dist.log_prob(action)
+
+
+class ReferenceAgent(RLPDAgent):
+    """The same update written straightforwardly (the gradient-step benchmark's in-run baseline
+    and the oracle of its test): TorchRL's ``TanhNormal`` for every reparameterized sample and
+    log-probability, Adam's per-parameter loop, Polyak averaging parameter by parameter."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        lr = self.config.lr
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=lr, foreach=False)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=lr, foreach=False)
+        self.alpha_opt = torch.optim.Adam([self.log_alpha], lr=lr, foreach=False)
+        self.actor.sample = types.MethodType(_tanh_normal_sample, self.actor)
+
+    @torch.no_grad()
+    def soft_update(self) -> None:
+        for p, p_target in zip(self.critic.parameters(), self.target_critic.parameters()):
+            p_target.lerp_(p, self.config.tau)
 
 
 def _batch(n: int, image_size: int | None, g: torch.Generator) -> TensorDict:
@@ -155,7 +182,15 @@ def main(argv: list[str] | None = None) -> None:
               "device": "cpu", "gradient_steps_per_s": {}}
     rates = report["gradient_steps_per_s"]
     dims = (StateEncoder.size, ACTION_DIM)
-    rates["state"] = gradient_steps_per_s(RLPDAgent(*dims, RLPDConfig.load()), _batch(n, None, g), args.steps, warmup=5)
+    state_batch = _batch(n, None, g)
+    agents = {"state": RLPDAgent(*dims, RLPDConfig.load()), "state_reference": ReferenceAgent(*dims, RLPDConfig.load())}
+    samples = {name: [] for name in agents}
+    for _ in range(5):  # interleaved, so that both see the same machine load
+        for name, agent in agents.items():
+            samples[name].append(gradient_steps_per_s(agent, state_batch, max(args.steps // 5, 1), warmup=2))
+    for name, values in samples.items():
+        rates[name] = float(sorted(values)[len(values) // 2])
+    report["state_speedup_over_reference"] = rates["state"] / rates["state_reference"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # random encoder: fine for timing
         raw = RLPDAgent(*dims, RLPDConfig.load(image_features="raw"), cameras=len(CAMERAS), image_size=size)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import torch
+import torch.nn.functional as F
 from tensordict import TensorDict
 from torch import nn
 from torchrl.modules import TanhNormal
@@ -21,6 +22,7 @@ from torchrl.modules import TanhNormal
 from pakt_rl.encoders import SpatialLearnedEmbeddings
 
 Observation = torch.Tensor | TensorDict  # (B, state_dim) or {"state": (B, d), "maps": (B, n_cam, C, h, w)}
+LOG_2, HALF_LOG_2PI = math.log(2.0), 0.5 * math.log(2.0 * math.pi)
 
 
 def pixel_observation(state: torch.Tensor, maps: torch.Tensor) -> TensorDict:
@@ -84,10 +86,18 @@ class TanhGaussianActor(nn.Module):
         return TanhNormal(self.mean(h), log_std.exp(), upscale=1.0)
 
     def sample(self, obs: Observation) -> tuple[torch.Tensor, torch.Tensor]:
-        """Reparameterized action and its log-probability (with the tanh correction)."""
-        dist = self.distribution(obs)
-        action = dist.rsample()
-        return action, dist.log_prob(action)
+        """Reparameterized action ``a = tanh(mu + sigma eps)`` and its log-probability
+        ``log N(u; mu, sigma) - sum log(1 - tanh(u)^2)``, the tanh term in its stable form
+        ``2 (log 2 - u - softplus(-2u))``: what :meth:`distribution`'s ``rsample`` and
+        ``log_prob`` give (the same noise draw), in a few tensor ops instead of a transformed
+        distribution per call (the update samples four times per gradient step)."""
+        h = self.body(self.features(obs))
+        mean = self.mean(h)
+        log_std = self.log_std(h).clamp(self.log_std_min, self.log_std_max)
+        eps = torch.empty_like(mean).normal_()
+        u = mean + log_std.exp() * eps
+        log_prob = (-0.5 * eps.square() - log_std - HALF_LOG_2PI - 2.0 * (LOG_2 - u - F.softplus(-2.0 * u))).sum(-1)
+        return torch.tanh(u), log_prob
 
     @torch.no_grad()
     def act(self, obs: Observation, deterministic: bool = False) -> torch.Tensor:

@@ -77,5 +77,5 @@ def test_agent_benchmark_writes_its_rates(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     report = json.loads((tmp_path / "agent.json").read_text())
     rates = report["gradient_steps_per_s"]
-    assert set(rates) == {"state", "pixels_raw", "pixels_cached"}
+    assert set(rates) == {"state", "state_reference", "pixels_raw", "pixels_cached"}
     assert all(np.isfinite(v) and v > 0 for v in rates.values()) and report["encode_ms_per_image"] > 0

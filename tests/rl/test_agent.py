@@ -179,3 +179,31 @@ def test_the_default_critic_target_has_the_papers_entropy_term(monkeypatch):
     expected = ((q - y) ** 2).mean(dim=1).sum()
     loss, _ = agent.critic_loss(batch)
     torch.testing.assert_close(loss, expected)
+
+
+def test_the_lean_update_matches_its_straightforward_form():
+    """The agent's update (explicit tanh-Gaussian sample, fused Adam, one-call Polyak averaging)
+    gives the losses and parameters of the straightforward one (TorchRL's TanhNormal, Adam's
+    per-parameter loop, per-parameter averaging) from the same weights, batches and noise."""
+    from pakt_rl.bench import ReferenceAgent
+
+    torch.manual_seed(0)
+    lean = RLPDAgent(12, 6, RLPDConfig.load())
+    reference = ReferenceAgent(12, 6, RLPDConfig.load())
+    reference.load_state_dict(lean.state_dict())
+    batches = [transitions(64, obs_dim=12, act_dim=6, seed=s) for s in range(8)]
+    for agent in (lean, reference):
+        agent.feed = iter(batches)
+    for step in range(4):
+        infos = []
+        for agent in (lean, reference):
+            torch.manual_seed(100 + step)  # the same noise draws for both
+            infos.append(agent.update(lambda agent=agent: next(agent.feed)))
+        for key in ("critic_loss", "actor_loss", "temperature", "entropy", "q_mean"):
+            assert infos[0][key] == pytest.approx(infos[1][key], rel=1e-5, abs=1e-6), (step, key)
+    # Adam divides by sqrt(v): a gradient near zero turns a rounding difference into part of an
+    # lr-sized step (lr 3e-4) in single elements, so elements agree to lr / 6, parameters on average
+    # to float rounding.
+    for (name, a), b in zip(lean.state_dict().items(), reference.state_dict().values()):
+        torch.testing.assert_close(a, b, rtol=0, atol=5e-5, msg=name)
+        assert (a - b).abs().float().mean() < 1e-7, name
