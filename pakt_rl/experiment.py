@@ -147,6 +147,25 @@ def first_success_step(run_dir: Path, target: float = SUCCESS_TARGET) -> int | N
     return None
 
 
+def steps_after_time_budget(run_dir: Path) -> int | None:
+    """Training steps a run spent past the supervisor's time budget (``time_budget_factor`` x
+    the operator's mean demonstration length): from that step on the operator has the robot
+    until the episode ends, so these are intervened steps owed to the budget, whatever rule
+    took over first. From ``config.json``, ``summary.json`` and the episodes of ``progress.csv``
+    (a failed episode ran the task's full length). None without those files."""
+    try:
+        cfg = json.loads((run_dir / "config.json").read_text())
+        demo_time = json.loads((run_dir / "summary.json").read_text())["initial_demo_time_s"]
+        rows = list(csv.DictReader((run_dir / "progress.csv").open()))
+    except (FileNotFoundError, KeyError):
+        return None
+    rate = cfg["robot"]["policy_rate_hz"]
+    budget = round(cfg["supervisor"]["time_budget_factor"] * demo_time / cfg["num_demos"] * rate)
+    lengths = [round(float(r["cycle_time_s"]) * rate) if r["success"] == "1" else cfg["task"]["episode_length"]
+               for r in rows if r["success"] != ""]
+    return sum(max(0, n - budget) for n in lengths)
+
+
 def run_row(run_dir: Path, condition: str, seed: int) -> dict:
     """One run's figures: its final evaluation with a 95 % Clopper-Pearson interval, the steps to
     its first >= 99 % evaluation, intervened steps and intervention events."""
@@ -157,6 +176,7 @@ def run_row(run_dir: Path, condition: str, seed: int) -> dict:
            "final_cycle_time_s": result["final_cycle_time_s"],
            "cumulative_interventions": result["cumulative_interventions"],
            "intervention_events": result.get("cumulative_takeovers"), "trials": trials,
+           "steps_after_time_budget": steps_after_time_budget(run_dir),
            "first_99_step": first_success_step(run_dir) if (run_dir / "progress.csv").exists() else None}
     if trials:
         row["success_ci95"] = clopper_pearson(round(result["final_success_rate"] * trials), trials)
@@ -243,14 +263,15 @@ def markdown(task: str, args, rows: list[dict], table: dict, changes: list[dict]
                f"{fmt(ch['paper'], '{:+.0%}')} |" for ch in changes]
         md.append("")
     md += ["Per run:", "", "| Condition | Seed | Env steps | Demo time [s] | Success (95 % CI) | Cycle time [s] | "
-           "Intervened steps | Intervention events | First eval >= 99 % at step |",
-           "|---|---|---|---|---|---|---|---|---|"]
+           "Intervened steps | of them past the time budget | Intervention events | First eval >= 99 % at step |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ci = r.get("success_ci95")
         success = fmt(r["final_success_rate"], "{:.2f}") + (f" ({ci[0]:.2f}-{ci[1]:.2f})" if ci else "")
         md.append(f"| {LETTERS[r['condition']]} | {r['seed']} | {fmt(r['env_steps'], '{}')} | "
                   f"{fmt(r['initial_demo_time_s'], '{:.1f}')} | {success} | {fmt(r['final_cycle_time_s'], '{:.2f}')} | "
-                  f"{fmt(r['cumulative_interventions'], '{}')} | {fmt(r['intervention_events'], '{}')} | "
+                  f"{fmt(r['cumulative_interventions'], '{}')} | {fmt(r.get('steps_after_time_budget'), '{}')} | "
+                  f"{fmt(r['intervention_events'], '{}')} | "
                   f"{fmt(r['first_99_step'], '{}')} |")
     md += ["", f"Protocol cap from these runs (1.5x the slowest first >= 99 % evaluation, at most "
            f"{PROTOCOL_CAP}): {pilot_cap(rows)} env steps."]

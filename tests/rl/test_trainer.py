@@ -260,3 +260,25 @@ def test_a_stop_signal_ends_the_whole_experiment(tmp_path, monkeypatch):
         experiment.main(["--task", "peg", "--seeds", "0", "--env-steps", "50", "--conditions", "hybrid", "pakt",
                          "--num-demos", "1", "--out", str(tmp_path)])
     assert started == ["hybrid"]
+
+
+def test_steps_past_the_supervisors_time_budget_are_counted_per_episode(tmp_path):
+    """Budget = 3 x the mean demonstration (20 demos, 40 s -> 20 steps -> 60 steps): episodes of
+    50 (success), 75 (success) and a failure (the full 150 steps) are 0 + 15 + 90 steps past it."""
+    from pakt_rl.experiment import steps_after_time_budget
+
+    run = tmp_path / "pakt_seed0"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"robot": {"policy_rate_hz": 10.0}, "num_demos": 20,
+                                                 "supervisor": {"time_budget_factor": 3.0},
+                                                 "task": {"episode_length": 150}}))
+    (run / "summary.json").write_text(json.dumps({"initial_demo_time_s": 40.0, "env_steps": 275,
+                                                  "cumulative_interventions": 0}))
+    rows = [{"env_step": 50, "success": 1, "cycle_time_s": 5.0}, {"env_step": 100, "eval_success_rate": 0.5},
+            {"env_step": 125, "success": 1, "cycle_time_s": 7.5}, {"env_step": 275, "success": 0, "cycle_time_s": ""}]
+    with (run / "progress.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, ["env_step", "success", "cycle_time_s", "eval_success_rate"])
+        writer.writeheader()
+        writer.writerows(rows)
+    assert steps_after_time_budget(run) == 15 + 90
+    assert steps_after_time_budget(tmp_path / "missing") is None
