@@ -24,12 +24,13 @@ from torchrl.data import Composite, Unbounded
 from torchrl.envs import GymWrapper
 from torchrl.envs.libs.gym import default_info_dict_reader
 
+from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_rl.config import TrainConfig
 from pakt_rl.encoders import FrozenEncoder
 from pakt_rl.networks import pixel_observation
 from pakt_rl.transitions import ObservationFields
 
-INFO_KEYS = ("success", "intervention", "takeover", "executed_action", "actor")
+INFO_KEYS = ("success", "intervention", "takeover", "executed_action", "actor", "takeover_reason")
 
 
 class FieldsObservation(gym.Wrapper):
@@ -46,7 +47,8 @@ class FieldsObservation(gym.Wrapper):
                 "intervention": np.asarray(bool(info.get("intervention", False))),
                 "takeover": np.asarray(bool(info.get("takeover", False))),
                 "executed_action": np.asarray(info.get("executed_action", np.zeros(6)), np.float32),
-                "actor": np.asarray(self.actor, np.int64)}
+                "actor": np.asarray(self.actor, np.int64),
+                "takeover_reason": np.asarray(reason_code(info.get("takeover_reason", "")), np.int64)}
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
@@ -73,7 +75,8 @@ def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = Non
     spec = Composite(success=Unbounded(shape=(), dtype=torch.bool), intervention=Unbounded(shape=(), dtype=torch.bool),
                      takeover=Unbounded(shape=(), dtype=torch.bool),
                      executed_action=Unbounded(shape=(6,), dtype=torch.float32),
-                     actor=Unbounded(shape=(), dtype=torch.int64))
+                     actor=Unbounded(shape=(), dtype=torch.int64),
+                     takeover_reason=Unbounded(shape=(), dtype=torch.int64))
     wrapped.set_info_dict_reader(default_info_dict_reader(list(INFO_KEYS), spec=spec))
     wrapped.set_seed(seed)
     return wrapped
@@ -120,8 +123,13 @@ def collected_transitions(data: TensorDict) -> TensorDict:
     }, batch_size=data.batch_size)
 
 
-def episode_flags(data: TensorDict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Per collected step: episode done, success, whether an intervention event began, and the
-    acting process that made it."""
+def reason_code(reason: str) -> int:
+    """A take-over reason as an integer for the collector (-1: none)."""
+    return TAKEOVER_REASONS.index(reason) if reason else -1
+
+
+def episode_flags(data: TensorDict) -> tuple[np.ndarray, ...]:
+    """Per collected step: episode done, success, whether an intervention event began, the
+    acting process that made it, and the take-over reason's code (:func:`reason_code`)."""
     nxt = data["next"]
-    return tuple(nxt[k].reshape(-1).numpy() for k in ("done", "success", "takeover", "actor"))
+    return tuple(nxt[k].reshape(-1).numpy() for k in ("done", "success", "takeover", "actor", "takeover_reason"))

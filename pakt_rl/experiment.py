@@ -21,6 +21,7 @@ import numpy as np
 
 from pakt_env.config import load_config
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
+from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_rl.config import CONDITIONS, TrainConfig
 from pakt_rl.trainer import Trainer, column, trailing_mean
 
@@ -177,6 +178,7 @@ def run_row(run_dir: Path, condition: str, seed: int) -> dict:
            "cumulative_interventions": result["cumulative_interventions"],
            "intervention_events": result.get("cumulative_takeovers"), "trials": trials,
            "steps_after_time_budget": steps_after_time_budget(run_dir),
+           "takeovers_by_reason": result.get("takeovers_by_reason"),  # runs before it was logged: None
            "first_99_step": first_success_step(run_dir) if (run_dir / "progress.csv").exists() else None}
     if trials:
         row["success_ci95"] = clopper_pearson(round(result["final_success_rate"] * trials), trials)
@@ -234,6 +236,10 @@ def relative_changes(task: str, table: dict) -> list[dict]:
     return out
 
 
+def _by_reason(counts: dict | None) -> str:
+    return "–" if counts is None else " / ".join(str(counts.get(r, 0)) for r in TAKEOVER_REASONS)
+
+
 def markdown(task: str, args, rows: list[dict], table: dict, changes: list[dict]) -> str:
     conditions = list(table)
     fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
@@ -263,15 +269,16 @@ def markdown(task: str, args, rows: list[dict], table: dict, changes: list[dict]
                f"{fmt(ch['paper'], '{:+.0%}')} |" for ch in changes]
         md.append("")
     md += ["Per run:", "", "| Condition | Seed | Env steps | Demo time [s] | Success (95 % CI) | Cycle time [s] | "
-           "Intervened steps | of them past the time budget | Intervention events | First eval >= 99 % at step |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "Intervened steps | of them past the time budget | Intervention events | "
+           f"Events by rule ({' / '.join(TAKEOVER_REASONS)}) | First eval >= 99 % at step |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         ci = r.get("success_ci95")
         success = fmt(r["final_success_rate"], "{:.2f}") + (f" ({ci[0]:.2f}-{ci[1]:.2f})" if ci else "")
         md.append(f"| {LETTERS[r['condition']]} | {r['seed']} | {fmt(r['env_steps'], '{}')} | "
                   f"{fmt(r['initial_demo_time_s'], '{:.1f}')} | {success} | {fmt(r['final_cycle_time_s'], '{:.2f}')} | "
                   f"{fmt(r['cumulative_interventions'], '{}')} | {fmt(r.get('steps_after_time_budget'), '{}')} | "
-                  f"{fmt(r['intervention_events'], '{}')} | "
+                  f"{fmt(r['intervention_events'], '{}')} | {_by_reason(r.get('takeovers_by_reason'))} | "
                   f"{fmt(r['first_99_step'], '{}')} |")
     md += ["", f"Protocol cap from these runs (1.5x the slowest first >= 99 % evaluation, at most "
            f"{PROTOCOL_CAP}): {pilot_cap(rows)} env steps."]

@@ -32,6 +32,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -40,6 +41,7 @@ from tensordict import TensorDict
 from pakt_env.envs import PaktEnv
 from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
 from pakt_env.io import atomic_save_figure, atomic_write_bytes, atomic_write_json, existing_dir, replace_dir
+from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_env.operators.session import OperatorSession
 from pakt_env.tasks import get_task
 from pakt_rl.agent import RLPDAgent
@@ -51,8 +53,21 @@ from pakt_rl.transitions import ObservationFields, StateEncoder, transition
 
 log = logging.getLogger(__name__)
 
+
+class ActedStep(NamedTuple):
+    """One env step as the learner receives it: the transition [1], the episode's success and
+    end, whether an intervention event (``takeover``) began and by which supervisor rule
+    (``reason``, ``""`` for none or a person), and the acting process (``actor``) that made it."""
+
+    transition: TensorDict
+    success: bool
+    done: bool
+    takeover: bool
+    actor: int
+    reason: str
+
 CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "cycle_time_s", "interventions",
-              "cumulative_interventions", "intervention_rate", "takeovers", "cumulative_takeovers",
+              "cumulative_interventions", "intervention_rate", "takeovers", "takeover_reasons", "cumulative_takeovers",
               "eval_success_rate", "eval_cycle_time_s", "critic_loss", "actor_loss", "temperature", "wall_s")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 FINAL_EVAL_SEED = 999_000  # the same evaluation reset states for every run and condition
@@ -138,7 +153,7 @@ class Trainer:
         self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction,
                                    scratch_dir=str(self.out / "replay") if cfg.pixels else None)
         self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "cumulative_takeovers": 0,
-                         "wall_s": 0.0}
+                         "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0), "wall_s": 0.0}
         self.last = {}
         self.demo_time_s = None
         self.demo_mean_steps: float | None = None  # the operator's mean demonstration length: supervisor budget
@@ -182,7 +197,8 @@ class Trainer:
                              "use another run folder")
         self.agent.load_state_dict_full(state["agent"])
         self.acting_actor.load_state_dict(self.agent.actor.state_dict())
-        self.counters = {"wall_s": 0.0, "cumulative_takeovers": 0, **state["counters"]}
+        self.counters = {"wall_s": 0.0, "cumulative_takeovers": 0,
+                         "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0), **state["counters"]}
         self.demo_time_s = state["demo_time_s"]
         self._set_demo_time(state.get("demo_mean_steps"))
         torch.set_rng_state(state["torch_rng"])
@@ -251,8 +267,8 @@ class Trainer:
         return self.cfg.seed * 1_000_003 + self.counters["episode"]
 
     def _sync_steps(self):
-        """Acting in this process: yields (transition [1], success, done, takeover, actor) per
-        env step (actor 0: the only one); the acting actor is refreshed by :meth:`publish`."""
+        """Acting in this process: yields an :class:`ActedStep` per env step (actor 0: the only
+        one); the acting actor is refreshed by :meth:`publish`."""
         self.publish = lambda: self.acting_actor.load_state_dict(self.agent.actor.state_dict())
         obs, _ = self.session.reset(seed=self._episode_seed())
         observed = self.policy.observe(obs)
@@ -265,7 +281,8 @@ class Trainer:
             next_observed = self.policy.observe(next_obs)
             step = transition(observed, info["executed_action"], reward, terminated, truncated,
                               info["intervention"], next_observed)
-            yield torch.stack([step]), info["success"], terminated or truncated, info["takeover"], 0
+            yield ActedStep(torch.stack([step]), info["success"], terminated or truncated, info["takeover"], 0,
+                            info["takeover_reason"])
             observed = next_observed
             if terminated or truncated:
                 obs, _ = self.session.reset(seed=self._episode_seed())
@@ -320,14 +337,15 @@ class Trainer:
 
     @staticmethod
     def _collected(collector):
-        """A collector's batches as single steps (transition [1], success, done, takeover, actor)."""
+        """A collector's batches as single :class:`ActedStep` s."""
         from pakt_rl.acting import collected_transitions, episode_flags
 
         for data in collector:
-            done, success, takeover, actor = episode_flags(data)
+            done, success, takeover, actor, reason = episode_flags(data)
             steps = collected_transitions(data)
             for i in range(len(steps)):
-                yield steps[i:i + 1], bool(success[i]), bool(done[i]), bool(takeover[i]), int(actor[i])
+                yield ActedStep(steps[i:i + 1], bool(success[i]), bool(done[i]), bool(takeover[i]), int(actor[i]),
+                                TAKEOVER_REASONS[reason[i]] if reason[i] >= 0 else "")
 
     # -- loop -----------------------------------------------------------------------------
     def _open_log(self, resumed: bool):
@@ -382,16 +400,19 @@ class Trainer:
         try:
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
                    and self._stop_signal is None and reached is None):
-                step, success, done, takeover, actor = next(steps)
+                step, success, done, takeover, actor, reason = next(steps)
                 intervened = bool(step["intervention"][0])
                 self.buffers.add(self.agent.storable(step))
                 self.counters["env_step"] += 1
-                episode = episodes.setdefault(actor, {"steps": 0, "interventions": 0, "takeovers": 0})
+                episode = episodes.setdefault(actor, {"steps": 0, "interventions": 0, "takeovers": 0, "reasons": []})
                 episode["steps"] += 1
                 episode["interventions"] += int(intervened)
                 self.counters["cumulative_interventions"] += int(intervened)
                 episode["takeovers"] += int(takeover)
                 self.counters["cumulative_takeovers"] += int(takeover)
+                if reason:
+                    episode["reasons"].append(reason)
+                    self.counters["takeovers_by_reason"][reason] += 1
                 bar.update(1)
                 if len(self.buffers.online) >= cfg.training_starts:
                     for _ in range(cfg.updates_per_step):
@@ -410,7 +431,7 @@ class Trainer:
                            "cycle_time_s": episode["steps"] * self.env.robot.policy_dt if success else "",
                            "interventions": episode["interventions"],
                            "intervention_rate": episode["interventions"] / episode["steps"],
-                           "takeovers": episode["takeovers"]}
+                           "takeovers": episode["takeovers"], "takeover_reasons": " ".join(episode["reasons"])}
                 if evaluating:
                     ev = evaluate(self.eval_policy, self.eval_env, cfg.eval_rollouts,
                                   seed=10_000 + self.counters["env_step"])
@@ -445,6 +466,7 @@ class Trainer:
                    "episodes": self.counters["episode"], "initial_demo_time_s": self.demo_time_s,
                    "cumulative_interventions": self.counters["cumulative_interventions"],
                    "cumulative_takeovers": self.counters["cumulative_takeovers"],
+                   "takeovers_by_reason": self.counters["takeovers_by_reason"],
                    "wall_s": round(self.counters["wall_s"], 1)}
         if reached is not None:
             summary["stopped_at_eval_success"] = reached

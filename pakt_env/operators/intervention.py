@@ -64,6 +64,9 @@ def _segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     return float(np.linalg.norm(x - (a + t * ab)))
 
 
+TAKEOVER_REASONS = ("unsafe", "time", "corridor", "stall")  # the rules, in the order they are checked
+
+
 class InterventionMonitor:
     """Tracks one episode; :meth:`update` returns whether the operator intervenes this step."""
 

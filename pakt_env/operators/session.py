@@ -9,7 +9,9 @@ accordingly, from task state only (TCP pose and the ground-truth contact force, 
 controller's estimate). While a SpaceMouse operator has taken over, a zero device reading holds
 the robot (a zero action) and still counts as an intervention step. ``step`` adds
 ``info["executed_action"]`` (the interface's ``intervene_action`` when the operator acted, else
-the policy action) and ``info["takeover"]`` (an intervention event began at this step).
+the policy action), ``info["takeover"]`` (an intervention event began at this step) and
+``info["takeover_reason"]`` (the supervisor's rule that began it, one of
+:data:`~pakt_env.operators.intervention.TAKEOVER_REASONS`; ``""`` otherwise and for a person).
 (A Gymnasium wrapper, hence not re-exported by ``pakt_env.operators``, whose other modules
 need no Gymnasium.)
 """
@@ -110,6 +112,7 @@ class OperatorSession(gym.Wrapper):
             info["intervene_action"] = np.zeros(6, np.float32)
         if self.kind != "person":  # the person's takeovers are the dead-man switch's presses
             info["takeover"] = takeover
+        info["takeover_reason"] = self.monitor.reason if takeover and self.monitor is not None else ""
         info["executed_action"] = (info["intervene_action"] if info["intervention"]
                                    else np.asarray(policy_action, np.float32))
         return obs, reward, terminated, truncated, info

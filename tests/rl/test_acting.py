@@ -43,6 +43,7 @@ def test_async_training_stores_interventions_in_both_buffers(tmp_path):
     corrective = online["intervention"]
     assert summary["env_steps"] == 80 and len(online) == 80 and summary["gradient_steps"] > 0
     assert corrective.any() and trainer.counters["cumulative_interventions"] == int(corrective.sum())
+    assert sum(trainer.counters["takeovers_by_reason"].values()) == trainer.counters["cumulative_takeovers"] > 0
     demos = len(load_demos(tmp_path / "demos.safetensors")["transitions"])
     assert len(trainer.buffers.demo) == demos + int(corrective.sum())
     assert online["action"].abs().max() <= 1.0

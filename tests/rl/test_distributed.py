@@ -25,7 +25,7 @@ def test_two_actors_feed_one_learner_with_their_interventions_and_take_its_weigh
     try:
         delivered = set()
         for _ in range(400):  # one actor may start faster than the other
-            delivered.add(next(steps)[-1])
+            delivered.add(next(steps).actor)
             if delivered == {0, 1}:
                 break
         assert delivered == {0, 1}  # both acting processes deliver
@@ -40,7 +40,8 @@ def test_two_actors_feed_one_learner_with_their_interventions_and_take_its_weigh
     finally:
         steps.close()
     target = torch.full((6,), float(np.tanh(0.5)))
-    policy_steps = [(s["action"][0], a) for s, *_, a in late[-30:] if not bool(s["intervention"][0])]
+    policy_steps = [(s.transition["action"][0], s.actor) for s in late[-30:]
+                    if not bool(s.transition["intervention"][0])]
     # Steps in flight may use the old weights; after them every actor's own action is the new policy's.
     assert {a for _, a in policy_steps} == {0, 1}
     assert all(torch.allclose(action, target, atol=1e-3) for action, _ in policy_steps)
@@ -52,7 +53,7 @@ def test_distributed_training_stores_every_actors_interventions_in_both_buffers(
 
     def recorded():
         for item in source():
-            seen.append((item[-1], bool(item[0]["intervention"][0])))
+            seen.append((item.actor, bool(item.transition["intervention"][0])))
             yield item
 
     trainer._distributed_steps = recorded

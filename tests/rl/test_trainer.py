@@ -44,6 +44,12 @@ def test_interventions_are_stored_with_the_operator_action_in_both_buffers(tmp_p
     assert len(demo) == n_recorded + int(corrective.sum())
     assert torch.equal(demo["action"][n_recorded:], online["action"][corrective])
     assert trainer.counters["cumulative_interventions"] == int(corrective.sum())
+    # Every take-over is counted under the supervisor rule that began it, per episode and in all.
+    by_reason = trainer.counters["takeovers_by_reason"]
+    assert sum(by_reason.values()) == trainer.counters["cumulative_takeovers"] > 0
+    episodes = [r for r in csv.DictReader((tmp_path / "progress.csv").open()) if r["takeovers"] != ""]
+    assert all(len(r["takeover_reasons"].split()) == int(r["takeovers"]) for r in episodes)
+    assert {w for r in episodes for w in r["takeover_reasons"].split()} <= set(by_reason)
 
 
 def test_a_crashed_run_resumes_from_its_checkpoint(tmp_path):
@@ -150,6 +156,9 @@ def test_experiment_script_writes_the_results_table(tmp_path):
     assert [(r["condition"], r["seed"], r["env_steps"], r["trials"]) for r in runs] == [("hybrid", 0, 120, 1),
                                                                                      ("pakt", 0, 120, 1)]
     assert "| peg (paper) | 199 / 183 |" in md and "P vs H" in md
+    for r in runs:  # take-overs by supervisor rule, as the runs counted them
+        assert sum(r["takeovers_by_reason"].values()) == r["intervention_events"]
+    assert "Events by rule (unsafe / time / corridor / stall)" in md
     # Rerunning the same command skips the finished runs instead of evaluating them again.
     before = (tmp_path / "pakt_seed0" / "summary.json").stat().st_mtime_ns
     main(["--task", "peg", "--seeds", "0", "--env-steps", "120", "--trials", "1", "--conditions", "pakt",
