@@ -1,0 +1,9 @@
+- +task=peg
+- obs=state
+- condition=pakt
+- seed=0
+- max_env_steps=5000
+- eval_period=2500
+- eval_rollouts=20
+- final_eval_trials=20
+- progress=false
