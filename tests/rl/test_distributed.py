@@ -19,8 +19,8 @@ def distributed_config(tmp_path, **kw):
     return train_config(tmp_path, **{**cfg, **kw})
 
 
-def test_two_actors_feed_one_learner_with_their_interventions_and_take_its_weights(tmp_path):
-    trainer = Trainer(distributed_config(tmp_path))
+def test_two_actors_feed_one_learner_and_take_its_weights(tmp_path):
+    trainer = Trainer(distributed_config(tmp_path, interventions=False))  # every step is the policy's
     steps = trainer._distributed_steps()
     try:
         delivered = set()
@@ -36,15 +36,18 @@ def test_two_actors_feed_one_learner_with_their_interventions_and_take_its_weigh
             actor.log_std.weight.zero_()
             actor.log_std.bias.fill_(-30.0)
         trainer.publish()
-        late = [next(steps) for _ in range(60)]
+        after = {0: [], 1: []}  # each actor's actions after the push
+        for _ in range(600):
+            step = next(steps)
+            after[step.actor].append(step.transition["action"][0])
+            if min(len(a) for a in after.values()) >= 15:
+                break
     finally:
         steps.close()
     target = torch.full((6,), float(np.tanh(0.5)))
-    policy_steps = [(s.transition["action"][0], s.actor) for s in late[-30:]
-                    if not bool(s.transition["intervention"][0])]
-    # Steps in flight may use the old weights; after them every actor's own action is the new policy's.
-    assert {a for _, a in policy_steps} == {0, 1}
-    assert all(torch.allclose(action, target, atol=1e-3) for action, _ in policy_steps)
+    # Steps in flight may use the old weights; after them every actor acts with the new policy.
+    for actions in after.values():
+        assert len(actions) >= 15 and all(torch.allclose(a, target, atol=1e-3) for a in actions[-5:])
 
 
 def test_distributed_training_stores_every_actors_interventions_in_both_buffers(tmp_path):
