@@ -19,7 +19,12 @@ turns a stored batch into network input. Actor and critic pool the shared maps w
 spatial embeddings.
 """
 
+# ruff: noqa: E402
 from __future__ import annotations
+
+from pakt_rl.extra import require_rl_extra
+
+require_rl_extra()  # before the imports below: a missing extra is named in one line
 
 import copy
 from dataclasses import dataclass

@@ -6,7 +6,12 @@ Configs live in ``conf/`` (installed as ``pakt_env.conf``); the task is selected
 ends with one line on stderr and exit status 2, and leaves no empty run folder behind.
 """
 
+# ruff: noqa: E402
 from __future__ import annotations
+
+from pakt_rl.extra import require_rl_extra
+
+require_rl_extra()  # before the imports below: a missing extra is named in one line
 
 import dataclasses
 import functools

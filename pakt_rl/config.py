@@ -8,7 +8,12 @@ types and their checks. The CLIs build it from their composed config
     cfg = TrainConfig.compose("peg", ["obs=state", "controller.stiffness=[2000,2000,2000,200,200,200]"])
 """
 
+# ruff: noqa: E402
 from __future__ import annotations
+
+from pakt_rl.extra import require_rl_extra
+
+require_rl_extra()  # before the imports below: a missing extra is named in one line
 
 import dataclasses
 from collections.abc import Mapping, Sequence

@@ -33,7 +33,7 @@ def test_the_base_install_and_the_control_pc_extra_need_no_torch():
     assert extras["fr3"].isdisjoint(TRAINING_STACK) and "pylibfranka" in extras["fr3"]
 
 
-def test_the_env_runs_without_the_training_stack_and_pakt_rl_names_the_missing_extra():
+def test_the_env_runs_without_the_training_stack_and_training_names_the_missing_extra():
     blocked = ("import sys\nfor name in ('torch', 'torchrl', 'tensordict', 'hydra', 'safetensors'):\n"
                "    sys.modules[name] = None\n")
     code = ("import gymnasium as gym, numpy as np, pakt_env\n"
@@ -42,8 +42,9 @@ def test_the_env_runs_without_the_training_stack_and_pakt_rl_names_the_missing_e
             "obs, *_ = env.step(np.array([1, 0, 0, 0, 0, 0], dtype=np.float32))\n"
             "moved = obs['tcp_pose'][0] - start['tcp_pose'][0]\n"
             "print('env ok' if np.isfinite(obs['tcp_pose']).all() and moved > 1e-3 else f'moved {moved}')\n"
+            "import pakt_rl.demo_file  # the file format needs no training stack\n"
             "try:\n"
-            "    import pakt_rl\n"
+            "    import pakt_rl.cli\n"
             "except ImportError as error:\n"
             "    print(error)\n")
     out = subprocess.run([sys.executable, "-c", blocked + code], capture_output=True, text=True, timeout=300)

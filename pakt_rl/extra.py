@@ -1,0 +1,15 @@
+"""The ``rl`` install extra: what training needs beyond the base install (the env, the stack and
+the control server). The training modules check for it when imported, so that a missing piece
+is named in one line; the demonstration file format and the LeRobot exporter need none of it."""
+
+from importlib.util import find_spec
+
+RL_EXTRA = ("torch", "torchrl", "tensordict", "hydra", "safetensors", "tensorboard", "tqdm")
+
+
+def require_rl_extra() -> None:
+    """Raise ``ImportError`` naming the missing modules of the ``rl`` extra, if any."""
+    missing = [name for name in RL_EXTRA if find_spec(name) is None]
+    if missing:
+        raise ImportError(f"pakt_rl training needs the 'rl' extra ({', '.join(missing)} not installed): "
+                          "pip install 'pakt[rl]'")
