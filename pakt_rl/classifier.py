@@ -210,6 +210,13 @@ def save_classifier(model: SuccessClassifier, path: str | Path, meta: dict) -> P
     return atomic_write_bytes(path, buf.getvalue())
 
 
+def classifier_reward(path: str | Path) -> tuple[ClassifierReward, int]:
+    """The ``reward_fn`` of a saved classifier (``sigmoid(f(o)) > `` its threshold) and the image
+    size [px] it was trained on."""
+    model, meta = load_classifier(path)
+    return ClassifierReward(model, meta["threshold"]), meta["image_size"]
+
+
 def load_classifier(path: str | Path, encoder_weights: str | None = None) -> tuple[SuccessClassifier, dict]:
     blob = torch.load(Path(path), weights_only=False)
     weights = encoder_weights or blob["meta"].get("encoder_weights")

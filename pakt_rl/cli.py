@@ -96,15 +96,13 @@ def record_demos_main(cfg: DictConfig) -> None:
                         c["cameras"])
     reward_fn = None
     if cfg.classifier:  # on a robot: success is the classifier's decision
-        from pakt_rl.classifier import ClassifierReward, load_classifier
+        from pakt_rl.classifier import classifier_reward
 
         if cfg.obs != "pixels":
             raise UserError("classifier= needs obs=pixels (the classifier reads the wrist images)")
-        classifier, meta = load_classifier(cfg.classifier)
-        if meta["image_size"] != cfg.image_size:
-            raise UserError(f"the classifier was trained on {meta['image_size']} px images, not image_size="
-                            f"{cfg.image_size}")
-        reward_fn = ClassifierReward(classifier, meta["threshold"])
+        reward_fn, image_size = classifier_reward(cfg.classifier)
+        if image_size != cfg.image_size:
+            raise UserError(f"the classifier was trained on {image_size} px images, not image_size={cfg.image_size}")
     out = Path(cfg.out) if cfg.out else _run_dir() / "demos.safetensors"
     log.info("recording %d %s demonstrations of %s with %s -> %s", cfg.num_demos, operator, task,
              c["controller"]["name"], out)

@@ -88,16 +88,15 @@ def make_training_env(cfg: TrainConfig) -> PaktEnv:
     ``obs`` says."""
     if not cfg.classifier:
         return PaktEnv(**cfg.env_kwargs())
-    from pakt_rl.classifier import ClassifierReward, load_classifier
+    from pakt_rl.classifier import classifier_reward
 
-    model, meta = load_classifier(cfg.classifier)
-    if cfg.pixels and meta["image_size"] != cfg.image_size:
-        raise ValueError(f"classifier was trained on {meta['image_size']} px images, policy uses {cfg.image_size}")
+    reward_fn, image_size = classifier_reward(cfg.classifier)
+    if cfg.pixels and image_size != cfg.image_size:
+        raise ValueError(f"classifier was trained on {image_size} px images, policy uses {cfg.image_size}")
     if not cfg.pixels:
         log.info("classifier reward: the env renders the wrist images for the classifier; "
                  "the policy observes the state")
-    return PaktEnv(**{**cfg.env_kwargs("pixels"), "image_size": meta["image_size"]},
-                   reward_fn=ClassifierReward(model, meta["threshold"]))
+    return PaktEnv(**{**cfg.env_kwargs("pixels"), "image_size": image_size}, reward_fn=reward_fn)
 
 
 def make_session(cfg: TrainConfig, env: PaktEnv, seed: int) -> OperatorSession:

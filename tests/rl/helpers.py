@@ -1,6 +1,22 @@
-"""Small training configurations composed from conf/ exactly as the CLI composes them."""
+"""Small training configurations composed from conf/ exactly as the CLI composes them, and a
+policy to publish to acting processes."""
+
+import numpy as np
+import torch
 
 from pakt_rl.config import TrainConfig
+
+PUBLISHED_ACTION = float(np.tanh(0.5))
+
+
+def make_deterministic(actor) -> torch.Tensor:
+    """Set ``actor`` to a deterministic policy, a = tanh(0.5) in every dimension; returns that action."""
+    with torch.no_grad():
+        actor.mean.weight.zero_()
+        actor.mean.bias.fill_(0.5)
+        actor.log_std.weight.zero_()
+        actor.log_std.bias.fill_(-30.0)
+    return torch.full((actor.mean.out_features,), PUBLISHED_ACTION)
 
 
 def hydra_value(value) -> str:

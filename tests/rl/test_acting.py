@@ -6,7 +6,7 @@ import torch
 
 from pakt_rl.demos import load_demos
 from pakt_rl.trainer import Trainer
-from tests.rl.helpers import train_config
+from tests.rl.helpers import make_deterministic, train_config
 
 
 def async_config(tmp_path, **kw):
@@ -21,17 +21,11 @@ def test_the_acting_process_switches_to_published_weights(tmp_path):
     try:
         first = [next(steps)[0]["action"][0] for _ in range(3)]
         assert np.std([a.numpy() for a in first]) > 0.05  # the initial stochastic policy
-        actor = trainer.agent.actor
-        with torch.no_grad():  # a deterministic policy: a = tanh(0.5) in every dimension
-            actor.mean.weight.zero_()
-            actor.mean.bias.fill_(0.5)
-            actor.log_std.weight.zero_()
-            actor.log_std.bias.fill_(-30.0)
+        target = make_deterministic(trainer.agent.actor)
         trainer.publish()
         actions = [next(steps)[0]["action"][0] for _ in range(15)]
     finally:
         steps.close()
-    target = torch.full((6,), float(np.tanh(0.5)))
     # Steps already in flight may use the old weights; after them every action is the new one.
     assert all(torch.allclose(a, target, atol=1e-3) for a in actions[5:])
 

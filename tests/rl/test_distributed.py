@@ -1,7 +1,6 @@
 """Several acting processes, one learner (``mode=distributed``): two simulated actors on a local
 Ray instance bound to 127.0.0.1 (TorchRL RayCollector), a small bounded budget."""
 
-import numpy as np
 import pytest
 import torch
 
@@ -9,7 +8,7 @@ pytest.importorskip("ray")
 
 from pakt_rl.demos import load_demos  # noqa: E402
 from pakt_rl.trainer import Trainer  # noqa: E402
-from tests.rl.helpers import train_config  # noqa: E402
+from tests.rl.helpers import make_deterministic, train_config  # noqa: E402
 
 
 def distributed_config(tmp_path, **kw):
@@ -29,12 +28,7 @@ def test_two_actors_feed_one_learner_and_take_its_weights(tmp_path):
             if delivered == {0, 1}:
                 break
         assert delivered == {0, 1}  # both acting processes deliver
-        actor = trainer.agent.actor
-        with torch.no_grad():  # a deterministic policy: a = tanh(0.5) in every dimension
-            actor.mean.weight.zero_()
-            actor.mean.bias.fill_(0.5)
-            actor.log_std.weight.zero_()
-            actor.log_std.bias.fill_(-30.0)
+        target = make_deterministic(trainer.agent.actor)
         trainer.publish()
         after = {0: [], 1: []}  # each actor's actions after the push
         for _ in range(600):
@@ -44,7 +38,6 @@ def test_two_actors_feed_one_learner_and_take_its_weights(tmp_path):
                 break
     finally:
         steps.close()
-    target = torch.full((6,), float(np.tanh(0.5)))
     # Steps in flight may use the old weights; after them every actor acts with the new policy.
     for actions in after.values():
         assert len(actions) >= 15 and all(torch.allclose(a, target, atol=1e-3) for a in actions[-5:])
