@@ -46,10 +46,17 @@ def inverse_lower(L):
 
 
 @njit(cache=True)
-def spd_inverse(A):
-    """Inverse of a symmetric positive-definite matrix via Cholesky; exactly symmetric."""
+def spd_inverse_into(A, out):
+    """``out = A^-1`` for a symmetric positive-definite ``A``, via Cholesky ``A = L L^T`` and
+    ``A^-1 = L^-T L^-1``; exactly symmetric."""
+    n = A.shape[0]
     X = inverse_lower(cholesky(A))
-    return X.T @ X
+    for i in range(n):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(i, n):  # X lower-triangular: X[k, i] = 0 for k < i
+                s += X[k, i] * X[k, j]
+            out[i, j] = out[j, i] = s
 
 
 @njit(cache=True)

@@ -1,49 +1,41 @@
-"""Rigid-body model of the Panda arm (Pinocchio). No simulator import.
+"""Rigid-body model of the Panda arm. No simulator import.
 
-All task-space quantities are at the TCP point in base-aligned axes (``LOCAL_WORLD_ALIGNED``),
-twists ``[v; w]``. ``M`` is the joint-space inertia, ``C`` Pinocchio's Coriolis matrix (so that
-``Mdot = C + C^T``), ``g`` the gravity torque, ``J`` the (6, 7) TCP Jacobian and ``Jdot`` its
-time derivative along ``dq``.
+Pinocchio parses the URDF and owns frames, payload and inverse kinematics; the 1 kHz
+evaluation runs the same model in compiled code (:mod:`pakt_env.robot.chain`, checked against
+Pinocchio's algorithms to 1e-10). All task-space quantities are at the TCP point in base-aligned
+axes (``LOCAL_WORLD_ALIGNED``), twists ``[v; w]``. ``M`` is the joint-space inertia, ``C``
+Pinocchio's Coriolis matrix (so that ``Mdot = C + C^T``), ``g`` the gravity torque, ``J`` the
+(6, 7) TCP Jacobian and ``Jdot`` its time derivative along ``dq``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
 from pakt_env.control.lie import pose_error
-from pakt_env.control.linalg import spd_inverse
 from pakt_env.robot.assets import robot_urdf
+from pakt_env.robot.chain import BUFFER_SIZE, buffer_views, chain_dynamics, pack_chain
 from pakt_env.robot.params import RobotParams
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 TCP_FRAME = "pakt_tcp"
 
 
-@njit(cache=True)
-def _task_space(M_upper, J, dq, M, M_inv, Lam, JM_inv, twist):
-    """Fill ``M``, ``M^-1``, ``Lam = (J M^-1 J^T)^-1`` (Cartesian inertia at the TCP),
-    ``J M^-1`` and ``twist = J dq`` from the upper triangle of ``M`` (7, 7), ``J`` (6, 7), ``dq``."""
-    for i in range(7):
-        for j in range(i, 7):
-            M[i, j] = M[j, i] = M_upper[i, j]
-    M_inv[:, :] = spd_inverse(M)
-    JM_inv[:, :] = J @ M_inv
-    Lam[:, :] = spd_inverse(JM_inv @ J.T)
-    twist[:] = J @ dq
-
-
 class RobotDynamics:
-    """Kinematics and dynamics at one ``(q, dq)``; filled by :meth:`PandaModel.update`."""
+    """Kinematics and dynamics at one ``(q, dq)``; filled in place by :meth:`PandaModel.update`.
 
-    __slots__ = ("q", "dq", "p", "R", "J", "Jdot", "M", "M_inv", "C", "g", "Lam", "JM_inv", "twist")
+    ``p`` (3,) [m], ``R`` (3, 3), ``J``, ``Jdot`` (6, 7), ``M``, ``M_inv``, ``C`` (7, 7), ``g``
+    (7,) [Nm], ``Lam = (J M^-1 J^T)^-1`` (6, 6), ``JM_inv = J M^-1`` (6, 7) and ``twist = J dq``
+    (6,) are views into one buffer that the next update overwrites: copy what must outlive it."""
+
+    __slots__ = ("q", "dq", "buffer", "p", "R", "J", "Jdot", "M", "M_inv", "C", "g", "Lam", "JM_inv", "twist")
 
     def __init__(self):
-        for name in ("q", "dq", "p", "R", "J", "Jdot", "C", "g"):
-            setattr(self, name, None)  # set by PandaModel.update
-        self.M, self.M_inv = np.zeros((7, 7)), np.zeros((7, 7))
-        self.Lam, self.JM_inv, self.twist = np.zeros((6, 6)), np.zeros((6, 7)), np.zeros(6)
+        self.q = self.dq = None  # the arrays of the last update
+        self.buffer = np.zeros(BUFFER_SIZE)
+        for name, view in buffer_views(self.buffer).items():
+            setattr(self, name, view)
 
 
 class PandaModel:
@@ -81,27 +73,15 @@ class PandaModel:
             inertia = pin.Inertia(float(mass), tcp.placement.act(np.asarray(com, dtype=float)), np.zeros((3, 3)))
             self.model.inertias[tcp.parentJoint] += inertia
         self.data = self.model.createData()
+        self.chain = pack_chain(self.model, self.tcp_id)
         self.q_lower = self.model.lowerPositionLimit.copy()
         self.q_upper = self.model.upperPositionLimit.copy()
 
     def update(self, q: np.ndarray, dq: np.ndarray, out: RobotDynamics | None = None) -> RobotDynamics:
         """Evaluate kinematics and dynamics at ``(q, dq)`` [rad, rad/s]."""
-        m, d = self.model, self.data
-        pin.computeJointJacobiansTimeVariation(m, d, q, dq)  # forward kinematics, J, dJ
-        pin.updateFramePlacement(m, d, self.tcp_id)
-        pin.crba(m, d, q)
-        pin.computeCoriolisMatrix(m, d, q, dq)
-        pin.computeGeneralizedGravity(m, d, q)
         dyn = out if out is not None else RobotDynamics()
+        chain_dynamics(self.chain, q, dq, dyn.buffer)
         dyn.q, dyn.dq = q, dq
-        placement = d.oMf[self.tcp_id]
-        dyn.p, dyn.R = placement.translation, placement.rotation
-        dyn.J = pin.getFrameJacobian(m, d, self.tcp_id, _LWA)
-        dyn.Jdot = pin.getFrameJacobianTimeVariation(m, d, self.tcp_id, _LWA)
-        # Pinocchio exposes data.C and data.g as views that its next call overwrites: copy.
-        dyn.C = d.C.copy()
-        dyn.g = d.g.copy()
-        _task_space(d.M, dyn.J, dq, dyn.M, dyn.M_inv, dyn.Lam, dyn.JM_inv, dyn.twist)
         return dyn
 
     def inverse_kinematics(self, p: np.ndarray, R: np.ndarray, q0: np.ndarray,

@@ -1,7 +1,7 @@
 import numpy as np
 
 from pakt_env.control.damping import damping_matrix
-from pakt_env.control.linalg import cholesky, jacobi_eigh, spd_inverse
+from pakt_env.control.linalg import cholesky, jacobi_eigh, spd_inverse_into
 from tests.conftest import random_configuration
 
 
@@ -14,7 +14,10 @@ def test_cholesky_and_inverse_match_numpy(rng):
     for n in (6, 7):
         A = _spd(rng, n)
         np.testing.assert_allclose(cholesky(A), np.linalg.cholesky(A), atol=1e-12)
-        np.testing.assert_allclose(spd_inverse(A) @ A, np.eye(n), atol=1e-10)
+        A_inv = np.empty_like(A)
+        spd_inverse_into(A, A_inv)
+        np.testing.assert_allclose(A_inv @ A, np.eye(n), atol=1e-10)
+        np.testing.assert_array_equal(A_inv, A_inv.T)
 
 
 def test_jacobi_eigh_matches_numpy_from_any_start(rng):

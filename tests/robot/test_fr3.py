@@ -34,8 +34,8 @@ def test_the_fr3_model_matches_the_simulators_forward_kinematics():
         q = rng.uniform(fr3.q_lower, fr3.q_upper)  # (none at the stretched-arm singularity)
         data.qpos[qadr] = q
         mujoco.mj_kinematics(model, data)
-        fr3.update(q, np.zeros(7))
-        placement = pin.updateFramePlacement(fr3.model, fr3.data, hand)
+        pin.framesForwardKinematics(fr3.model, fr3.data, q)
+        placement = fr3.data.oMf[hand]
         worst = max(worst, np.linalg.norm(placement.translation - data.xpos[hand_body]))
         np.testing.assert_allclose(placement.rotation, data.xmat[hand_body].reshape(3, 3), atol=2e-6)
     assert worst < 2e-6  # m; the MJCF's quaternions are given to 7 digits
