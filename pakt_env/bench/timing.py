@@ -2,11 +2,14 @@
 
 Per tick: the time of ``ControlStack.tick`` (model update, observer, reference generator,
 impedance law, safety layer) over ``--ticks`` ticks: median, p99, p99.9, max, against the
-targets median <= 30 us and p99.9 <= 150 us (half of libfranka's ~300 us budget).
+targets median <= 20 us and p99.9 <= 100 us (a third of libfranka's ~300 us budget).
 Per 10 Hz step: controller + physics (100 closed-loop ticks) against physics alone (100 plant
-ticks with a constant torque) on the same scene, in the same run. Usage::
+ticks with a constant torque) on the same scene, in the same run. The scene is a task's, as the
+env builds it (``--task peg``: part in the hand, fixture, 0.5 ms physics steps, the random walk
+starting at the task's start pose above the hole), or the arm in free space (``--task none``,
+1 ms physics steps). Usage::
 
-    pakt-bench-timing --out results/timing
+    pakt-bench-timing --task peg --out results/timing
 """
 
 from __future__ import annotations
@@ -19,18 +22,30 @@ from pathlib import Path
 import numpy as np
 
 from pakt_env.backends.mujoco_plant import MujocoPanda
+from pakt_env.backends.simulated import SimulatedRobot
 from pakt_env.control.stack import ControlStack
 from pakt_env.io import atomic_save_figure, atomic_write_json
 from pakt_env.robot import RobotParams
+from pakt_env.tasks import get_task
 
-TARGET_MEDIAN_US, TARGET_P999_US, TARGET_RATIO = 30.0, 150.0, 2.0
+TARGET_MEDIAN_US, TARGET_P999_US, TARGET_RATIO = 20.0, 100.0, 2.0
 
 
-def measure(n_ticks: int, controller: str = "pakt", seed: int = 0) -> dict:
+def _closed_loop(robot: RobotParams, controller: str, task: str | None) -> tuple[MujocoPanda, ControlStack]:
+    """Plant and stack at their start: the task's scene and start pose, or free space at home."""
+    if task is None:
+        plant = MujocoPanda(robot)
+        stack = ControlStack(controller, "peg", robot=robot)
+        stack.reset(plant.read_state())
+        return plant, stack
+    link = SimulatedRobot(get_task(task), controller, robot=robot)
+    link.reset(*link.task.reset_tcp_pose())
+    return link.plant, link.stack
+
+
+def measure(n_ticks: int, controller: str = "pakt", task: str | None = "peg", seed: int = 0) -> dict:
     robot = RobotParams.load()
-    plant = MujocoPanda(robot)
-    stack = ControlStack(controller, "peg", robot=robot)
-    stack.reset(plant.read_state())
+    plant, stack = _closed_loop(robot, controller, task)
     rng = np.random.default_rng(seed)
     ticks = robot.ticks_per_action
     scale = np.r_[[0.01] * 3, [0.02] * 3]
@@ -76,6 +91,7 @@ def measure(n_ticks: int, controller: str = "pakt", seed: int = 0) -> dict:
     ratio = float(np.median(step_ns) / np.median(physics_ns))
     return {
         "controller": controller,
+        "scene": task or "free space",
         "ticks": int(us.size),
         "tick_us": {
             "median": float(np.median(us)),
@@ -104,9 +120,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default="results/timing")
     parser.add_argument("--ticks", type=int, default=100_000)
     parser.add_argument("--controller", default="pakt")
+    parser.add_argument("--task", default="peg", help="the task whose scene the arm acts in, or 'none' (free space)")
     args = parser.parse_args(argv)
     out = Path(args.out)
-    result = measure(args.ticks, args.controller)
+    result = measure(args.ticks, args.controller, None if args.task == "none" else args.task)
     us = result.pop("_tick_us")
     atomic_write_json(out / "timing.json", result)
     t, s = result["tick_us"], result["step_ms"]

@@ -13,6 +13,7 @@ from numba import njit
 
 from pakt_env.control.lie import exp3, pose_error
 from pakt_env.control.limits import MotionLimits
+from pakt_env.control.linalg import mm
 from pakt_env.robot.params import as_vector
 
 
@@ -23,7 +24,7 @@ def _admittance_step(p, R, v, a, wrench, p_ee, R_ee, m_inv, d, k, dt, vmin, vmax
     for i in range(6):
         v[i] = min(max(v[i] + a[i] * dt, vmin[i]), vmax[i])
     p += v[:3] * dt
-    R[:, :] = exp3(v[3:] * dt) @ R
+    R[:, :] = mm(exp3(v[3:] * dt), R)
 
 
 class Admittance:

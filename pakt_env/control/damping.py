@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from pakt_env.control.linalg import cholesky, inverse_lower, jacobi_eigh
+from pakt_env.control.linalg import cholesky, inverse_lower, jacobi_eigh, mm, mv
 
 
 @njit(cache=True)
@@ -23,7 +23,7 @@ def _modes(Lam, K, Y):
     eigenvectors of ``L^-1 K L^-T``, ``w`` (6,) the modal frequencies [rad/s]."""
     L = cholesky(Lam)
     L_inv = inverse_lower(L)
-    A = (L_inv * K) @ L_inv.T
+    A = mm(L_inv * K, L_inv.T)
     w2 = jacobi_eigh(A, Y)
     return L, np.sqrt(np.maximum(w2, 0.0))
 
@@ -58,7 +58,7 @@ def apply_damping(Lam, K, zeta, Y, x):
     ``Q = L Y``, ``D x = L Y diag(2 zeta w) Y^T L^T x`` (matrix-vector products only)."""
     L, w = _modes(Lam, K, Y)
     order = np.argsort(w)
-    y = Y.T @ (L.T @ x)
+    y = mv(Y.T, mv(L.T, x))
     for i in range(6):
         y[order[i]] *= 2.0 * zeta[i] * w[order[i]]
-    return L @ (Y @ y)
+    return mv(L, mv(Y, y))

@@ -18,6 +18,7 @@ from numba import njit
 
 from pakt_env.control.damping import apply_damping
 from pakt_env.control.lie import pose_error
+from pakt_env.control.linalg import mv
 
 
 @njit(cache=True)
@@ -33,17 +34,17 @@ def lambda_dot(Lam, J, Jdot, M_inv, JM_inv, C):
 def lambda_dot_times(Lam, Jdot, JM_inv, C, x):
     """``Lamdot x`` from matrix-vector products (same formula as :func:`lambda_dot`, using
     ``M^-1 J^T = (J M^-1)^T``)."""
-    y = Lam @ x
-    u = JM_inv.T @ y
-    inner = Jdot @ u + JM_inv @ (Jdot.T @ y) - JM_inv @ (C @ u + C.T @ u)
-    return -(Lam @ inner)
+    y = mv(Lam, x)
+    u = mv(JM_inv.T, y)
+    inner = mv(Jdot, u) + mv(JM_inv, mv(Jdot.T, y) - mv(C, u) - mv(C.T, u))
+    return -mv(Lam, inner)
 
 
 @njit(cache=True)
 def dynamically_consistent_nullspace_torque(q, dq, J, Lam, JM_inv, q_null, k_null, d_null):
     """``N^T (K_n (q_n - q) - D_n dq)`` with ``N^T = I - J^T Lam J M^-1``."""
     tau0 = k_null * (q_null - q) - d_null * dq
-    return tau0 - J.T @ (Lam @ (JM_inv @ tau0))
+    return tau0 - mv(J.T, mv(Lam, mv(JM_inv, tau0)))
 
 
 @njit(cache=True)
@@ -53,12 +54,12 @@ def c1_torque(q, dq, p, R, J, Jdot, C, Lam, JM_inv, twist,
     e = pose_error(p_ref, R_ref, p, R)
     e_dot = v_ref - twist
     f = (
-        Lam @ (a_ref - Jdot @ dq)
+        mv(Lam, a_ref - mv(Jdot, dq))
         + apply_damping(Lam, K, zeta, Y, e_dot)
         + K * e
         + 0.5 * lambda_dot_times(Lam, Jdot, JM_inv, C, e_dot)
     )
-    tau = J.T @ f + C @ dq
+    tau = mv(J.T, f) + mv(C, dq)
     return tau + dynamically_consistent_nullspace_torque(q, dq, J, Lam, JM_inv, q_null, k_null, d_null)
 
 
@@ -67,5 +68,5 @@ def c2_torque(q, dq, p, R, J, C, Lam, JM_inv, twist, p_t, R_t, K, zeta, Y, q_nul
     """C2 joint torque (7,) without gravity; ``Y`` is the damping design's warm start."""
     e = pose_error(p_t, R_t, p, R)
     f = K * e - apply_damping(Lam, K, zeta, Y, twist)
-    tau = J.T @ f + C @ dq
+    tau = mv(J.T, f) + mv(C, dq)
     return tau + dynamically_consistent_nullspace_torque(q, dq, J, Lam, JM_inv, q_null, k_null, d_null)

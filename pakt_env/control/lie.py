@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from pakt_env.control.linalg import mm
+
 _SMALL_ANGLE = 1e-6
 
 
@@ -32,10 +34,10 @@ def exp3(w):
     theta = np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
     W = skew(w)
     if theta < _SMALL_ANGLE:
-        return np.eye(3) + W + 0.5 * (W @ W)
+        return np.eye(3) + W + 0.5 * mm(W, W)
     a = np.sin(theta) / theta
     b = (1.0 - np.cos(theta)) / (theta * theta)
-    return np.eye(3) + a * W + b * (W @ W)
+    return np.eye(3) + a * W + b * mm(W, W)
 
 
 @njit(cache=True)
@@ -64,7 +66,7 @@ def pose_error(p_d, R_d, p, R):
     """``e = [p_d - p ; log3(R_d R^T)]`` (6,), twist-like, base-aligned axes at the TCP."""
     e = np.empty(6)
     e[:3] = p_d - p
-    e[3:] = log3(R_d @ R.T)
+    e[3:] = log3(mm(R_d, R.T))
     return e
 
 

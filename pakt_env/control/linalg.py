@@ -1,13 +1,51 @@
-"""Small dense linear algebra for the 1 kHz loop (numba, loops, no LAPACK call overhead).
+"""Small dense linear algebra for the 1 kHz loop (numba, loops, no BLAS/LAPACK call overhead).
 
-For 6x6 and 7x7 matrices a LAPACK call from numba costs about a microsecond of overhead;
-these loop versions cost a fraction of that and allocate only their outputs.
+For 6x6 and 7x7 matrices a LAPACK call from numba costs about a microsecond of overhead and a
+BLAS product (numba's ``@``) about 0.18 us; these loop versions cost a fraction of that and
+allocate only their outputs (``*_into``: none). Transposes are views: ``mv(A.T, x)``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+
+@njit(cache=True, inline="always")
+def matmul_into(A, B, out):
+    """``out = A B``."""
+    for a in range(A.shape[0]):
+        for b in range(B.shape[1]):
+            s = 0.0
+            for k in range(A.shape[1]):
+                s += A[a, k] * B[k, b]
+            out[a, b] = s
+
+
+@njit(cache=True, inline="always")
+def matvec_into(A, x, out):
+    """``out = A x``."""
+    for a in range(A.shape[0]):
+        s = 0.0
+        for k in range(A.shape[1]):
+            s += A[a, k] * x[k]
+        out[a] = s
+
+
+@njit(cache=True)
+def mm(A, B):
+    """``A B`` (new array)."""
+    out = np.empty((A.shape[0], B.shape[1]))
+    matmul_into(A, B, out)
+    return out
+
+
+@njit(cache=True)
+def mv(A, x):
+    """``A x`` (new array)."""
+    out = np.empty(A.shape[0])
+    matvec_into(A, x, out)
+    return out
 
 
 @njit(cache=True)
@@ -66,7 +104,7 @@ def jacobi_eigh(A, V, tol=1e-14, max_sweeps=12):
     eigenvalues (unsorted, in the order of ``V``'s columns). A good warm start (last tick's
     basis) converges in one sweep."""
     n = A.shape[0]
-    B = V.T @ A @ V
+    B = mm(V.T, mm(A, V))
     for _ in range(max_sweeps):
         off = 0.0
         diag = 0.0

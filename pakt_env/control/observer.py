@@ -13,14 +13,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from pakt_env.control.linalg import mv
 from pakt_env.robot.model import RobotDynamics
 
 
 @njit(cache=True)
 def _observer_step(M, C, g, dq, tau_m, p0, integral, r, gain, dt, Lam, JM_inv):
-    integral += (tau_m + C.T @ dq - g + r) * dt
-    r[:] = gain * (M @ dq - p0 - integral)
-    return Lam @ (JM_inv @ r)
+    integral += (tau_m + mv(C.T, dq) - g + r) * dt
+    r[:] = gain * (mv(M, dq) - p0 - integral)
+    return mv(Lam, mv(JM_inv, r))
 
 
 class MomentumObserver:

@@ -15,6 +15,7 @@ from numba import njit
 
 from pakt_env.control.lie import exp3, pose_error
 from pakt_env.control.limits import MotionLimits
+from pakt_env.control.linalg import mm
 
 # Indices into the saturation counters: ticks on which any axis hit the bound.
 SAT_VELOCITY, SAT_ACCELERATION, SAT_JERK = 0, 1, 2
@@ -44,7 +45,7 @@ def _reference_step(p, R, v, a, p_d, R_d, v_d, a_d, w, dt, vmin, vmax, amin, ama
         a[i] = a_new
         v[i] = min(max(v[i] + a_new * dt, vmin[i]), vmax[i])
     p += v[:3] * dt
-    R[:, :] = exp3(v[3:] * dt) @ R
+    R[:, :] = mm(exp3(v[3:] * dt), R)
     sat[SAT_VELOCITY] += hit_v
     sat[SAT_ACCELERATION] += hit_a
     sat[SAT_JERK] += hit_j

@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from pakt_env.control.linalg import spd_inverse_into
+from pakt_env.control.linalg import matmul_into, matvec_into, spd_inverse_into
 
 N_JOINTS = 7
 # Per joint row of the packed chain: placement in the parent joint frame (R 9, p 3), joint
@@ -90,37 +90,6 @@ def _cross(a, b, out):
     out[0] = a[1] * b[2] - a[2] * b[1]
     out[1] = a[2] * b[0] - a[0] * b[2]
     out[2] = a[0] * b[1] - a[1] * b[0]
-
-
-@njit(cache=True, inline="always")
-def _matmul(A, B, out):
-    """``out = A B`` by loops (BLAS call overhead dominates at these sizes)."""
-    for a in range(A.shape[0]):
-        for b in range(B.shape[1]):
-            s = 0.0
-            for k in range(A.shape[1]):
-                s += A[a, k] * B[k, b]
-            out[a, b] = s
-
-
-@njit(cache=True, inline="always")
-def _matmul_bt(A, B, out):
-    """``out = A B^T`` by loops."""
-    for a in range(A.shape[0]):
-        for b in range(B.shape[0]):
-            s = 0.0
-            for k in range(A.shape[1]):
-                s += A[a, k] * B[b, k]
-            out[a, b] = s
-
-
-@njit(cache=True, inline="always")
-def _matvec(A, x, out):
-    for a in range(A.shape[0]):
-        s = 0.0
-        for k in range(A.shape[1]):
-            s += A[a, k] * x[k]
-        out[a] = s
 
 
 @njit(cache=True, inline="always")
@@ -184,7 +153,7 @@ def _add_coriolis_block(Y, V, out):
         T[a, 4] = x2 * v0 - x0 * v2 + y2 * w0 - y0 * w2
         T[a, 5] = x0 * v1 - x1 * v0 + y0 * w1 - y1 * w0
     h = np.empty(6)  # momentum [f; n]
-    _matvec(Y, V, h)
+    matvec_into(Y, V, h)
     f0, f1, f2, n0, n1, n2 = h[0], h[1], h[2], h[3], h[4], h[5]
     for a in range(6):
         for b in range(6):
@@ -243,7 +212,7 @@ def chain_dynamics(chain, q, dq, out):
         Rp = row[_PR:_PP].reshape(3, 3)
         axis = row[_AX:_MASS]
         # Base pose of joint i's frame: parent pose * placement * Rot(axis, q_i) (Rodrigues).
-        _matvec(Rw, row[_PP:_AX], vec)
+        matvec_into(Rw, row[_PP:_AX], vec)
         pw += vec
         s, c1 = np.sin(q[i]), 1.0 - np.cos(q[i])
         x, y, zz = axis[0], axis[1], axis[2]
@@ -256,18 +225,18 @@ def chain_dynamics(chain, q, dq, out):
         Rj[2, 0] = c1 * x * zz - s * y
         Rj[1, 2] = c1 * y * zz - s * x
         Rj[2, 1] = c1 * y * zz + s * x
-        _matmul(Rw, Rp, Rtmp)
-        _matmul(Rtmp, Rj, Rw)
-        _matvec(Rw, axis, vec)
+        matmul_into(Rw, Rp, Rtmp)
+        matmul_into(Rtmp, Rj, Rw)
+        matvec_into(Rw, axis, vec)
         S[i, 3:] = vec
         _cross(pw, vec, S[i, :3])
         for a in range(6):
             V[a] += S[i, a] * dq[i]
         _motion_cross(V, S[i], Sdot[i])
-        _matvec(Rw, row[_COM:_INERTIA], vec)
+        matvec_into(Rw, row[_COM:_INERTIA], vec)
         vec += pw
-        _matmul(Rw, row[_INERTIA:ROW].reshape(3, 3), Rtmp)
-        _matmul_bt(Rtmp, Rw, Iw)
+        matmul_into(Rw, row[_INERTIA:ROW].reshape(3, 3), Rtmp)
+        matmul_into(Rtmp, Rw.T, Iw)
         _add_spatial_inertia(row[_MASS], vec, Iw, Ic[i])
         _add_coriolis_block(Ic[i], V, Bc[i])
     for i in range(n - 2, -1, -1):
@@ -275,8 +244,8 @@ def chain_dynamics(chain, q, dq, out):
         Bc[i] += Bc[i + 1]
 
     tcp = chain[n]
-    _matmul(Rw, tcp[_TCP_R:_TCP_P].reshape(3, 3), R)
-    _matvec(Rw, tcp[_TCP_P:_GRAVITY], vec)
+    matmul_into(Rw, tcp[_TCP_R:_TCP_P].reshape(3, 3), R)
+    matvec_into(Rw, tcp[_TCP_P:_GRAVITY], vec)
     p[:] = pw + vec
     a_g = np.zeros(6)
     a_g[:3] = -tcp[_GRAVITY:_GRAVITY + 3]
@@ -285,14 +254,14 @@ def chain_dynamics(chain, q, dq, out):
     w_k = np.empty(6)
     tmp6 = np.empty(6)
     for k in range(n):
-        _matvec(Ic[k], S[k], IcS)  # Ic symmetric: also Ic^T S
-        _matvec(Bc[k].T, S[k], BcTS)
+        matvec_into(Ic[k], S[k], IcS)  # Ic symmetric: also Ic^T S
+        matvec_into(Bc[k].T, S[k], BcTS)
         g[k] = _dot6(IcS, a_g)
         for j in range(k + 1):
             M[k, j] = M[j, k] = _dot6(S[j], IcS)  # m = k >= j
             C[k, j] = _dot6(IcS, Sdot[j]) + _dot6(BcTS, S[j])
-        _matvec(Ic[k], Sdot[k], w_k)
-        _matvec(Bc[k], S[k], tmp6)
+        matvec_into(Ic[k], Sdot[k], w_k)
+        matvec_into(Bc[k], S[k], tmp6)
         w_k += tmp6
         for j in range(k):
             C[j, k] = _dot6(S[j], w_k)
@@ -304,7 +273,7 @@ def chain_dynamics(chain, q, dq, out):
         for a in range(3):
             J[a, j] = S[j, a] + col[a]
             J[3 + a, j] = S[j, 3 + a]
-    _matvec(J, dq, twist)
+    matvec_into(J, dq, twist)
     pdot = twist[:3].copy()
     tmp = np.empty(3)
     for j in range(n):
@@ -315,7 +284,7 @@ def chain_dynamics(chain, q, dq, out):
             Jdot[3 + a, j] = Sdot[j, 3 + a]
 
     spd_inverse_into(M, M_inv)
-    _matmul(J, M_inv, JM_inv)
+    matmul_into(J, M_inv, JM_inv)
     A = np.empty((6, 6))
-    _matmul_bt(JM_inv, J, A)
+    matmul_into(JM_inv, J.T, A)
     spd_inverse_into(A, Lam)
