@@ -27,9 +27,20 @@ def _admittance_step(p, R, v, a, wrench, p_ee, R_ee, m_inv, d, k, dt, vmin, vmax
     R[:, :] = mm(exp3(v[3:] * dt), R)
 
 
+STATE_SIZE = 24  # p (3), R (9, row-major), v (6), a (6)
+PARAMS_SIZE = 31  # 1 / mass, damping, stiffness, dt, vel_min, vel_max
+
+
+@njit(cache=True)
+def admittance_step(state, params, wrench, p_ee, R_ee):
+    """:func:`_admittance_step` on the packed ``state`` and ``params`` of an :class:`Admittance`."""
+    _admittance_step(state[0:3], state[3:12].reshape(3, 3), state[12:18], state[18:24], wrench, p_ee, R_ee,
+                     params[0:6], params[6:12], params[12:18], params[18], params[19:25], params[25:31])
+
+
 class Admittance:
     """Diagonal admittance ``(M_a, D_a, K_a)``, each (6,) in [kg | kg m^2], [N s/m | Nm s/rad],
-    [N/m | Nm/rad]; state ``(p, R, v, a)`` in base axes at the TCP."""
+    [N/m | Nm/rad]; state ``(p, R, v, a)`` in base axes at the TCP, views into :attr:`state`."""
 
     def __init__(self, mass, damping, stiffness, limits: MotionLimits, dt: float):
         self.mass = as_vector("admittance mass", mass, 6, positive=True)
@@ -39,11 +50,12 @@ class Admittance:
             raise ValueError("admittance damping and stiffness must be non-negative")
         self.limits = limits
         self.dt = float(dt)
-        self._m_inv = 1.0 / self.mass
-        self.p = np.zeros(3)
-        self.R = np.eye(3)
-        self.v = np.zeros(6)
-        self.a = np.zeros(6)
+        self.params = np.concatenate([1.0 / self.mass, self.damping, self.stiffness, [self.dt],
+                                      limits.vel_min, limits.vel_max])
+        self.state = np.zeros(STATE_SIZE)
+        self.p, self.R = self.state[0:3], self.state[3:12].reshape(3, 3)
+        self.v, self.a = self.state[12:18], self.state[18:24]
+        self.R[:, :] = np.eye(3)
 
     def reset(self, p: np.ndarray, R: np.ndarray) -> None:
         """Start at pose ``(p, R)`` with zero twist and acceleration (bumpless entry)."""
@@ -54,7 +66,4 @@ class Admittance:
 
     def step(self, wrench: np.ndarray, p_ee: np.ndarray, R_ee: np.ndarray) -> None:
         """Advance one tick under the external ``wrench`` [N, Nm] acting on the robot at the TCP."""
-        _admittance_step(
-            self.p, self.R, self.v, self.a, wrench, p_ee, R_ee, self._m_inv, self.damping,
-            self.stiffness, self.dt, self.limits.vel_min, self.limits.vel_max,
-        )
+        admittance_step(self.state, self.params, wrench, p_ee, R_ee)

@@ -16,37 +16,38 @@ from numba import njit
 from pakt_env.control.linalg import mv
 from pakt_env.robot.model import RobotDynamics
 
+STATE_SIZE = 27  # p0 (7), integral (7), tau_ext (7), TCP wrench (6)
+
 
 @njit(cache=True)
-def _observer_step(M, C, g, dq, tau_m, p0, integral, r, gain, dt, Lam, JM_inv):
+def observer_step(state, gain, dt, M, C, g, dq, tau_m, Lam, JM_inv):
+    """Advance the packed ``state`` one tick with the motor torque ``tau_m`` applied over it."""
+    p0, integral, r = state[0:7], state[7:14], state[14:21]
     integral += (tau_m + mv(C.T, dq) - g + r) * dt
     r[:] = gain * (mv(M, dq) - p0 - integral)
-    return mv(Lam, mv(JM_inv, r))
+    state[21:27] = mv(Lam, mv(JM_inv, r))
 
 
 class MomentumObserver:
-    """Estimates ``tau_ext`` (7,) [Nm] and the TCP wrench (6,) [N, Nm] once per tick."""
+    """Estimates ``tau_ext`` (7,) [Nm] and the TCP wrench (6,) [N, Nm] once per tick; the state
+    (``p0``, ``integral``, ``tau_ext``, ``wrench``) is views into one array, :attr:`state`."""
 
     def __init__(self, gain: float, dt: float):
         if not gain > 0:
             raise ValueError(f"observer gain must be positive, got {gain}")
         self.gain = float(gain)
         self.dt = float(dt)
-        self.p0 = np.zeros(7)
-        self.integral = np.zeros(7)
-        self.tau_ext = np.zeros(7)
-        self.wrench = np.zeros(6)
+        self.state = np.zeros(STATE_SIZE)
+        self.p0, self.integral = self.state[0:7], self.state[7:14]
+        self.tau_ext, self.wrench = self.state[14:21], self.state[21:27]
 
     def reset(self, dyn: RobotDynamics) -> None:
         """Start with zero estimate at the current momentum."""
+        self.state[:] = 0.0
         self.p0[:] = dyn.M @ dyn.dq
-        self.integral[:] = 0.0
-        self.tau_ext[:] = 0.0
-        self.wrench = np.zeros(6)
 
     def update(self, dyn: RobotDynamics, tau_motor: np.ndarray) -> np.ndarray:
         """Advance with the motor torque applied over the last tick; return the TCP wrench
-        estimate ``Lam J M^-1 tau_ext`` (also kept in :attr:`wrench`)."""
-        self.wrench = _observer_step(dyn.M, dyn.C, dyn.g, dyn.dq, tau_motor, self.p0, self.integral,
-                                     self.tau_ext, self.gain, self.dt, dyn.Lam, dyn.JM_inv)
+        estimate ``Lam J M^-1 tau_ext`` (:attr:`wrench`, overwritten by the next update)."""
+        observer_step(self.state, self.gain, self.dt, dyn.M, dyn.C, dyn.g, dyn.dq, tau_motor, dyn.Lam, dyn.JM_inv)
         return self.wrench

@@ -51,8 +51,20 @@ def _reference_step(p, R, v, a, p_d, R_d, v_d, a_d, w, dt, vmin, vmax, amin, ama
     sat[SAT_JERK] += hit_j
 
 
+STATE_SIZE = 24  # p (3), R (9, row-major), v (6), a (6)
+PARAMS_SIZE = 32  # bandwidth, dt, vel_min, vel_max, acc_min, acc_max, jerk_max (6 each)
+
+
+@njit(cache=True)
+def reference_step(state, params, p_d, R_d, v_d, a_d, sat):
+    """:func:`_reference_step` on the packed ``state`` and ``params`` of a :class:`ReferenceGenerator`."""
+    _reference_step(state[0:3], state[3:12].reshape(3, 3), state[12:18], state[18:24], p_d, R_d, v_d, a_d,
+                    params[0], params[1], params[2:8], params[8:14], params[14:20], params[20:26], params[26:32], sat)
+
+
 class ReferenceGenerator:
-    """Limited third-order reference on SE(3); state ``(p, R, v, a)`` in base axes at the TCP.
+    """Limited third-order reference on SE(3); state ``(p, R, v, a)`` in base axes at the TCP,
+    views into one array (:attr:`state`; parameters packed in :attr:`params`).
 
     ``saturation`` counts, since the last :meth:`reset` or :meth:`take_saturation`, the ticks on
     which any axis hit the velocity, acceleration or jerk bound (in that order).
@@ -64,10 +76,12 @@ class ReferenceGenerator:
         self.bandwidth = float(bandwidth)
         self.limits = limits
         self.dt = float(dt)
-        self.p = np.zeros(3)
-        self.R = np.eye(3)
-        self.v = np.zeros(6)
-        self.a = np.zeros(6)
+        self.params = np.concatenate([[self.bandwidth, self.dt], limits.vel_min, limits.vel_max,
+                                      limits.acc_min, limits.acc_max, limits.jerk_max])
+        self.state = np.zeros(STATE_SIZE)
+        self.p, self.R = self.state[0:3], self.state[3:12].reshape(3, 3)
+        self.v, self.a = self.state[12:18], self.state[18:24]
+        self.R[:, :] = np.eye(3)
         self.saturation = np.zeros(3, dtype=np.int64)
 
     def reset(self, p: np.ndarray, R: np.ndarray) -> None:
@@ -80,11 +94,7 @@ class ReferenceGenerator:
 
     def step(self, p_d, R_d, v_d, a_d) -> None:
         """Advance one tick toward the desired pose, twist [m/s, rad/s] and acceleration."""
-        lim = self.limits
-        _reference_step(
-            self.p, self.R, self.v, self.a, p_d, R_d, v_d, a_d, self.bandwidth, self.dt,
-            lim.vel_min, lim.vel_max, lim.acc_min, lim.acc_max, lim.jerk_max, self.saturation,
-        )
+        reference_step(self.state, self.params, p_d, R_d, v_d, a_d, self.saturation)
 
     def take_saturation(self) -> np.ndarray:
         """Return and clear the saturation counters ``[velocity, acceleration, jerk]``."""

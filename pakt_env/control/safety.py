@@ -32,6 +32,15 @@ def _filter(tau, dq, gravity, hold_damping, last, max_step, limit):
     return refused
 
 
+PARAMS_SIZE = 9  # joint torque limits (7), hold damping, torque step per tick
+
+
+@njit(cache=True)
+def safety_filter(params, last, tau, dq, gravity):
+    """:func:`_filter` with the packed ``params`` of a :class:`TorqueSafetyLayer`."""
+    return _filter(tau, dq, gravity, params[7], last, params[8], params[0:7])
+
+
 class TorqueSafetyLayer:
     """Filters joint torque commands (7,) [Nm] tick by tick."""
 
@@ -39,6 +48,7 @@ class TorqueSafetyLayer:
         self.limit = robot.joint_torque_limit.copy()
         self.hold_damping = float(robot.hold_damping)
         self.max_step = robot.torque_rate_limit * robot.control_dt
+        self.params = np.concatenate([self.limit, [self.hold_damping, self.max_step]])
         self.last = np.zeros(7)
         self.faults = 0
         self.last_fault: str | None = None
@@ -49,12 +59,16 @@ class TorqueSafetyLayer:
         self.faults = 0
         self.last_fault = None
 
+    def record_refusal(self, tau: np.ndarray) -> None:
+        """Count a refused (non-finite) command ``tau``."""
+        self.faults += 1
+        self.last_fault = f"non-finite torque command {tau}; sent the hold torque instead"
+
     def apply(self, tau: np.ndarray, dq: np.ndarray, gravity: np.ndarray) -> np.ndarray:
         """Safe joint torque (7,) for the controller torque ``tau``, joint velocity ``dq`` and
         the ``gravity`` torque the command must include."""
         if tau.shape != (7,):
             raise ValueError(f"joint torque must have shape (7,), got {tau.shape}")
-        if _filter(tau, dq, gravity, self.hold_damping, self.last, self.max_step, self.limit):
-            self.faults += 1
-            self.last_fault = f"non-finite torque command {tau}; sent the hold torque instead"
+        if safety_filter(self.params, self.last, tau, dq, gravity):
+            self.record_refusal(tau)
         return self.last.copy()

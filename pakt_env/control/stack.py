@@ -22,6 +22,10 @@ C1 tracks the reference generator's output; C2-C5 track the raw desired pose. Ev
 target and, in guide mode, the admittance pose are clipped to the workspace box when one is
 given (:mod:`pakt_env.control.workspace`). Every torque passes the safety layer. Gravity is
 added here unless the robot adds it itself.
+
+The blocks are objects with their own ``reset``/``step`` methods (and tests); each keeps its
+state and parameters in packed arrays, so that one compiled function (:func:`_stack_tick`)
+runs a whole 1 kHz tick on them in a single call from Python.
 """
 
 from __future__ import annotations
@@ -30,25 +34,60 @@ import numpy as np
 from numba import njit
 
 from pakt_env.backends.base import RobotBackend, RobotState
-from pakt_env.control.admittance import Admittance
-from pakt_env.control.controllers import make_controller
+from pakt_env.control.admittance import Admittance, admittance_step
+from pakt_env.control.controllers import controller_torque, make_controller
 from pakt_env.control.lie import compose_body_delta, pose_error
 from pakt_env.control.limits import MotionLimits
-from pakt_env.control.observer import MomentumObserver
+from pakt_env.control.observer import MomentumObserver, observer_step
 from pakt_env.control.params import ControllerParams
-from pakt_env.control.reference import ReferenceGenerator
-from pakt_env.control.safety import TorqueSafetyLayer
-from pakt_env.control.workspace import WorkspaceBox
+from pakt_env.control.reference import ReferenceGenerator, reference_step
+from pakt_env.control.safety import TorqueSafetyLayer, safety_filter
+from pakt_env.control.workspace import WorkspaceBox, clip_to_box
+from pakt_env.robot.chain import chain_dynamics, unpack
 from pakt_env.robot.model import PandaModel, RobotDynamics
 from pakt_env.robot.params import RobotParams
 
 POLICY, GUIDE = 0, 1  # sigma
+# The int64 flags of a stack (inputs, then counters and outputs of the compiled tick).
+MODE, LAW, HAS_REFERENCE, HAS_WORKSPACE, GRAVITY_BY_ROBOT, GUIDE_CLIPS, REFUSED, N_FLAGS = range(8)
 
 
 @njit(cache=True)
-def _desired_twist(p_t, R_t, p, R, inv_dt, out):
-    """``out = Log(T_t T^-1) / dt`` (pose error at the TCP point, base axes)."""
-    out[:] = pose_error(p_t, R_t, p, R) * inv_dt
+def _stack_tick(chain, dyn, q, dq, tau_m, flags, target, observer, tick_params, reference, reference_params,
+                saturation, admittance, admittance_params, workspace_params, controller, controller_params,
+                safety_params, command, torque):
+    """One 1 kHz tick of the whole stack in compiled code (the order of the module docstring):
+    model update into ``dyn``, observer, admittance (guide mode) or desired twist (policy mode),
+    reference generator, control law (``command``, without gravity), safety layer (``torque``).
+    Every array is a block's packed state or parameters (``tick_params``: observer gain, tick
+    and 1 / policy period); ``flags`` as :data:`MODE` ... :data:`REFUSED`."""
+    chain_dynamics(chain, q, dq, dyn)
+    p, R, J, Jdot, M, M_inv, C, g, Lam, JM_inv, twist = unpack(dyn)
+    observer_step(observer, tick_params[0], tick_params[1], M, C, g, dq, tau_m, Lam, JM_inv)
+    zero6 = np.zeros(6)
+    if flags[MODE] == GUIDE:
+        admittance_step(admittance, admittance_params, observer[21:27], p, R)
+        p_d, R_d = admittance[0:3], admittance[3:12].reshape(3, 3)
+        v_d, a_d = admittance[12:18], admittance[18:24]
+        if flags[HAS_WORKSPACE]:
+            wall = np.zeros(6, dtype=np.bool_)
+            if clip_to_box(p_d, R_d, workspace_params, wall):
+                for i in range(6):
+                    if wall[i]:  # the virtual pose stops at the wall: no twist or acceleration into it
+                        v_d[i] = 0.0
+                        a_d[i] = 0.0
+                flags[GUIDE_CLIPS] += 1
+    else:
+        p_d, R_d, v_d, a_d = target[0:3], target[3:12].reshape(3, 3), target[12:18], zero6
+        if flags[HAS_REFERENCE]:  # C2-C5 track the raw target and ignore the twist
+            v_d[:] = pose_error(p_d, R_d, reference[0:3], reference[3:12].reshape(3, 3)) * tick_params[2]
+    if flags[HAS_REFERENCE]:
+        reference_step(reference, reference_params, p_d, R_d, v_d, a_d, saturation)
+        p_d, R_d, v_d, a_d = reference[0:3], reference[3:12].reshape(3, 3), reference[12:18], reference[18:24]
+    command[:] = controller_torque(flags[LAW], controller, controller_params, q, dq, p, R, J, Jdot, C, Lam, JM_inv,
+                                   twist, p_d, R_d, v_d, a_d)
+    gravity = np.zeros(7) if flags[GRAVITY_BY_ROBOT] else g
+    flags[REFUSED] = safety_filter(safety_params, torque, command, dq, gravity)
 
 
 def _finite_vector(name: str, value, size: int) -> np.ndarray:
@@ -79,7 +118,7 @@ class ControlStack:
         self.limits = MotionLimits.for_task(limits) if isinstance(limits, str) else limits
         self.gravity_by_robot = gravity_by_robot
         self.workspace = workspace
-        self.workspace_clips = 0  # clipped commands (policy) and ticks (guide) since take_workspace_clips
+        self.workspace_clips = 0  # clipped policy commands since take_workspace_clips (guide ticks: flags)
         dt = self.robot.control_dt
         self.controller = make_controller(self.params, self.robot)
         self.reference = (
@@ -92,27 +131,48 @@ class ControlStack:
         self.observer = MomentumObserver(self.robot.observer_gain, dt)
         self.safety = TorqueSafetyLayer(self.robot)
         self.dyn = RobotDynamics()
-        self.mode = POLICY
-        self.p_target = np.zeros(3)
-        self.R_target = np.eye(3)
-        self.v_target = np.zeros(6)
-        self._zero6 = np.zeros(6)
-        self._no_gravity = np.zeros(7)
-        self._inv_policy_dt = 1.0 / self.robot.policy_dt
-        self.wrench_estimate = np.zeros(6)
+        self._target = np.zeros(18)  # policy target: pose (p, R) and twist, views below
+        self.p_target, self.R_target = self._target[0:3], self._target[3:12].reshape(3, 3)
+        self.v_target = self._target[12:18]
+        self.R_target[:, :] = np.eye(3)
+        self._flags = np.zeros(N_FLAGS, dtype=np.int64)
+        self._flags[LAW] = self.controller.law_id
+        self._flags[HAS_REFERENCE] = self.reference is not None
+        self._flags[HAS_WORKSPACE] = workspace is not None
+        self._flags[GRAVITY_BY_ROBOT] = gravity_by_robot
+        self._tick_params = np.array([self.observer.gain, self.observer.dt, 1.0 / self.robot.policy_dt])
+        # A stack without reference generator or workspace passes placeholders (never read).
+        ref = self.reference or ReferenceGenerator(1.0, self.limits, dt)
+        self._workspace_params = workspace.params if workspace is not None else np.zeros(24)
+        self.command = np.zeros(7)  # the control law's torque of the last tick, without gravity
+        self.wrench_estimate = self.observer.wrench
         self.last_torque = np.zeros(7)
+        c = self.controller
+        self._tick_arrays = (  # the arguments of _stack_tick after the robot state
+            self._flags, self._target, self.observer.state, self._tick_params, ref.state, ref.params,
+            ref.saturation, self.admittance.state, self.admittance.params, self._workspace_params, c.state,
+            c.params, self.safety.params, self.command, self.safety.last)
 
     # -- lifecycle ----------------------------------------------------------------------
     def reset(self, state: RobotState) -> None:
         """Hold the measured pose in policy mode; reset every block's state."""
         dyn = self.model.update(state.q, state.dq, self.dyn)
         self.mode = POLICY
+        self._flags[GUIDE_CLIPS] = 0
         self.controller.reset(dyn)
         self.observer.reset(dyn)
         self._hold_measured()
         self.safety.reset(np.zeros(7) if self.gravity_by_robot else dyn.g)
-        self.wrench_estimate[:] = 0.0
         self.workspace_clips = 0
+
+    @property
+    def mode(self) -> int:
+        """``POLICY`` or ``GUIDE`` (sigma)."""
+        return int(self._flags[MODE])
+
+    @mode.setter
+    def mode(self, value: int) -> None:
+        self._flags[MODE] = value
 
     def _hold_measured(self) -> None:
         dyn = self.dyn
@@ -165,34 +225,18 @@ class ControlStack:
     # -- 1 kHz tick -----------------------------------------------------------------------
     def tick(self, state: RobotState) -> np.ndarray:
         """Joint torque (7,) [Nm] for this tick (gravity included unless the robot adds it)."""
-        dyn = self.model.update(state.q, state.dq, self.dyn)
-        self.wrench_estimate = self.observer.update(dyn, state.tau_motor)
-        if self.mode == GUIDE:
-            adm = self.admittance
-            adm.step(self.wrench_estimate, dyn.p, dyn.R)
-            if self.workspace is not None and self.workspace.clip(adm.p, adm.R):
-                wall = self.workspace.last_clipped
-                adm.v[wall] = 0.0  # the virtual pose stops at the wall: no twist or acceleration into it
-                adm.a[wall] = 0.0
-                self.workspace_clips += 1
-            desired = (adm.p, adm.R, adm.v, adm.a)
-        else:
-            if self.reference is not None:  # C2-C5 track the raw target and ignore the twist
-                _desired_twist(self.p_target, self.R_target, self.reference.p, self.reference.R,
-                               self._inv_policy_dt, self.v_target)
-            desired = (self.p_target, self.R_target, self.v_target, self._zero6)
-        if self.reference is not None:
-            ref = self.reference
-            ref.step(*desired)
-            desired = (ref.p, ref.R, ref.v, ref.a)
-        tau = self.controller.torque(dyn, *desired)
-        gravity = self._no_gravity if self.gravity_by_robot else dyn.g
-        self.last_torque = self.safety.apply(tau, dyn.dq, gravity)
+        dyn = self.dyn
+        _stack_tick(self.model.chain, dyn.buffer, state.q, state.dq, state.tau_motor, *self._tick_arrays)
+        dyn.q, dyn.dq = state.q, state.dq
+        if self._flags[REFUSED]:
+            self.safety.record_refusal(self.command)
+        self.last_torque = self.safety.last.copy()
         return self.last_torque
 
     def take_workspace_clips(self) -> int:
         """Clipped policy targets and guide-mode ticks since the last call."""
-        n, self.workspace_clips = self.workspace_clips, 0
+        n = self.workspace_clips + int(self._flags[GUIDE_CLIPS])
+        self.workspace_clips = self._flags[GUIDE_CLIPS] = 0
         return n
 
     def take_saturation(self) -> np.ndarray:

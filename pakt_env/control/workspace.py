@@ -13,6 +13,7 @@ import numpy as np
 from numba import njit
 
 from pakt_env.control.lie import exp3, log3
+from pakt_env.control.linalg import mm
 from pakt_env.robot.params import as_vector
 
 TOLERANCE = 1e-9  # [m, rad]: round-off of exp/log is not a violation
@@ -30,7 +31,7 @@ def clip_pose(p, R, p_c, R_c, lo, hi, clipped):
         if clipped[i]:
             p[i] = p_c[i] + c
         any_clipped |= clipped[i]
-    r = log3(R @ R_c.T)
+    r = log3(mm(R, R_c.T))
     rot_clipped = False
     for i in range(3):
         c = min(max(r[i], lo[3 + i]), hi[3 + i])
@@ -38,8 +39,17 @@ def clip_pose(p, R, p_c, R_c, lo, hi, clipped):
         rot_clipped |= clipped[3 + i]
         r[i] = c
     if rot_clipped:
-        R[:, :] = exp3(r) @ R_c
+        R[:, :] = mm(exp3(r), R_c)
     return any_clipped or rot_clipped
+
+
+PARAMS_SIZE = 24  # centre position (3), centre rotation (9, row-major), low (6), high (6)
+
+
+@njit(cache=True)
+def clip_to_box(p, R, params, clipped):
+    """:func:`clip_pose` with the packed ``params`` of a :class:`WorkspaceBox`."""
+    return clip_pose(p, R, params[0:3], params[3:12].reshape(3, 3), params[12:18], params[18:24], clipped)
 
 
 class WorkspaceBox:
@@ -52,8 +62,9 @@ class WorkspaceBox:
         self.high = as_vector("workspace high", high, 6)
         if np.any(self.low > 0) or np.any(self.high < 0):
             raise ValueError(f"workspace box must contain its centre: low {self.low} <= 0 <= high {self.high}")
+        self.params = np.concatenate([self.center_p, self.center_R.ravel(), self.low, self.high])
         self.last_clipped = np.zeros(6, dtype=np.bool_)
 
     def clip(self, p: np.ndarray, R: np.ndarray) -> bool:
         """Clip ``(p, R)`` in place; :attr:`last_clipped` marks the clipped axes."""
-        return bool(clip_pose(p, R, self.center_p, self.center_R, self.low, self.high, self.last_clipped))
+        return bool(clip_to_box(p, R, self.params, self.last_clipped))

@@ -20,7 +20,7 @@ with ``a_g = -gravity``. The model data are read from a Pinocchio model once
 (:func:`pack_chain`), so that URDF parsing, payloads and frames stay Pinocchio's; the tests
 check every output against Pinocchio's algorithms to 1e-10.
 
-All arrays of one evaluation live in one flat buffer (:data:`LAYOUT`) so that a tick passes
+All arrays of one evaluation live in one flat buffer (:func:`unpack`) so that a tick passes
 four arrays into compiled code.
 """
 
@@ -39,11 +39,9 @@ _PR, _PP, _AX, _MASS, _COM, _INERTIA, ROW = 0, 9, 12, 15, 16, 19, 28
 # The last row: TCP placement in the last joint frame (R 9, p 3) and the gravity vector (3).
 _TCP_R, _TCP_P, _GRAVITY = 0, 9, 12
 
-LAYOUT = {  # name: (offset, shape) in the flat dynamics buffer
-    "p": (0, (3,)), "R": (3, (3, 3)), "J": (12, (6, 7)), "Jdot": (54, (6, 7)),
-    "M": (96, (7, 7)), "M_inv": (145, (7, 7)), "C": (194, (7, 7)), "g": (243, (7,)),
-    "Lam": (250, (6, 6)), "JM_inv": (286, (6, 7)), "twist": (328, (6,)),
-}
+# The flat dynamics buffer, in this order (:func:`unpack`): p (3), R (3, 3), J, Jdot (6, 7),
+# M, M_inv, C (7, 7), g (7), Lam (6, 6), JM_inv (6, 7), twist (6).
+FIELDS = ("p", "R", "J", "Jdot", "M", "M_inv", "C", "g", "Lam", "JM_inv", "twist")
 BUFFER_SIZE = 334
 
 
@@ -80,9 +78,13 @@ def pack_chain(model: pin.Model, tcp_frame_id: int) -> np.ndarray:
     return packed
 
 
-def buffer_views(buffer: np.ndarray) -> dict[str, np.ndarray]:
-    """Named views into a flat dynamics buffer (see :data:`LAYOUT`)."""
-    return {name: buffer[o:o + int(np.prod(shape))].reshape(shape) for name, (o, shape) in LAYOUT.items()}
+@njit(cache=True)
+def unpack(buffer):
+    """The views ``(p, R, J, Jdot, M, M_inv, C, g, Lam, JM_inv, twist)`` (:data:`FIELDS`) of a
+    dynamics buffer, in compiled code and from Python."""
+    return (buffer[0:3], buffer[3:12].reshape(3, 3), buffer[12:54].reshape(6, 7), buffer[54:96].reshape(6, 7),
+            buffer[96:145].reshape(7, 7), buffer[145:194].reshape(7, 7), buffer[194:243].reshape(7, 7),
+            buffer[243:250], buffer[250:286].reshape(6, 6), buffer[286:328].reshape(6, 7), buffer[328:334])
 
 
 @njit(cache=True, inline="always")
@@ -138,12 +140,12 @@ def _add_spatial_inertia(m, c, Ic, out):
 
 
 @njit(cache=True, inline="always")
-def _add_coriolis_block(Y, V, out):
+def _add_coriolis_block(Y, V, out, T, h):
     """``out += B = (V x* Y - Y V x + (Y V) xbar*) / 2`` (6, 6) of a body with velocity ``V``
     and spatial inertia ``Y``. With ``T = Y (V x)`` and ``V x* = -(V x)^T``, ``Y`` symmetric:
-    ``V x* Y - Y V x = -(T + T^T)``; row ``a`` of ``T`` is ``[Y_a,v x w, Y_a,v x v + Y_a,w x w]``."""
+    ``V x* Y - Y V x = -(T + T^T)``; row ``a`` of ``T`` is ``[Y_a,v x w, Y_a,v x v + Y_a,w x w]``.
+    ``T`` (6, 6) and ``h`` (6,) are scratch."""
     w0, w1, w2, v0, v1, v2 = V[3], V[4], V[5], V[0], V[1], V[2]
-    T = np.empty((6, 6))
     for a in range(6):
         x0, x1, x2, y0, y1, y2 = Y[a, 0], Y[a, 1], Y[a, 2], Y[a, 3], Y[a, 4], Y[a, 5]
         T[a, 0] = x1 * w2 - x2 * w1
@@ -152,8 +154,7 @@ def _add_coriolis_block(Y, V, out):
         T[a, 3] = x1 * v2 - x2 * v1 + y1 * w2 - y2 * w1
         T[a, 4] = x2 * v0 - x0 * v2 + y2 * w0 - y0 * w2
         T[a, 5] = x0 * v1 - x1 * v0 + y0 * w1 - y1 * w0
-    h = np.empty(6)  # momentum [f; n]
-    matvec_into(Y, V, h)
+    matvec_into(Y, V, h)  # momentum [f; n]
     f0, f1, f2, n0, n1, n2 = h[0], h[1], h[2], h[3], h[4], h[5]
     for a in range(6):
         for b in range(6):
@@ -181,20 +182,10 @@ def _add_coriolis_block(Y, V, out):
 
 @njit(cache=True)
 def chain_dynamics(chain, q, dq, out):
-    """Fill the flat buffer ``out`` (:data:`LAYOUT`) at joint positions ``q`` [rad] and
+    """Fill the flat buffer ``out`` (:func:`unpack`) at joint positions ``q`` [rad] and
     velocities ``dq`` [rad/s] of the packed ``chain`` (:func:`pack_chain`)."""
     n = N_JOINTS
-    p = out[0:3]
-    R = out[3:12].reshape(3, 3)
-    J = out[12:54].reshape(6, 7)
-    Jdot = out[54:96].reshape(6, 7)
-    M = out[96:145].reshape(7, 7)
-    M_inv = out[145:194].reshape(7, 7)
-    C = out[194:243].reshape(7, 7)
-    g = out[243:250]
-    Lam = out[250:286].reshape(6, 6)
-    JM_inv = out[286:328].reshape(6, 7)
-    twist = out[328:334]
+    p, R, J, Jdot, M, M_inv, C, g, Lam, JM_inv, twist = unpack(out)
 
     S = np.empty((n, 6))
     Sdot = np.empty((n, 6))
@@ -207,6 +198,8 @@ def chain_dynamics(chain, q, dq, out):
     Rj = np.empty((3, 3))
     vec = np.empty(3)
     Iw = np.empty((3, 3))
+    T = np.empty((6, 6))  # scratch of _add_coriolis_block
+    h = np.empty(6)
     for i in range(n):
         row = chain[i]
         Rp = row[_PR:_PP].reshape(3, 3)
@@ -238,7 +231,7 @@ def chain_dynamics(chain, q, dq, out):
         matmul_into(Rw, row[_INERTIA:ROW].reshape(3, 3), Rtmp)
         matmul_into(Rtmp, Rw.T, Iw)
         _add_spatial_inertia(row[_MASS], vec, Iw, Ic[i])
-        _add_coriolis_block(Ic[i], V, Bc[i])
+        _add_coriolis_block(Ic[i], V, Bc[i], T, h)
     for i in range(n - 2, -1, -1):
         Ic[i] += Ic[i + 1]
         Bc[i] += Bc[i + 1]
@@ -246,7 +239,8 @@ def chain_dynamics(chain, q, dq, out):
     tcp = chain[n]
     matmul_into(Rw, tcp[_TCP_R:_TCP_P].reshape(3, 3), R)
     matvec_into(Rw, tcp[_TCP_P:_GRAVITY], vec)
-    p[:] = pw + vec
+    for a in range(3):
+        p[a] = pw[a] + vec[a]
     a_g = np.zeros(6)
     a_g[:3] = -tcp[_GRAVITY:_GRAVITY + 3]
     IcS = np.empty(6)

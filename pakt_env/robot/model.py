@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from pakt_env.control.lie import pose_error
 from pakt_env.robot.assets import robot_urdf
-from pakt_env.robot.chain import BUFFER_SIZE, buffer_views, chain_dynamics, pack_chain
+from pakt_env.robot.chain import BUFFER_SIZE, FIELDS, chain_dynamics, pack_chain, unpack
 from pakt_env.robot.params import RobotParams
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -34,7 +34,7 @@ class RobotDynamics:
     def __init__(self):
         self.q = self.dq = None  # the arrays of the last update
         self.buffer = np.zeros(BUFFER_SIZE)
-        for name, view in buffer_views(self.buffer).items():
+        for name, view in zip(FIELDS, unpack(self.buffer)):
             setattr(self, name, view)
 
 

@@ -119,7 +119,7 @@ def test_nan_torque_never_reaches_the_backend(monkeypatch, robot_params):
     write = backend.write_torque
     monkeypatch.setattr(backend, "write_torque", lambda tau: (received.append(np.array(tau)), write(tau)))
     step(stack, backend, n=2)
-    monkeypatch.setattr(stack.controller, "torque", lambda *a: np.full(7, np.nan))
+    stack.controller.params[0] = np.nan  # a corrupted gain: the control law's torque is NaN
     p0, _ = backend.tcp_pose()
     step(stack, backend, n=5)
     received = np.array(received)
