@@ -14,6 +14,7 @@ from numba import njit
 from pakt_env.control.lie import exp3, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.linalg import mm
+from pakt_env.control.packing import packed
 from pakt_env.robot.params import as_vector
 
 
@@ -42,7 +43,8 @@ class Admittance:
     """Diagonal admittance ``(M_a, D_a, K_a)``, each (6,) in [kg | kg m^2], [N s/m | Nm s/rad],
     [N/m | Nm/rad]; state ``(p, R, v, a)`` in base axes at the TCP, views into :attr:`state`."""
 
-    def __init__(self, mass, damping, stiffness, limits: MotionLimits, dt: float):
+    def __init__(self, mass, damping, stiffness, limits: MotionLimits, dt: float, *,
+                 state_storage: np.ndarray | None = None, params_storage: np.ndarray | None = None):
         self.mass = as_vector("admittance mass", mass, 6, positive=True)
         self.damping = as_vector("admittance damping", damping, 6)
         self.stiffness = as_vector("admittance stiffness", stiffness, 6)
@@ -50,9 +52,9 @@ class Admittance:
             raise ValueError("admittance damping and stiffness must be non-negative")
         self.limits = limits
         self.dt = float(dt)
-        self.params = np.concatenate([1.0 / self.mass, self.damping, self.stiffness, [self.dt],
-                                      limits.vel_min, limits.vel_max])
-        self.state = np.zeros(STATE_SIZE)
+        self.params = packed(np.concatenate([1.0 / self.mass, self.damping, self.stiffness, [self.dt],
+                                             limits.vel_min, limits.vel_max]), params_storage, "admittance parameters")
+        self.state = packed(np.zeros(STATE_SIZE), state_storage, "admittance state")
         self.p, self.R = self.state[0:3], self.state[3:12].reshape(3, 3)
         self.v, self.a = self.state[12:18], self.state[18:24]
         self.R[:, :] = np.eye(3)

@@ -15,6 +15,7 @@ from numba import njit
 
 from pakt_env.control.hilserl import filter_target, hilserl_torque
 from pakt_env.control.impedance import c1_torque, c2_torque
+from pakt_env.control.packing import packed
 from pakt_env.control.params import ControllerParams
 from pakt_env.robot.model import RobotDynamics
 from pakt_env.robot.params import RobotParams
@@ -48,13 +49,14 @@ class CartesianController:
     gains, and the nullspace configuration ``q_null`` (state[0:7], set on :meth:`reset`)."""
 
     law_id: int
-    state_size: int
+    state_size: int  # of the packed state and gains
+    params_size: int
 
-    def __init__(self, params: ControllerParams, robot: RobotParams):
+    def __init__(self, params: ControllerParams, robot: RobotParams, state_storage: np.ndarray | None = None):
         self.config = params
         self.k_null = float(robot.nullspace_stiffness)
         self.d_null = float(robot.nullspace_damping)
-        self.state = np.zeros(self.state_size)
+        self.state = packed(np.zeros(self.state_size), state_storage, "controller state")
         self.q_null = self.state[0:7]
         self.q_null[:] = robot.home_q
 
@@ -77,12 +79,14 @@ class DesignedDampingLaw(CartesianController):
     double-diagonalization damping whose modal basis (state[7:43]) is carried between ticks.
     Params: stiffness (6), damping factors (6), nullspace stiffness, nullspace damping."""
 
-    state_size = 43
+    state_size, params_size = 43, 14
 
-    def __init__(self, params: ControllerParams, robot: RobotParams):
+    def __init__(self, params: ControllerParams, robot: RobotParams, *, state_storage: np.ndarray | None = None,
+                 params_storage: np.ndarray | None = None):
         self.law_id = LAW_C1 if params.law == "c1" else LAW_C2
-        super().__init__(params, robot)
-        self.params = np.concatenate([params.stiffness, params.damping_factors, [self.k_null, self.d_null]])
+        super().__init__(params, robot, state_storage)
+        self.params = packed(np.concatenate([params.stiffness, params.damping_factors, [self.k_null, self.d_null]]),
+                             params_storage, "controller parameters")
         self.modal_basis = self.state[7:43].reshape(6, 6)
         self.modal_basis[:, :] = np.eye(6)
 
@@ -98,13 +102,15 @@ class HilSerlImpedance(CartesianController):
     integral gain and clamp (6 each), target filter, nullspace stiffness and damping."""
 
     law_id = LAW_HILSERL
-    state_size = 31
+    state_size, params_size = 31, 39
 
-    def __init__(self, params: ControllerParams, robot: RobotParams):
-        super().__init__(params, robot)
-        self.params = np.concatenate([params.stiffness, params.damping, params.clip_negative, params.clip_positive,
-                                      params.integral_gain, params.integral_clamp,
-                                      [params.target_filter, self.k_null, self.d_null]])
+    def __init__(self, params: ControllerParams, robot: RobotParams, *, state_storage: np.ndarray | None = None,
+                 params_storage: np.ndarray | None = None):
+        super().__init__(params, robot, state_storage)
+        self.params = packed(np.concatenate([params.stiffness, params.damping, params.clip_negative,
+                                             params.clip_positive, params.integral_gain, params.integral_clamp,
+                                             [params.target_filter, self.k_null, self.d_null]]),
+                             params_storage, "controller parameters")
         self.p_filtered = self.state[7:10]
         self.R_filtered = self.state[10:19].reshape(3, 3)
         self.error_integral = self.state[19:25]
@@ -122,9 +128,10 @@ class HilSerlImpedance(CartesianController):
         self.error_integral[:] = 0.0
 
 
-_LAW_CLASSES = {"c1": DesignedDampingLaw, "c2": DesignedDampingLaw, "hilserl": HilSerlImpedance}
+LAW_CLASSES = {"c1": DesignedDampingLaw, "c2": DesignedDampingLaw, "hilserl": HilSerlImpedance}
 
 
-def make_controller(params: ControllerParams, robot: RobotParams) -> CartesianController:
-    """The controller object for ``params.law``."""
-    return _LAW_CLASSES[params.law](params, robot)
+def make_controller(params: ControllerParams, robot: RobotParams, **storage) -> CartesianController:
+    """The controller object for ``params.law`` (``storage``: ``state_storage`` / ``params_storage``
+    of the law class's :attr:`~CartesianController.state_size` and ``params_size``)."""
+    return LAW_CLASSES[params.law](params, robot, **storage)

@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from pakt_env.control.linalg import mv
+from pakt_env.control.packing import packed
 from pakt_env.robot.model import RobotDynamics
 
 STATE_SIZE = 27  # p0 (7), integral (7), tau_ext (7), TCP wrench (6)
@@ -32,12 +33,12 @@ class MomentumObserver:
     """Estimates ``tau_ext`` (7,) [Nm] and the TCP wrench (6,) [N, Nm] once per tick; the state
     (``p0``, ``integral``, ``tau_ext``, ``wrench``) is views into one array, :attr:`state`."""
 
-    def __init__(self, gain: float, dt: float):
+    def __init__(self, gain: float, dt: float, state_storage: np.ndarray | None = None):
         if not gain > 0:
             raise ValueError(f"observer gain must be positive, got {gain}")
         self.gain = float(gain)
         self.dt = float(dt)
-        self.state = np.zeros(STATE_SIZE)
+        self.state = packed(np.zeros(STATE_SIZE), state_storage, "observer state")
         self.p0, self.integral = self.state[0:7], self.state[7:14]
         self.tau_ext, self.wrench = self.state[14:21], self.state[21:27]
 

@@ -16,6 +16,7 @@ from numba import njit
 from pakt_env.control.lie import exp3, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.linalg import mm
+from pakt_env.control.packing import packed
 
 # Indices into the saturation counters: ticks on which any axis hit the bound.
 SAT_VELOCITY, SAT_ACCELERATION, SAT_JERK = 0, 1, 2
@@ -70,19 +71,22 @@ class ReferenceGenerator:
     which any axis hit the velocity, acceleration or jerk bound (in that order).
     """
 
-    def __init__(self, bandwidth: float, limits: MotionLimits, dt: float):
+    def __init__(self, bandwidth: float, limits: MotionLimits, dt: float, *, state_storage: np.ndarray | None = None,
+                 params_storage: np.ndarray | None = None, saturation_storage: np.ndarray | None = None):
         if not bandwidth > 0 or not dt > 0:
             raise ValueError(f"bandwidth and dt must be positive, got {bandwidth}, {dt}")
         self.bandwidth = float(bandwidth)
         self.limits = limits
         self.dt = float(dt)
-        self.params = np.concatenate([[self.bandwidth, self.dt], limits.vel_min, limits.vel_max,
-                                      limits.acc_min, limits.acc_max, limits.jerk_max])
-        self.state = np.zeros(STATE_SIZE)
+        self.params = packed(np.concatenate([[self.bandwidth, self.dt], limits.vel_min, limits.vel_max,
+                                             limits.acc_min, limits.acc_max, limits.jerk_max]),
+                             params_storage, "reference parameters")
+        self.state = packed(np.zeros(STATE_SIZE), state_storage, "reference state")
         self.p, self.R = self.state[0:3], self.state[3:12].reshape(3, 3)
         self.v, self.a = self.state[12:18], self.state[18:24]
         self.R[:, :] = np.eye(3)
-        self.saturation = np.zeros(3, dtype=np.int64)
+        self.saturation = np.zeros(3, dtype=np.int64) if saturation_storage is None else saturation_storage
+        self.saturation[:] = 0
 
     def reset(self, p: np.ndarray, R: np.ndarray) -> None:
         """Start at pose ``(p, R)`` with zero twist and acceleration."""

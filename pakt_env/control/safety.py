@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from pakt_env.control.packing import packed
 from pakt_env.robot.params import RobotParams
 
 
@@ -44,12 +45,15 @@ def safety_filter(params, last, tau, dq, gravity):
 class TorqueSafetyLayer:
     """Filters joint torque commands (7,) [Nm] tick by tick."""
 
-    def __init__(self, robot: RobotParams):
+    def __init__(self, robot: RobotParams, *, state_storage: np.ndarray | None = None,
+                 params_storage: np.ndarray | None = None):
+        """``state_storage`` holds :attr:`last`, the torque sent at the previous tick."""
         self.limit = robot.joint_torque_limit.copy()
         self.hold_damping = float(robot.hold_damping)
         self.max_step = robot.torque_rate_limit * robot.control_dt
-        self.params = np.concatenate([self.limit, [self.hold_damping, self.max_step]])
-        self.last = np.zeros(7)
+        self.params = packed(np.concatenate([self.limit, [self.hold_damping, self.max_step]]), params_storage,
+                             "safety parameters")
+        self.last = packed(np.zeros(7), state_storage, "safety state")
         self.faults = 0
         self.last_fault: str | None = None
 

@@ -35,7 +35,7 @@ from numba import njit
 
 from pakt_env.backends.base import RobotBackend, RobotState
 from pakt_env.control.admittance import Admittance, admittance_step
-from pakt_env.control.controllers import controller_torque, make_controller
+from pakt_env.control.controllers import LAW_CLASSES, controller_torque, make_controller
 from pakt_env.control.lie import compose_body_delta, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.observer import MomentumObserver, observer_step
@@ -48,46 +48,62 @@ from pakt_env.robot.model import PandaModel, RobotDynamics
 from pakt_env.robot.params import RobotParams
 
 POLICY, GUIDE = 0, 1  # sigma
-# The int64 flags of a stack (inputs, then counters and outputs of the compiled tick).
-MODE, LAW, HAS_REFERENCE, HAS_WORKSPACE, GRAVITY_BY_ROBOT, GUIDE_CLIPS, REFUSED, N_FLAGS = range(8)
+# The int64 flags of a stack (inputs, then counters and outputs of the compiled tick), the last
+# three the reference generator's saturation counters.
+MODE, LAW, HAS_REFERENCE, HAS_WORKSPACE, GRAVITY_BY_ROBOT, GUIDE_CLIPS, REFUSED, SATURATION, N_FLAGS = (
+    0, 1, 2, 3, 4, 5, 6, 7, 10)
+# The stack's state buffer: [start, end) of each block's packed state (controller: room for the
+# largest law) ...
+TARGET, OBSERVER, REFERENCE, ADMITTANCE, CONTROLLER, SAFETY, COMMAND, N_STATE = (
+    (0, 18), (18, 45), (45, 69), (69, 93), (93, 136), (136, 143), (143, 150), 150)
+# ... and its parameter buffer (TICK: observer gain, tick, 1 / policy period).
+TICK, REFERENCE_PARAMS, ADMITTANCE_PARAMS, WORKSPACE_PARAMS, CONTROLLER_PARAMS, SAFETY_PARAMS, N_PARAMS = (
+    (0, 3), (3, 35), (35, 66), (66, 90), (90, 129), (129, 138), 138)
 
 
 @njit(cache=True)
-def _stack_tick(chain, dyn, q, dq, tau_m, flags, target, observer, tick_params, reference, reference_params,
-                saturation, admittance, admittance_params, workspace_params, controller, controller_params,
-                safety_params, command, torque):
+def _stack_tick(chain, dyn, q, dq, tau_m, flags, state, params):
     """One 1 kHz tick of the whole stack in compiled code (the order of the module docstring):
     model update into ``dyn``, observer, admittance (guide mode) or desired twist (policy mode),
-    reference generator, control law (``command``, without gravity), safety layer (``torque``).
-    Every array is a block's packed state or parameters (``tick_params``: observer gain, tick
-    and 1 / policy period); ``flags`` as :data:`MODE` ... :data:`REFUSED`."""
+    reference generator, control law (state slot COMMAND, without gravity), safety layer (the
+    torque to send: state slot SAFETY). ``state`` / ``params`` hold every block's packed state and
+    parameters (:data:`TARGET` ...); ``flags`` as :data:`MODE` ... :data:`SATURATION`."""
     chain_dynamics(chain, q, dq, dyn)
     p, R, J, Jdot, M, M_inv, C, g, Lam, JM_inv, twist = unpack(dyn)
-    observer_step(observer, tick_params[0], tick_params[1], M, C, g, dq, tau_m, Lam, JM_inv)
+    tick = params[TICK[0]:TICK[1]]
+    observer = state[OBSERVER[0]:OBSERVER[1]]
+    reference = state[REFERENCE[0]:REFERENCE[1]]
+    observer_step(observer, tick[0], tick[1], M, C, g, dq, tau_m, Lam, JM_inv)
     zero6 = np.zeros(6)
     if flags[MODE] == GUIDE:
-        admittance_step(admittance, admittance_params, observer[21:27], p, R)
+        admittance = state[ADMITTANCE[0]:ADMITTANCE[1]]
+        admittance_step(admittance, params[ADMITTANCE_PARAMS[0]:ADMITTANCE_PARAMS[1]], observer[21:27], p, R)
         p_d, R_d = admittance[0:3], admittance[3:12].reshape(3, 3)
         v_d, a_d = admittance[12:18], admittance[18:24]
         if flags[HAS_WORKSPACE]:
             wall = np.zeros(6, dtype=np.bool_)
-            if clip_to_box(p_d, R_d, workspace_params, wall):
+            if clip_to_box(p_d, R_d, params[WORKSPACE_PARAMS[0]:WORKSPACE_PARAMS[1]], wall):
                 for i in range(6):
                     if wall[i]:  # the virtual pose stops at the wall: no twist or acceleration into it
                         v_d[i] = 0.0
                         a_d[i] = 0.0
                 flags[GUIDE_CLIPS] += 1
     else:
+        target = state[TARGET[0]:TARGET[1]]
         p_d, R_d, v_d, a_d = target[0:3], target[3:12].reshape(3, 3), target[12:18], zero6
         if flags[HAS_REFERENCE]:  # C2-C5 track the raw target and ignore the twist
-            v_d[:] = pose_error(p_d, R_d, reference[0:3], reference[3:12].reshape(3, 3)) * tick_params[2]
+            v_d[:] = pose_error(p_d, R_d, reference[0:3], reference[3:12].reshape(3, 3)) * tick[2]
     if flags[HAS_REFERENCE]:
-        reference_step(reference, reference_params, p_d, R_d, v_d, a_d, saturation)
+        reference_step(reference, params[REFERENCE_PARAMS[0]:REFERENCE_PARAMS[1]], p_d, R_d, v_d, a_d,
+                       flags[SATURATION:SATURATION + 3])
         p_d, R_d, v_d, a_d = reference[0:3], reference[3:12].reshape(3, 3), reference[12:18], reference[18:24]
-    command[:] = controller_torque(flags[LAW], controller, controller_params, q, dq, p, R, J, Jdot, C, Lam, JM_inv,
-                                   twist, p_d, R_d, v_d, a_d)
+    command = state[COMMAND[0]:COMMAND[1]]
+    command[:] = controller_torque(flags[LAW], state[CONTROLLER[0]:CONTROLLER[1]],
+                                   params[CONTROLLER_PARAMS[0]:CONTROLLER_PARAMS[1]], q, dq, p, R, J, Jdot, C, Lam,
+                                   JM_inv, twist, p_d, R_d, v_d, a_d)
     gravity = np.zeros(7) if flags[GRAVITY_BY_ROBOT] else g
-    flags[REFUSED] = safety_filter(safety_params, torque, command, dq, gravity)
+    flags[REFUSED] = safety_filter(params[SAFETY_PARAMS[0]:SAFETY_PARAMS[1]], state[SAFETY[0]:SAFETY[1]], command,
+                                   dq, gravity)
 
 
 def _finite_vector(name: str, value, size: int) -> np.ndarray:
@@ -120,38 +136,46 @@ class ControlStack:
         self.workspace = workspace
         self.workspace_clips = 0  # clipped policy commands since take_workspace_clips (guide ticks: flags)
         dt = self.robot.control_dt
-        self.controller = make_controller(self.params, self.robot)
+        # Every block lives in the stack's two buffers (views), so that a tick is one compiled call.
+        self._state, self._params = np.zeros(N_STATE), np.zeros(N_PARAMS)
+        self._flags = np.zeros(N_FLAGS, dtype=np.int64)
+        law = LAW_CLASSES[self.params.law]
+        c0, p0 = CONTROLLER[0], CONTROLLER_PARAMS[0]
+        self.controller = make_controller(self.params, self.robot,
+                                          state_storage=self._state[c0:c0 + law.state_size],
+                                          params_storage=self._params[p0:p0 + law.params_size])
         self.reference = (
-            ReferenceGenerator(self.params.reference_bandwidth, self.limits, dt)
+            ReferenceGenerator(self.params.reference_bandwidth, self.limits, dt,
+                               state_storage=self._slot(REFERENCE), params_storage=self._slot(REFERENCE_PARAMS, True),
+                               saturation_storage=self._flags[SATURATION:SATURATION + 3])
             if self.params.uses_reference_generator
             else None
         )
         adm = self.params.admittance
-        self.admittance = Admittance(adm.mass, adm.damping, adm.stiffness, self.limits, dt)
-        self.observer = MomentumObserver(self.robot.observer_gain, dt)
-        self.safety = TorqueSafetyLayer(self.robot)
+        self.admittance = Admittance(adm.mass, adm.damping, adm.stiffness, self.limits, dt,
+                                     state_storage=self._slot(ADMITTANCE),
+                                     params_storage=self._slot(ADMITTANCE_PARAMS, True))
+        self.observer = MomentumObserver(self.robot.observer_gain, dt, state_storage=self._slot(OBSERVER))
+        self.safety = TorqueSafetyLayer(self.robot, state_storage=self._slot(SAFETY),
+                                        params_storage=self._slot(SAFETY_PARAMS, True))
+        if workspace is not None:  # its values are copied: the box is fixed for the stack's life
+            self._slot(WORKSPACE_PARAMS, True)[:] = workspace.params
+        self._slot(TICK, True)[:] = [self.observer.gain, dt, 1.0 / self.robot.policy_dt]
         self.dyn = RobotDynamics()
-        self._target = np.zeros(18)  # policy target: pose (p, R) and twist, views below
-        self.p_target, self.R_target = self._target[0:3], self._target[3:12].reshape(3, 3)
-        self.v_target = self._target[12:18]
+        target = self._slot(TARGET)  # policy target: pose (p, R) and twist
+        self.p_target, self.R_target, self.v_target = target[0:3], target[3:12].reshape(3, 3), target[12:18]
         self.R_target[:, :] = np.eye(3)
-        self._flags = np.zeros(N_FLAGS, dtype=np.int64)
+        self.command = self._slot(COMMAND)  # the control law's torque of the last tick, without gravity
         self._flags[LAW] = self.controller.law_id
         self._flags[HAS_REFERENCE] = self.reference is not None
         self._flags[HAS_WORKSPACE] = workspace is not None
         self._flags[GRAVITY_BY_ROBOT] = gravity_by_robot
-        self._tick_params = np.array([self.observer.gain, self.observer.dt, 1.0 / self.robot.policy_dt])
-        # A stack without reference generator or workspace passes placeholders (never read).
-        ref = self.reference or ReferenceGenerator(1.0, self.limits, dt)
-        self._workspace_params = workspace.params if workspace is not None else np.zeros(24)
-        self.command = np.zeros(7)  # the control law's torque of the last tick, without gravity
         self.wrench_estimate = self.observer.wrench
         self.last_torque = np.zeros(7)
-        c = self.controller
-        self._tick_arrays = (  # the arguments of _stack_tick after the robot state
-            self._flags, self._target, self.observer.state, self._tick_params, ref.state, ref.params,
-            ref.saturation, self.admittance.state, self.admittance.params, self._workspace_params, c.state,
-            c.params, self.safety.params, self.command, self.safety.last)
+
+    def _slot(self, span: tuple[int, int], params: bool = False) -> np.ndarray:
+        """The view of a block's span in the state (or parameter) buffer."""
+        return (self._params if params else self._state)[span[0]:span[1]]
 
     # -- lifecycle ----------------------------------------------------------------------
     def reset(self, state: RobotState) -> None:
@@ -226,7 +250,8 @@ class ControlStack:
     def tick(self, state: RobotState) -> np.ndarray:
         """Joint torque (7,) [Nm] for this tick (gravity included unless the robot adds it)."""
         dyn = self.dyn
-        _stack_tick(self.model.chain, dyn.buffer, state.q, state.dq, state.tau_motor, *self._tick_arrays)
+        _stack_tick(self.model.chain, dyn.buffer, state.q, state.dq, state.tau_motor, self._flags, self._state,
+                    self._params)
         dyn.q, dyn.dq = state.q, state.dq
         if self._flags[REFUSED]:
             self.safety.record_refusal(self.command)
