@@ -1,6 +1,9 @@
 """Asynchronous acting (TorchRL AsyncCollector in its own process, weights pushed with the
 multiprocess weight-sync scheme)."""
 
+import subprocess
+import sys
+
 import numpy as np
 import torch
 
@@ -45,3 +48,37 @@ def test_async_training_stores_interventions_in_both_buffers(tmp_path):
     same = (online["next", "observation"][:-1] == online["observation"][1:]).all(-1)
     ends = online["terminated"][:-1] | online["truncated"][:-1]
     assert same[~ends].all()
+
+
+def _script(tmp_path, body: str) -> subprocess.CompletedProcess:
+    """Run a training script (tiny async run) in its own interpreter; killed after 180 s."""
+    script = tmp_path / "train_script.py"
+    script.write_text(
+        "from pakt_rl.config import TrainConfig\nfrom pakt_rl.trainer import Trainer\n"
+        "def train():\n"
+        "    cfg = TrainConfig.compose('peg', ['obs=state', 'mode=async', 'num_demos=1', 'max_env_steps=40', "
+        "'training_starts=20', 'eval_period=1000000000', 'final_eval_trials=1', 'progress=false'], "
+        f"out_dir={str(tmp_path / 'run')!r})\n"
+        "    print('summary', Trainer(cfg).run()['env_steps'])\n" + body)
+    return subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=180)
+
+
+def test_an_async_script_without_main_guard_is_refused_before_any_process_starts(tmp_path):
+    done = _script(tmp_path, "train()\n")
+    assert done.returncode == 1
+    assert "train_script.py:6 would start training again" in done.stderr and '__name__ == "__main__"' in done.stderr
+
+
+def test_an_async_script_with_main_guard_trains(tmp_path):
+    done = _script(tmp_path, "if __name__ == '__main__':\n    train()\n")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "summary 40" in done.stdout
+
+
+def test_a_trainer_built_while_a_spawned_process_reruns_the_script_ends_that_process(tmp_path):
+    """The backstop inside the acting process (for code the script check cannot see)."""
+    script = tmp_path / "child.py"
+    script.write_text("import multiprocessing\nmultiprocessing.current_process()._inheriting = True\n"
+                      "from pakt_rl.trainer import Trainer\nTrainer(None)\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 1 and "a Trainer was built while an acting process re-ran" in done.stderr
