@@ -213,3 +213,69 @@ def test_bad_target_pose_raises():
         stack.command_pose(p, 2 * R)
     with pytest.raises(ValueError, match="unknown controller 'c9'.*c5.*pakt"):
         ControlStack("c9")
+
+
+def _blockwise_tick(stack, state):
+    """The tick composed from the blocks' own methods (the order of the stack's docstring): the
+    oracle for the compiled ``_stack_tick``."""
+    from pakt_env.control.lie import pose_error
+    from pakt_env.control.stack import GUIDE
+
+    dyn = stack.model.update(state.q, state.dq, stack.dyn)
+    wrench = stack.observer.update(dyn, state.tau_motor)
+    ref = stack.reference
+    if stack.mode == GUIDE:
+        adm = stack.admittance
+        adm.step(wrench, dyn.p, dyn.R)
+        if stack.workspace is not None and stack.workspace.clip(adm.p, adm.R):
+            adm.v[stack.workspace.last_clipped] = 0.0
+            adm.a[stack.workspace.last_clipped] = 0.0
+        desired = (adm.p, adm.R, adm.v, adm.a)
+    else:
+        if ref is not None:
+            stack.v_target[:] = pose_error(stack.p_target, stack.R_target, ref.p, ref.R) / stack.robot.policy_dt
+        desired = (stack.p_target, stack.R_target, stack.v_target, np.zeros(6))
+    if ref is not None:
+        ref.step(*desired)
+        desired = (ref.p, ref.R, ref.v, ref.a)
+    tau = stack.controller.torque(dyn, *desired)
+    return stack.safety.apply(tau, dyn.dq, np.zeros(7) if stack.gravity_by_robot else dyn.g)
+
+
+@pytest.mark.parametrize("controller", ["pakt", "c2", "c5"])
+@pytest.mark.parametrize("guide", [False, True])
+def test_the_compiled_tick_equals_the_blocks_composed(controller, guide):
+    """Two identical stacks on two identical plants: one ticks compiled, the other through the
+    blocks' methods; torques agree every tick (policy or guide mode, a workspace box that binds)."""
+    from pakt_env.tasks import get_task
+
+    task = get_task("peg")
+    robot = RobotParams.load()
+    pairs = []
+    for _ in range(2):
+        backend = MujocoPanda(robot)
+        stack = ControlStack(controller, "peg", robot=robot, workspace=task.workspace_box())
+        stack.reset(backend.read_state())
+        if guide:
+            stack.engage_guide()
+            backend.set_tcp_wrench(np.array([15.0, -10.0, 12.0, 0.5, -0.4, 0.3]))
+        pairs.append((backend, stack))
+    (plant_a, compiled), (plant_b, composed) = pairs
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for k in range(600):
+        if not guide and k % TICKS == 0:
+            action = rng.uniform(-0.02, 0.02, 6)
+            compiled.command_action(action)
+            composed.command_action(action)
+        tau_a = compiled.tick(plant_a.read_state())
+        tau_b = _blockwise_tick(composed, plant_b.read_state())
+        worst = max(worst, np.abs(tau_a - tau_b).max())
+        plant_a.write_torque(tau_a)
+        plant_a.tick()
+        plant_b.write_torque(tau_b)
+        plant_b.tick()
+    assert worst < 1e-9
+    assert np.abs(plant_a.tcp_pose()[0] - plant_b.tcp_pose()[0]).max() < 1e-9
+    if guide:  # the push moved the virtual pose into the box's walls
+        assert compiled.take_workspace_clips() > 0
