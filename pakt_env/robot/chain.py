@@ -118,19 +118,11 @@ def _add_spatial_inertia(m, c, Ic, out):
     c0, c1, c2 = c[0], c[1], c[2]
     for a in range(3):
         out[a, a] += m
-    # m [c]x
-    out[3, 1] -= m * c2
-    out[3, 2] += m * c1
-    out[4, 0] += m * c2
-    out[4, 2] -= m * c0
-    out[5, 0] -= m * c1
-    out[5, 1] += m * c0
-    out[1, 3] -= m * c2
-    out[2, 3] += m * c1
-    out[0, 4] += m * c2
-    out[2, 4] -= m * c0
-    out[0, 5] -= m * c1
-    out[1, 5] += m * c0
+    cx = (0.0, -c2, c1, c2, 0.0, -c0, -c1, c0, 0.0)  # [c]x, row-major
+    for a in range(3):
+        for b in range(3):
+            out[3 + a, b] += m * cx[3 * a + b]  # m [c]x
+            out[b, 3 + a] += m * cx[3 * a + b]  # its transpose, -m [c]x
     # Ic - m [c]x [c]x = Ic + m (|c|^2 1 - c c^T)
     cc = c0 * c0 + c1 * c1 + c2 * c2
     for a in range(3):
