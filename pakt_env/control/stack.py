@@ -34,14 +34,21 @@ import numpy as np
 from numba import njit
 
 from pakt_env.backends.base import RobotBackend, RobotState
+from pakt_env.control.admittance import PARAMS_SIZE as ADMITTANCE_PARAMS_SIZE
+from pakt_env.control.admittance import STATE_SIZE as ADMITTANCE_STATE_SIZE
 from pakt_env.control.admittance import Admittance, admittance_step
 from pakt_env.control.controllers import LAW_CLASSES, controller_torque, make_controller
 from pakt_env.control.lie import compose_body_delta, pose_error
 from pakt_env.control.limits import MotionLimits
+from pakt_env.control.observer import STATE_SIZE as OBSERVER_STATE_SIZE
 from pakt_env.control.observer import MomentumObserver, observer_step
 from pakt_env.control.params import ControllerParams
+from pakt_env.control.reference import PARAMS_SIZE as REFERENCE_PARAMS_SIZE
+from pakt_env.control.reference import STATE_SIZE as REFERENCE_STATE_SIZE
 from pakt_env.control.reference import ReferenceGenerator, reference_step
+from pakt_env.control.safety import PARAMS_SIZE as SAFETY_PARAMS_SIZE
 from pakt_env.control.safety import TorqueSafetyLayer, safety_filter
+from pakt_env.control.workspace import PARAMS_SIZE as WORKSPACE_PARAMS_SIZE
 from pakt_env.control.workspace import WorkspaceBox, clip_to_box
 from pakt_env.robot.chain import chain_dynamics, unpack
 from pakt_env.robot.model import PandaModel, RobotDynamics
@@ -52,13 +59,23 @@ POLICY, GUIDE = 0, 1  # sigma
 # three the reference generator's saturation counters.
 MODE, LAW, HAS_REFERENCE, HAS_WORKSPACE, GRAVITY_BY_ROBOT, GUIDE_CLIPS, REFUSED, SATURATION, N_FLAGS = (
     0, 1, 2, 3, 4, 5, 6, 7, 10)
-# The stack's state buffer: [start, end) of each block's packed state (controller: room for the
-# largest law) ...
-TARGET, OBSERVER, REFERENCE, ADMITTANCE, CONTROLLER, SAFETY, COMMAND, N_STATE = (
-    (0, 18), (18, 45), (45, 69), (69, 93), (93, 136), (136, 143), (143, 150), 150)
+
+
+def _spans(*sizes: int) -> tuple:
+    """Consecutive ``[start, end)`` spans of blocks of these sizes, then the total size."""
+    ends = np.cumsum(sizes).tolist()
+    return (*((end - size, end) for size, end in zip(sizes, ends)), ends[-1])
+
+
+# The stack's state buffer: the span of each block's packed state (the policy target's pose and
+# twist, 18; the controller: room for the largest law; the law's torque command, 7) ...
+TARGET, OBSERVER, REFERENCE, ADMITTANCE, CONTROLLER, SAFETY, COMMAND, N_STATE = _spans(
+    18, OBSERVER_STATE_SIZE, REFERENCE_STATE_SIZE, ADMITTANCE_STATE_SIZE,
+    max(law.state_size for law in LAW_CLASSES.values()), 7, 7)
 # ... and its parameter buffer (TICK: observer gain, tick, 1 / policy period).
-TICK, REFERENCE_PARAMS, ADMITTANCE_PARAMS, WORKSPACE_PARAMS, CONTROLLER_PARAMS, SAFETY_PARAMS, N_PARAMS = (
-    (0, 3), (3, 35), (35, 66), (66, 90), (90, 129), (129, 138), 138)
+TICK, REFERENCE_PARAMS, ADMITTANCE_PARAMS, WORKSPACE_PARAMS, CONTROLLER_PARAMS, SAFETY_PARAMS, N_PARAMS = _spans(
+    3, REFERENCE_PARAMS_SIZE, ADMITTANCE_PARAMS_SIZE, WORKSPACE_PARAMS_SIZE,
+    max(law.params_size for law in LAW_CLASSES.values()), SAFETY_PARAMS_SIZE)
 
 
 @njit(cache=True)
