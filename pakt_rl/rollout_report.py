@@ -15,29 +15,23 @@ from pathlib import Path
 
 import numpy as np
 
+from pakt_env.config import load_config
 from pakt_env.envs import PaktEnv
 from pakt_env.io import atomic_write_json
 
-EVAL_SEED = 123456  # the first reset seed, pakt-eval's default (conf/eval.yaml)
+EVAL_SEED = load_config("eval")["seed"]  # pakt-eval's default first reset seed
 
 
 def rollout_endings(policy: Callable, env: PaktEnv, rollouts: int, seed: int = EVAL_SEED) -> list[dict]:
-    """One row per rollout of ``policy(obs, deterministic=True)`` from ``env.reset(seed=seed + i)``."""
+    """One row per :func:`~pakt_rl.trainer.deterministic_rollouts` rollout, the final TCP position
+    as its distance from the goal in the base xy plane and its height above the goal [mm]."""
+    from pakt_rl.trainer import deterministic_rollouts
+
     goal_p, _ = env.task.goal_tcp_pose()
-    rows = []
-    for i in range(rollouts):
-        obs, _ = env.reset(seed=seed + i)
-        clipped = 0
-        for step in range(env.task.episode_length):  # noqa: B007 (the step count is the length)
-            obs, _, terminated, truncated, info = env.step(policy(obs, deterministic=True))
-            clipped += int(info["workspace_clipped"])
-            if terminated or truncated:
-                break
-        p = env.state.tcp_p
-        rows.append({"success": bool(info["success"]), "steps": step + 1,
-                     "xy_from_goal_mm": float(1e3 * np.linalg.norm(p[:2] - goal_p[:2])),
-                     "above_goal_mm": float(1e3 * (p[2] - goal_p[2])), "clipped_steps": clipped})
-    return rows
+    return [{"success": r["success"], "steps": r["steps"],
+             "xy_from_goal_mm": float(1e3 * np.linalg.norm(r["tcp_p"][:2] - goal_p[:2])),
+             "above_goal_mm": float(1e3 * (r["tcp_p"][2] - goal_p[2])), "clipped_steps": r["clipped_steps"]}
+            for r in deterministic_rollouts(policy, env, rollouts, seed)]
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -110,26 +110,37 @@ def make_session(cfg: TrainConfig, env: PaktEnv, seed: int) -> OperatorSession:
                            rule=cfg.intervention_rule if cfg.interventions else None)
 
 
-def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None) -> dict:
-    """Deterministic rollouts without interventions: success rate and mean cycle time [s] of
-    the successful ones (failures and timeouts excluded, as the paper defines it). With
-    ``frames`` (and ``render_mode="rgb_array"``) the first rollout's frames are appended."""
-    successes, cycle_times = 0, []
+def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: int,
+                           frames: list | None = None) -> list[dict]:
+    """Deterministic rollouts without interventions from ``env.reset(seed=seed + i)``: per
+    rollout ``success``, ``steps`` (10 Hz), the final TCP position ``tcp_p`` [m, base frame] and
+    ``clipped_steps`` (steps on which the workspace box clipped the target). With ``frames``
+    (and ``render_mode="rgb_array"``) the first rollout's frames are appended."""
+    rows = []
     for i in range(rollouts):
         obs, _ = env.reset(seed=seed + i)
         record = frames is not None and i == 0
         if record:
             frames.append(env.render())
-        for step in range(env.task.episode_length):  # noqa: B007 (the step count is the cycle time)
+        clipped = 0
+        for step in range(env.task.episode_length):  # noqa: B007 (the step count is the length)
             obs, _, terminated, truncated, info = env.step(policy(obs, deterministic=True))
+            clipped += int(info["workspace_clipped"])
             if record:
                 frames.append(env.render())
             if terminated or truncated:
                 break
-        if info["success"]:
-            successes += 1
-            cycle_times.append((step + 1) * env.robot.policy_dt)
-    return {"success_rate": successes / rollouts,
+        rows.append({"success": bool(info["success"]), "steps": step + 1, "tcp_p": env.state.tcp_p.copy(),
+                     "clipped_steps": clipped})
+    return rows
+
+
+def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None) -> dict:
+    """Success rate and mean cycle time [s] of the successful ones (failures and timeouts
+    excluded, as the paper defines it) over :func:`deterministic_rollouts`."""
+    rows = deterministic_rollouts(policy, env, rollouts, seed, frames)
+    cycle_times = [r["steps"] * env.robot.policy_dt for r in rows if r["success"]]
+    return {"success_rate": len(cycle_times) / rollouts,
             "cycle_time_s": float(np.mean(cycle_times)) if cycle_times else None}
 
 
