@@ -22,9 +22,9 @@ import numpy as np
 from pakt_env.io import atomic_write_json
 from pakt_env.operators.intervention import InterventionMonitor
 from pakt_env.tasks import get_task
+from pakt_rl.config import CONDITIONS
 from pakt_rl.demo_file import decode_state, read_demo_file
 
-CONDITIONS = ("baseline", "hybrid", "pakt")
 SATURATED = 0.99
 
 
