@@ -35,3 +35,11 @@ class Policy:
 
     def __call__(self, obs: dict, deterministic: bool = False) -> np.ndarray:
         return self.act(self.observe(obs), deterministic)
+
+    @torch.no_grad()
+    def value(self, obs: dict) -> float:
+        """``V(o) = mean_i Q_i(o, mu(o))``: the critic ensemble's mean value of the actor's
+        deterministic action at one env observation (the agent's critic, not a published copy)."""
+        net_obs = self.agent.observation(self.observe(obs).unsqueeze(0))
+        action = self.agent.actor.act(net_obs, deterministic=True)
+        return float(self.agent.critic(net_obs, action).mean())

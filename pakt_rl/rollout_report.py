@@ -1,17 +1,25 @@
 """Where a policy's rollouts end: for each deterministic rollout without interventions (the
 evaluation's resets), success, length [10 Hz steps], the final TCP distance from the goal in the
 base xy plane and its height above the goal [mm], and the steps on which the workspace box
-clipped the target. Usage::
+clipped the target. With ``--critics NAME=CHECKPOINT ...`` also what each named run's critic
+makes of the rollout's first and last observation, ``V(o) = mean_i Q_i(o, mu(o))`` under that
+run's own actor (:meth:`~pakt_rl.policy.Policy.value`): whether a critic has learned that the
+place where the policy ends is worse than where it started, and how many of that run's
+online-buffer states lie within 5 mm of it (``buffer_near_end``: whether the critic has seen
+the place at all). Usage::
 
     python -m pakt_rl.rollout_report --checkpoint results/experiment_full/peg/hybrid_seed1/checkpoint \\
-        --rollouts 20 --out results/diagnostics/rollouts/peg_hybrid_seed1.json
+        --rollouts 20 --out results/diagnostics/rollouts/peg_hybrid_seed1.json \\
+        --critics B=results/experiment_full/peg/baseline_seed1/checkpoint \\
+                  H=results/experiment_full/peg/hybrid_seed1/checkpoint
 """
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,19 +27,57 @@ from pakt_env.config import load_config
 from pakt_env.envs import PaktEnv
 from pakt_env.io import atomic_write_json
 
+if TYPE_CHECKING:
+    from pakt_rl.policy import Policy
+
 EVAL_SEED = load_config("eval")["seed"]  # pakt-eval's default first reset seed
 
 
-def rollout_endings(policy: Callable, env: PaktEnv, rollouts: int, seed: int = EVAL_SEED) -> list[dict]:
+def rollout_endings(policy: Callable, env: PaktEnv, rollouts: int, seed: int = EVAL_SEED,
+                    critics: Mapping[str, Policy] | None = None) -> list[dict]:
     """One row per :func:`~pakt_rl.trainer.deterministic_rollouts` rollout, the final TCP position
-    as its distance from the goal in the base xy plane and its height above the goal [mm]."""
+    as its distance from the goal in the base xy plane and its height above the goal [mm]; with
+    ``critics`` also ``value_start`` / ``value_end``: each named policy's ``value`` of the first
+    and last observation."""
     from pakt_rl.trainer import deterministic_rollouts
 
     goal_p, _ = env.task.goal_tcp_pose()
-    return [{"success": r["success"], "steps": r["steps"],
-             "xy_from_goal_mm": float(1e3 * np.linalg.norm(r["tcp_p"][:2] - goal_p[:2])),
-             "above_goal_mm": float(1e3 * (r["tcp_p"][2] - goal_p[2])), "clipped_steps": r["clipped_steps"]}
-            for r in deterministic_rollouts(policy, env, rollouts, seed)]
+    rows = []
+    for r in deterministic_rollouts(policy, env, rollouts, seed):
+        row = {"success": r["success"], "steps": r["steps"],
+               "xy_from_goal_mm": float(1e3 * np.linalg.norm(r["tcp_p"][:2] - goal_p[:2])),
+               "above_goal_mm": float(1e3 * (r["tcp_p"][2] - goal_p[2])), "clipped_steps": r["clipped_steps"],
+               "end_tcp_p": r["tcp_p"].tolist()}
+        if critics:
+            row["value_start"] = {name: c.value(r["start_obs"]) for name, c in critics.items()}
+            row["value_end"] = {name: c.value(r["end_obs"]) for name, c in critics.items()}
+        rows.append(row)
+    return rows
+
+
+def buffer_visits(checkpoint: str | Path, task, points: np.ndarray, radius: float = 0.005) -> list[dict]:
+    """For each TCP position of ``points`` (N, 3) [m, base frame]: how many states of the run's
+    saved online buffer (``<checkpoint>/buffers/online``) lie within ``radius`` [m] of it, and
+    the fraction of those that were intervened."""
+    from tensordict import TensorDict
+
+    from pakt_rl.transitions import StateEncoder
+
+    online = TensorDict.load_memmap(Path(checkpoint) / "buffers" / "online")
+    visited = StateEncoder(task).tcp_position(online["observation"].numpy())
+    intervened = online["intervention"].numpy().reshape(-1).astype(bool)
+    rows = []
+    for p in np.atleast_2d(points):
+        near = np.linalg.norm(visited - p, axis=1) < radius
+        rows.append({"states": int(near.sum()), "intervened": float(intervened[near].mean()) if near.any() else None})
+    return rows
+
+
+def _named_checkpoint(text: str) -> tuple[str, str]:
+    name, sep, path = text.partition("=")
+    if not sep or not name or not path:
+        raise argparse.ArgumentTypeError(f"expected NAME=CHECKPOINT, got {text!r}")
+    return name, path
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -42,13 +88,29 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--rollouts", type=int, default=20)
     parser.add_argument("--seed", type=int, default=EVAL_SEED)
     parser.add_argument("--out", required=True)
+    parser.add_argument("--critics", nargs="+", type=_named_checkpoint, default=[], metavar="NAME=CHECKPOINT",
+                        help="runs whose critics value each rollout's first and last observation")
     args = parser.parse_args(argv)
     policy, run = load_policy(args.checkpoint)
-    rows = rollout_endings(policy, PaktEnv(**run.env_kwargs()), args.rollouts, args.seed)
-    atomic_write_json(Path(args.out), {"checkpoint": args.checkpoint, "task": run.task_name, "rollouts": rows})
+    critics = {}
+    for name, path in args.critics:
+        critic, critic_run = load_policy(path)
+        if critic_run.task_name != run.task_name:
+            raise SystemExit(f"--critics {name}: a {critic_run.task_name} run, the checkpoint is {run.task_name}")
+        critics[name] = critic
+    env = PaktEnv(**run.env_kwargs())
+    rows = rollout_endings(policy, env, args.rollouts, args.seed, critics)
+    ends = np.array([r["end_tcp_p"] for r in rows])
+    for name, path in args.critics:
+        for row, visits in zip(rows, buffer_visits(path, env.task, ends), strict=True):
+            row.setdefault("buffer_near_end", {})[name] = visits
+    atomic_write_json(Path(args.out), {"checkpoint": args.checkpoint, "task": run.task_name,
+                                       "critics": dict(args.critics), "rollouts": rows})
     for r in rows:
+        values = "".join(f"  V_{n} {r['value_start'][n]:.3f} -> {r['value_end'][n]:.3f}"
+                         f" ({r['buffer_near_end'][n]['states']} seen)" for n in critics)
         print(f"success {int(r['success'])}  steps {r['steps']:3d}  xy from goal {r['xy_from_goal_mm']:5.1f} mm  "
-              f"above goal {r['above_goal_mm']:6.1f} mm  clipped steps {r['clipped_steps']}")
+              f"above goal {r['above_goal_mm']:6.1f} mm  clipped steps {r['clipped_steps']}{values}")
 
 
 if __name__ == "__main__":

@@ -113,12 +113,14 @@ def make_session(cfg: TrainConfig, env: PaktEnv, seed: int) -> OperatorSession:
 def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: int,
                            frames: list | None = None) -> list[dict]:
     """Deterministic rollouts without interventions from ``env.reset(seed=seed + i)``: per
-    rollout ``success``, ``steps`` (10 Hz), the final TCP position ``tcp_p`` [m, base frame] and
-    ``clipped_steps`` (steps on which the workspace box clipped the target). With ``frames``
+    rollout ``success``, ``steps`` (10 Hz), the final TCP position ``tcp_p`` [m, base frame],
+    ``clipped_steps`` (steps on which the workspace box clipped the target) and the first and last
+    observations ``start_obs`` / ``end_obs``. With ``frames``
     (and ``render_mode="rgb_array"``) the first rollout's frames are appended."""
     rows = []
     for i in range(rollouts):
         obs, _ = env.reset(seed=seed + i)
+        start_obs = obs
         record = frames is not None and i == 0
         if record:
             frames.append(env.render())
@@ -131,7 +133,7 @@ def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: in
             if terminated or truncated:
                 break
         rows.append({"success": bool(info["success"]), "steps": step + 1, "tcp_p": env.state.tcp_p.copy(),
-                     "clipped_steps": clipped})
+                     "clipped_steps": clipped, "start_obs": start_obs, "end_obs": obs})
     return rows
 
 

@@ -38,6 +38,10 @@ class StateEncoder:
         raw = np.concatenate([obs["tcp_pose"] - self.center, obs["tcp_vel"]])
         return (raw / self.scale).astype(np.float32)
 
+    def tcp_position(self, encoded: np.ndarray) -> np.ndarray:
+        """The TCP position [m, base frame] of encoded observations (..., 12)."""
+        return encoded[..., :3] * self.scale[:3] + self.center[:3]
+
 
 class ObservationFields:
     """Env observation dict -> the stored observation fields: ``observation`` (12,) float32 and,

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import torch
 
 from pakt_env.envs import PaktEnv
 from pakt_rl.rollout_report import rollout_endings
@@ -19,3 +20,75 @@ def test_a_policy_that_pushes_into_a_wall_ends_there_clipped():
     assert still["clipped_steps"] == 0 and still["xy_from_goal_mm"] < 1e3 * box["high"][0]
     start_height = env.task.reset_tcp_pose()[0][2] - env.task.goal_tcp_pose()[0][2]
     assert still["above_goal_mm"] == pytest.approx(1e3 * start_height, abs=2.0)  # held at the start
+
+
+def _random_policy(tmp_path):
+    from pakt_env.tasks import get_task
+    from pakt_rl.policy import Policy
+    from pakt_rl.trainer import make_agent
+    from pakt_rl.transitions import ObservationFields
+    from tests.rl.helpers import TINY, train_config
+
+    cfg = train_config(tmp_path, **TINY)
+    torch.manual_seed(0)
+    return Policy(make_agent(cfg), ObservationFields(get_task(cfg.task_name, cfg.task), pixels=False))
+
+
+def test_value_is_the_ensemble_mean_at_the_actors_deterministic_action(tmp_path):
+    policy = _random_policy(tmp_path)
+    obs, _ = PaktEnv(task="peg", obs_mode="state").reset(seed=0)
+    agent = policy.agent
+    net_obs = agent.observation(policy.observe(obs).unsqueeze(0))
+    with torch.no_grad():
+        mu = torch.tanh(agent.actor.mean(agent.actor.body(agent.actor.features(net_obs))))
+        expected = float(agent.critic(net_obs, mu).mean())
+    assert policy.value(obs) == pytest.approx(expected, rel=1e-6)
+    assert policy.value(obs) == policy.value(obs)  # no sampled action
+    with torch.no_grad():  # constant critics 0.2 and 0.6: the mean, not the minimum
+        for head, bias in zip((q[-1] for q in agent.critic.critics), (0.2, 0.6), strict=True):
+            head.weight.zero_()
+            head.bias.fill_(bias)
+    assert policy.value(obs) == pytest.approx(0.4, abs=1e-7)
+
+
+def test_the_critics_value_each_rollouts_first_and_last_observation(tmp_path):
+    env = PaktEnv(task="peg", obs_mode="state")
+    critic = _random_policy(tmp_path)
+    push_x = lambda obs, deterministic: np.array([1.0, 0, 0, 0, 0, 0])  # noqa: E731
+    row = rollout_endings(push_x, env, 1, seed=3, critics={"random": critic})[0]
+    obs, _ = env.reset(seed=3)
+    assert row["value_start"]["random"] == pytest.approx(critic.value(obs), rel=1e-6)
+    for _ in range(row["steps"]):
+        obs, *_ = env.step(push_x(obs, True))
+    assert row["value_end"]["random"] == pytest.approx(critic.value(obs), rel=1e-6)
+    assert abs(row["value_end"]["random"] - row["value_start"]["random"]) > 1e-4  # two different states
+
+
+def test_the_state_encoding_gives_back_the_tcp_position():
+    from pakt_rl.transitions import StateEncoder
+
+    env = PaktEnv(task="ram", obs_mode="state")
+    obs, _ = env.reset(seed=4)
+    obs, *_ = env.step(np.array([0.5, -0.3, 0.2, 0, 0, 0]))
+    encoder = StateEncoder(env.task)
+    np.testing.assert_allclose(encoder.tcp_position(encoder(obs)), env.state.tcp_p, atol=1e-6)
+
+
+def test_buffer_visits_count_the_saved_states_near_each_point(tmp_path):
+    from tensordict import TensorDict
+
+    from pakt_rl.rollout_report import buffer_visits
+    from pakt_rl.transitions import StateEncoder
+
+    task = PaktEnv(task="peg", obs_mode="state").task
+    encoder = StateEncoder(task)
+    center = task.reset_tcp_pose()[0]
+    positions = center + np.array([[0, 0, 0], [0.003, 0, 0], [0.0, 0.004, 0], [0.02, 0, 0]])
+    observation = np.zeros((4, 12), np.float32)
+    observation[:, :3] = (positions - encoder.center[:3]) / encoder.scale[:3]
+    TensorDict({"observation": torch.from_numpy(observation),
+                "intervention": torch.tensor([[True], [False], [True], [True]])},
+               batch_size=[4]).memmap(tmp_path / "buffers" / "online")
+    near_center, far_away = buffer_visits(tmp_path, task, np.stack([center, center + [0, 0, 0.1]]))
+    assert near_center == {"states": 3, "intervened": pytest.approx(2 / 3)}  # 0, 3 and 4 mm; not 20 mm
+    assert far_away == {"states": 0, "intervened": None}
