@@ -59,7 +59,7 @@ def record_demos(env: PaktEnv, operator: str, num_demos: int, seed: int = 0, ope
         "episodes": episodes,
         "meta": {"task": env.task.name, "operator": operator, "controller": env.controller_name,
                  "obs": env.obs_mode, "image_size": env.image_size if pixels else None, "attempts": attempts,
-                 "encoder": {"center": fields.encode.center.tolist(), "scale": fields.encode.scale.tolist()}},
+                 "encoder": fields.encode.metadata()},
     }
 
 

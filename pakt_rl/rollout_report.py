@@ -61,10 +61,11 @@ def buffer_visits(checkpoint: str | Path, task, points: np.ndarray, radius: floa
     the fraction of those that were intervened."""
     from tensordict import TensorDict
 
+    from pakt_rl.demo_file import decode_state
     from pakt_rl.transitions import StateEncoder
 
     online = TensorDict.load_memmap(Path(checkpoint) / "buffers" / "online")
-    visited = StateEncoder(task).tcp_position(online["observation"].numpy())
+    visited = decode_state(online["observation"].numpy(), StateEncoder(task).metadata())[:, :3]
     intervened = online["intervention"].numpy().reshape(-1).astype(bool)
     rows = []
     for p in np.atleast_2d(points):

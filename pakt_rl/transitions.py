@@ -38,9 +38,10 @@ class StateEncoder:
         raw = np.concatenate([obs["tcp_pose"] - self.center, obs["tcp_vel"]])
         return (raw / self.scale).astype(np.float32)
 
-    def tcp_position(self, encoded: np.ndarray) -> np.ndarray:
-        """The TCP position [m, base frame] of encoded observations (..., 12)."""
-        return encoded[..., :3] * self.scale[:3] + self.center[:3]
+    def metadata(self) -> dict[str, list[float]]:
+        """``center`` and ``scale`` as plain lists: what a demonstration file stores and
+        :func:`~pakt_rl.demo_file.decode_state` inverts the encoding with."""
+        return {"center": self.center.tolist(), "scale": self.scale.tolist()}
 
 
 class ObservationFields:

@@ -64,14 +64,17 @@ def test_the_critics_value_each_rollouts_first_and_last_observation(tmp_path):
     assert abs(row["value_end"]["random"] - row["value_start"]["random"]) > 1e-4  # two different states
 
 
-def test_the_state_encoding_gives_back_the_tcp_position():
+def test_decoding_with_the_encoders_metadata_gives_back_the_state():
+    from pakt_rl.demo_file import decode_state
     from pakt_rl.transitions import StateEncoder
 
     env = PaktEnv(task="ram", obs_mode="state")
     obs, _ = env.reset(seed=4)
     obs, *_ = env.step(np.array([0.5, -0.3, 0.2, 0, 0, 0]))
     encoder = StateEncoder(env.task)
-    np.testing.assert_allclose(encoder.tcp_position(encoder(obs)), env.state.tcp_p, atol=1e-6)
+    decoded = decode_state(encoder(obs), encoder.metadata())
+    np.testing.assert_allclose(decoded[:3], env.state.tcp_p, atol=1e-6)
+    np.testing.assert_allclose(decoded, np.concatenate([obs["tcp_pose"], obs["tcp_vel"]]), atol=1e-6)
 
 
 def test_buffer_visits_count_the_saved_states_near_each_point(tmp_path):
