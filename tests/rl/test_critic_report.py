@@ -1,0 +1,53 @@
+"""The critic report compares a run's Q-values with the discounted returns in its own buffer."""
+
+import numpy as np
+import pytest
+import torch
+
+from pakt_rl.critic_report import critic_bias, discounted_returns
+
+
+def test_discounted_returns_end_at_each_episode_and_mark_unknown_ones():
+    g = 0.9
+    reward = np.array([0, 0, 1, 0, 0, 0, 1, 0, 0], float)
+    terminated = np.array([0, 0, 1, 0, 0, 0, 1, 0, 0], bool)
+    truncated = np.array([0, 0, 0, 0, 1, 0, 0, 0, 0], bool)  # episode 2 cut off; the last never ends
+    returns, complete = discounted_returns(reward, terminated, truncated, g)
+    np.testing.assert_allclose(returns, [g * g, g, 1, 0, 0, g, 1, 0, 0])
+    np.testing.assert_array_equal(complete, [1, 1, 1, 0, 0, 1, 1, 0, 0])
+
+
+def test_the_bias_is_the_critics_q_minus_the_return_that_followed(tmp_path):
+    from tensordict import TensorDict
+
+    from pakt_rl.trainer import Trainer, load_policy
+    from tests.rl.helpers import TINY, train_config
+
+    Trainer(train_config(tmp_path, **TINY)).run()
+    checkpoint = tmp_path / "checkpoint"
+    report = critic_bias(checkpoint, later_fraction=1.0)
+    # Independently: a sparse reward of 1 on the terminating success step, so G_t = gamma^(T - t)
+    # for the steps of an episode that succeeded at step T, and 0 for one that failed.
+    online = TensorDict.load_memmap(checkpoint / "buffers" / "online")
+    reward = online["reward"].numpy().ravel()
+    terminated, truncated = online["terminated"].numpy().ravel(), online["truncated"].numpy().ravel()
+    intervened = online["intervention"].numpy().ravel().astype(bool)
+    assert set(np.unique(reward)) <= {0.0, 1.0} and np.all(reward[~terminated.astype(bool)] == 0)
+    policy, cfg = load_policy(checkpoint)
+    with torch.no_grad():
+        q = policy.agent.critic(online["observation"].float(), online["action"].float()).mean(0).numpy()
+    gaps, start = {True: [], False: []}, 0
+    for end in np.flatnonzero(terminated | truncated):
+        if terminated[end]:
+            steps = np.arange(start, end + 1)
+            g = cfg.agent.gamma ** (end - steps) * reward[end]
+            for t, g_t in zip(steps, g, strict=True):
+                gaps[bool(intervened[t])].append(q[t] - g_t)
+        start = end + 1
+    assert gaps[False] and gaps[True]  # the tiny run has both kinds of step
+    assert report["policy"]["steps"] == len(gaps[False]) and report["intervened"]["steps"] == len(gaps[True])
+    assert report["policy"]["bias"] == pytest.approx(np.mean(gaps[False]), abs=1e-6)
+    assert report["intervened"]["bias"] == pytest.approx(np.mean(gaps[True]), abs=1e-6)
+    assert report["alpha"] == pytest.approx(policy.agent.alpha.item())
+    later = critic_bias(checkpoint, later_fraction=0.25)
+    assert later["policy"]["steps"] + later["intervened"]["steps"] <= 0.25 * report["steps"] + 1
