@@ -28,6 +28,7 @@ from pakt_env.envs import PaktEnv
 from pakt_env.io import atomic_write_json
 
 if TYPE_CHECKING:
+    from pakt_env.tasks.base import InsertionTask
     from pakt_rl.policy import Policy
 
 EVAL_SEED = load_config("eval")["seed"]  # pakt-eval's default first reset seed
@@ -55,10 +56,10 @@ def rollout_endings(policy: Callable, env: PaktEnv, rollouts: int, seed: int = E
     return rows
 
 
-def buffer_visits(checkpoint: str | Path, task, points: np.ndarray, radius: float = 0.005) -> list[dict]:
+def buffer_visits(checkpoint: str | Path, task: InsertionTask, points: np.ndarray, radius: float = 0.005) -> list[dict]:
     """For each TCP position of ``points`` (N, 3) [m, base frame]: how many states of the run's
-    saved online buffer (``<checkpoint>/buffers/online``) lie within ``radius`` [m] of it, and
-    the fraction of those that were intervened."""
+    saved online buffer (``<checkpoint>/buffers/online``; ``task`` as that run configured it, for
+    its state encoding) lie within ``radius`` [m] of it, and the fraction of those intervened."""
     from tensordict import TensorDict
 
     from pakt_rl.demo_file import decode_state
@@ -82,6 +83,7 @@ def _named_checkpoint(text: str) -> tuple[str, str]:
 
 
 def main(argv: list[str] | None = None) -> None:
+    from pakt_env.tasks import get_task
     from pakt_rl.trainer import load_policy
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -93,17 +95,17 @@ def main(argv: list[str] | None = None) -> None:
                         help="runs whose critics value each rollout's first and last observation")
     args = parser.parse_args(argv)
     policy, run = load_policy(args.checkpoint)
-    critics = {}
+    critics, critic_tasks = {}, {}
     for name, path in args.critics:
         critic, critic_run = load_policy(path)
         if critic_run.task_name != run.task_name:
             raise SystemExit(f"--critics {name}: a {critic_run.task_name} run, the checkpoint is {run.task_name}")
-        critics[name] = critic
+        critics[name], critic_tasks[name] = critic, get_task(critic_run.task_name, critic_run.task)
     env = PaktEnv(**run.env_kwargs())
     rows = rollout_endings(policy, env, args.rollouts, args.seed, critics)
     ends = np.array([r["end_tcp_p"] for r in rows])
     for name, path in args.critics:
-        for row, visits in zip(rows, buffer_visits(path, env.task, ends), strict=True):
+        for row, visits in zip(rows, buffer_visits(path, critic_tasks[name], ends), strict=True):
             row.setdefault("buffer_near_end", {})[name] = visits
     atomic_write_json(Path(args.out), {"checkpoint": args.checkpoint, "task": run.task_name,
                                        "critics": dict(args.critics), "rollouts": rows})

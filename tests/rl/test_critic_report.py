@@ -17,14 +17,12 @@ def test_discounted_returns_end_at_each_episode_and_mark_unknown_ones():
     np.testing.assert_array_equal(complete, [1, 1, 1, 0, 0, 1, 1, 0, 0])
 
 
-def test_the_bias_is_the_critics_q_minus_the_return_that_followed(tmp_path):
+def test_the_bias_is_the_critics_q_minus_the_return_that_followed(tiny_run):
     from tensordict import TensorDict
 
-    from pakt_rl.trainer import Trainer, load_policy
-    from tests.rl.helpers import TINY, train_config
+    from pakt_rl.trainer import load_policy
 
-    Trainer(train_config(tmp_path, **TINY)).run()
-    checkpoint = tmp_path / "checkpoint"
+    checkpoint = tiny_run / "checkpoint"
     report = critic_bias(checkpoint, later_fraction=1.0)
     # Independently: a sparse reward of 1 on the terminating success step, so G_t = gamma^(T - t)
     # for the steps of an episode that succeeded at step T, and 0 for one that failed.

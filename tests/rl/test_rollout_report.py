@@ -95,3 +95,23 @@ def test_buffer_visits_count_the_saved_states_near_each_point(tmp_path):
     near_center, far_away = buffer_visits(tmp_path, task, np.stack([center, center + [0, 0, 0.1]]))
     assert near_center == {"states": 3, "intervened": pytest.approx(2 / 3)}  # 0, 3 and 4 mm; not 20 mm
     assert far_away == {"states": 0, "intervened": None}
+
+
+def test_the_report_with_critics_writes_values_and_buffer_visits(tiny_run, tmp_path, capsys):
+    import json
+
+    from pakt_rl.rollout_report import buffer_visits, main
+
+    checkpoint = str(tiny_run / "checkpoint")
+    main(["--checkpoint", checkpoint, "--rollouts", "2", "--out", str(tmp_path / "r.json"),
+          "--critics", f"A={checkpoint}", f"B={checkpoint}"])
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert report["critics"] == {"A": checkpoint, "B": checkpoint} and len(report["rollouts"]) == 2
+    task = PaktEnv(task="peg", obs_mode="state").task
+    for row in report["rollouts"]:
+        assert row["value_start"]["A"] == row["value_start"]["B"]  # the same critic twice
+        assert row["buffer_near_end"]["A"] == row["buffer_near_end"]["B"]
+        assert row["buffer_near_end"]["A"] == buffer_visits(checkpoint, task, np.array(row["end_tcp_p"]))[0]
+    assert "V_A" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["--checkpoint", checkpoint, "--out", str(tmp_path / "x.json"), "--critics", "no-name-given"])
