@@ -1,0 +1,88 @@
+"""How far one normalized action moves the TCP under each condition's controller.
+
+Two measurements. ``probe``: in the env each condition trains in (``conf/condition``), from the
+task's nominal reset, the same saturated action (+1 in the TCP's x) for a few 10 Hz steps; the
+TCP translation per step [mm] against the commanded ``action_scale`` [mm]. ``buffer_motion``:
+over a finished run's saved online buffer, the mean norm of the stored translational action
+(normalized) and of the TCP translation that followed (``|p' - p| / action_scale``), separately
+for policy and intervened steps. Usage::
+
+    python -m pakt_rl.motion_report --task busbar --runs results/experiment_full/busbar \\
+        --out results/diagnostics/motion/busbar.json
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from pakt_env.envs import PaktEnv
+from pakt_env.io import atomic_write_json
+from pakt_rl.config import CONDITIONS, TrainConfig
+
+
+def probe(env: PaktEnv, steps: int = 6) -> list[float]:
+    """TCP translation [mm] of each of ``steps`` steps of the action ``(+1, 0, 0, 0, 0, 0)`` from
+    the task's nominal reset."""
+    env.reset(options={"offset": (0.0, 0.0, 0.0)})
+    moved, p = [], env.state.tcp_p.copy()
+    for _ in range(steps):
+        env.step(np.array([1.0, 0, 0, 0, 0, 0]))
+        moved.append(float(1e3 * np.linalg.norm(env.state.tcp_p - p)))
+        p = env.state.tcp_p.copy()
+    return moved
+
+
+def buffer_motion(checkpoint: str | Path) -> dict:
+    """``buffer_motion`` of the module docstring for one run's checkpoint folder."""
+    from tensordict import TensorDict
+
+    from pakt_env.tasks import get_task
+    from pakt_rl.demo_file import decode_state
+    from pakt_rl.trainer import load_policy
+    from pakt_rl.transitions import StateEncoder
+
+    _, cfg = load_policy(checkpoint)
+    task = get_task(cfg.task_name, cfg.task)
+    meta = StateEncoder(task).metadata()
+    online = TensorDict.load_memmap(Path(checkpoint) / "buffers" / "online")
+    moved = np.linalg.norm(decode_state(online["next", "observation"].numpy(), meta)[:, :3]
+                           - decode_state(online["observation"].numpy(), meta)[:, :3], axis=1)
+    moved /= task.params.action_scale[0]
+    commanded = np.linalg.norm(online["action"].numpy()[:, :3], axis=1)
+    intervened = online["intervention"].numpy().reshape(-1).astype(bool)
+    out = {}
+    for name, mask in (("policy", ~intervened), ("intervened", intervened)):
+        out[name] = {"steps": int(mask.sum()),
+                     "commanded": float(commanded[mask].mean()) if mask.any() else None,
+                     "moved": float(moved[mask].mean()) if mask.any() else None}
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", required=True)
+    parser.add_argument("--runs", help="a comparison's folder of <condition>_seed<seed>/ runs (optional)")
+    parser.add_argument("--out", required=True, help="JSON file")
+    args = parser.parse_args(argv)
+    report = {"task": args.task, "probe_mm_per_step": {}, "runs": {}}
+    for condition in CONDITIONS:
+        cfg = TrainConfig.compose(args.task, [f"condition={condition}", "obs=state"], out_dir="unused")
+        env = PaktEnv(**cfg.env_kwargs())
+        moved = report["probe_mm_per_step"][condition] = probe(env)
+        report["action_scale_mm"] = scale_mm = 1e3 * env.action_scale[0]
+        print(f"probe {condition:8s} ({cfg.controller['name']}): " + " ".join(f"{m:4.1f}" for m in moved)
+              + f" mm per step (commanded {scale_mm:.1f})")
+    if args.runs:
+        for run in sorted(p for p in Path(args.runs).iterdir()
+                          if p.name.split("_seed")[0] in CONDITIONS and (p / "summary.json").is_file()):
+            row = report["runs"][run.name] = buffer_motion(run / "checkpoint")
+            print(f"{run.name:16s} " + "  ".join(f"{k} n={v['steps']} |a| {v['commanded']:.2f} moved {v['moved']:.2f}"
+                                                 for k, v in row.items() if v["steps"]))
+    atomic_write_json(Path(args.out), report)
+
+
+if __name__ == "__main__":
+    main()
