@@ -41,15 +41,19 @@ def checkpoint_step(run) -> int:
 
 def test_sigint_checkpoints_sigkill_resumes_and_the_log_keeps_one_history(tmp_path):
     run = tmp_path / "run"
-    # 1. Ctrl-C before the first periodic checkpoint: the run stops with one.
+    # 1. Ctrl-C once training has begun: the run stops with a checkpoint of the step it stopped at
+    # (the first logged episode past training_starts ends by step 40 + 150, before the periodic
+    # checkpoint at 200; it may end past the one at 100, so the step is compared, not bounded by 100).
     proc = start(run)
-    wait_for(proc, lambda: any(int(r["env_step"]) > 50 for r in rows(run)))
+    wait_for(proc, lambda: any(int(r["env_step"]) > 40 for r in rows(run)))
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=120)
     assert proc.returncode == 130, out[-3000:]
     interrupted_at = checkpoint_step(run)
-    assert 50 < interrupted_at < 100  # the SIGINT checkpoint, not a periodic one
-    assert json.loads((run / "summary.json").read_text())["interrupted"] == "SIGINT"
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["interrupted"] == "SIGINT"
+    assert interrupted_at == summary["env_steps"]  # the SIGINT checkpoint, not an older periodic one
+    assert 40 < interrupted_at < 200
 
     # 2. Resume, then kill -9 after the checkpoint at 200 but past it.
     proc = start(run)
