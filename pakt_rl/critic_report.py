@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from pakt_env.io import atomic_write_json
-from pakt_rl.config import CONDITIONS
 
 
 def discounted_returns(reward: np.ndarray, terminated: np.ndarray, truncated: np.ndarray,
@@ -42,15 +41,14 @@ def critic_bias(checkpoint: str | Path, later_fraction: float = 0.5) -> dict:
     """The module docstring's figures for one run's checkpoint folder, over the last
     ``later_fraction`` of its online buffer."""
     import torch
-    from tensordict import TensorDict
 
-    from pakt_rl.trainer import load_policy
+    from pakt_rl.trainer import load_policy, saved_online_buffer
 
     policy, cfg = load_policy(checkpoint)
     agent = policy.agent
     if agent.cameras:
         raise ValueError(f"{checkpoint}: the critic report reads state-observation runs only")
-    online = TensorDict.load_memmap(Path(checkpoint) / "buffers" / "online")
+    online = saved_online_buffer(checkpoint)
     flat = {k: online[k].numpy().reshape(len(online), -1)[:, 0] for k in ("reward", "terminated", "truncated",
                                                                           "intervention")}
     returns, complete = discounted_returns(flat["reward"], flat["terminated"].astype(bool),
@@ -79,10 +77,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--later-fraction", type=float, default=0.5)
     parser.add_argument("--out", required=True, help="JSON file")
     args = parser.parse_args(argv)
+    from pakt_rl.experiment import finished_runs
+
     if not 0.0 < args.later_fraction <= 1.0:
         parser.error(f"--later-fraction must be in (0, 1], got {args.later_fraction}")
-    runs = sorted(p for p in Path(args.runs).iterdir()
-                  if p.name.split("_seed")[0] in CONDITIONS and (p / "summary.json").is_file())
+    runs = finished_runs(args.runs)
     if not runs:
         raise SystemExit(f"no finished <condition>_seed<seed> runs under {args.runs}")
     table = {}

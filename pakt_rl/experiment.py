@@ -26,15 +26,30 @@ from pakt_rl.config import CONDITIONS, TrainConfig
 from pakt_rl.trainer import Trainer, column, trailing_mean
 
 
+def _ended_summary(run_dir: Path) -> dict | None:
+    """``run_dir``'s summary if its run ended with the final evaluation (not interrupted), else None."""
+    path = run_dir / "summary.json"
+    if not path.is_file():
+        return None
+    summary = json.loads(path.read_text())
+    return summary if "final_eval" in summary and "interrupted" not in summary else None
+
+
 def finished(run_dir: Path, env_steps: int, stop_at_success: float | None) -> bool:
     """Whether ``run_dir`` holds a run evaluated at the end of this budget (or stopped there by
     ``stop_at_success``), so that rerunning an experiment command skips it."""
-    path = run_dir / "summary.json"
-    if not path.exists():
+    summary = _ended_summary(run_dir)
+    if summary is None:
         return False
-    summary = json.loads(path.read_text())
     stopped = stop_at_success is not None and "stopped_at_eval_success" in summary
-    return "final_eval" in summary and "interrupted" not in summary and (summary["env_steps"] >= env_steps or stopped)
+    return summary["env_steps"] >= env_steps or stopped
+
+
+def finished_runs(folder: str | Path) -> list[Path]:
+    """The ``<condition>_seed<seed>`` run folders under ``folder`` whose run ended with its final
+    evaluation (not interrupted), sorted by name."""
+    return sorted(p for p in Path(folder).iterdir()
+                  if p.name.split("_seed")[0] in CONDITIONS and _ended_summary(p) is not None)
 
 
 def run_condition(task: str, condition: str, seed: int, env_steps: int, trials: int, out: Path,

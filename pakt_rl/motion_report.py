@@ -37,19 +37,16 @@ def probe(env: PaktEnv, steps: int = 6) -> list[float]:
 
 def buffer_motion(checkpoint: str | Path) -> dict:
     """``buffer_motion`` of the module docstring for one run's checkpoint folder."""
-    from tensordict import TensorDict
-
     from pakt_env.tasks import get_task
-    from pakt_rl.demo_file import decode_state
-    from pakt_rl.trainer import load_policy
+    from pakt_rl.trainer import load_policy, saved_online_buffer
     from pakt_rl.transitions import StateEncoder
 
     _, cfg = load_policy(checkpoint)
     task = get_task(cfg.task_name, cfg.task)
-    meta = StateEncoder(task).metadata()
-    online = TensorDict.load_memmap(Path(checkpoint) / "buffers" / "online")
-    moved = np.linalg.norm(decode_state(online["next", "observation"].numpy(), meta)[:, :3]
-                           - decode_state(online["observation"].numpy(), meta)[:, :3], axis=1)
+    encoder = StateEncoder(task)
+    online = saved_online_buffer(checkpoint)
+    moved = np.linalg.norm(encoder.decode(online["next", "observation"].numpy())[:, :3]
+                           - encoder.decode(online["observation"].numpy())[:, :3], axis=1)
     moved /= task.params.action_scale[0]
     commanded = np.linalg.norm(online["action"].numpy()[:, :3], axis=1)
     intervened = online["intervention"].numpy().reshape(-1).astype(bool)
@@ -76,8 +73,9 @@ def main(argv: list[str] | None = None) -> None:
         print(f"probe {condition:8s} ({cfg.controller['name']}): " + " ".join(f"{m:4.1f}" for m in moved)
               + f" mm per step (commanded {scale_mm:.1f})")
     if args.runs:
-        for run in sorted(p for p in Path(args.runs).iterdir()
-                          if p.name.split("_seed")[0] in CONDITIONS and (p / "summary.json").is_file()):
+        from pakt_rl.experiment import finished_runs
+
+        for run in finished_runs(args.runs):
             row = report["runs"][run.name] = buffer_motion(run / "checkpoint")
             print(f"{run.name:16s} " + "  ".join(f"{k} n={v['steps']} |a| {v['commanded']:.2f} moved {v['moved']:.2f}"
                                                  for k, v in row.items() if v["steps"]))

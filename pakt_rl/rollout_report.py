@@ -60,13 +60,11 @@ def buffer_visits(checkpoint: str | Path, task: InsertionTask, points: np.ndarra
     """For each TCP position of ``points`` (N, 3) [m, base frame]: how many states of the run's
     saved online buffer (``<checkpoint>/buffers/online``; ``task`` as that run configured it, for
     its state encoding) lie within ``radius`` [m] of it, and the fraction of those intervened."""
-    from tensordict import TensorDict
-
-    from pakt_rl.demo_file import decode_state
+    from pakt_rl.trainer import saved_online_buffer
     from pakt_rl.transitions import StateEncoder
 
-    online = TensorDict.load_memmap(Path(checkpoint) / "buffers" / "online")
-    visited = decode_state(online["observation"].numpy(), StateEncoder(task).metadata())[:, :3]
+    online = saved_online_buffer(checkpoint)
+    visited = StateEncoder(task).decode(online["observation"].numpy())[:, :3]
     intervened = online["intervention"].numpy().reshape(-1).astype(bool)
     rows = []
     for p in np.atleast_2d(points):

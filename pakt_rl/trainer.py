@@ -612,3 +612,9 @@ def load_policy(checkpoint: str | Path) -> tuple[Policy, TrainConfig]:
     agent = make_agent(cfg)
     agent.load_state_dict_full(state["agent"])
     return Policy(agent, ObservationFields(get_task(cfg.task_name, cfg.task), pixels=cfg.pixels)), cfg
+
+
+def saved_online_buffer(checkpoint: str | Path) -> TensorDict:
+    """The online replay buffer a checkpoint folder saved (:meth:`ReplayBuffers.save`), in storage
+    order: the order of the steps as long as the run stayed within the buffer's capacity."""
+    return TensorDict.load_memmap(Path(checkpoint) / "buffers" / "online")

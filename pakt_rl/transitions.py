@@ -43,6 +43,12 @@ class StateEncoder:
         :func:`~pakt_rl.demo_file.decode_state` inverts the encoding with."""
         return {"center": self.center.tolist(), "scale": self.scale.tolist()}
 
+    def decode(self, encoded: np.ndarray) -> np.ndarray:
+        """``[tcp_pose, tcp_vel]`` of encoded observations (..., 12): :func:`~pakt_rl.demo_file.decode_state`."""
+        from pakt_rl.demo_file import decode_state
+
+        return decode_state(encoded, self.metadata())
+
 
 class ObservationFields:
     """Env observation dict -> the stored observation fields: ``observation`` (12,) float32 and,

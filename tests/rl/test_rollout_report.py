@@ -72,7 +72,8 @@ def test_decoding_with_the_encoders_metadata_gives_back_the_state():
     obs, _ = env.reset(seed=4)
     obs, *_ = env.step(np.array([0.5, -0.3, 0.2, 0, 0, 0]))
     encoder = StateEncoder(env.task)
-    decoded = decode_state(encoder(obs), encoder.metadata())
+    decoded = encoder.decode(encoder(obs))
+    np.testing.assert_array_equal(decoded, decode_state(encoder(obs), encoder.metadata()))
     np.testing.assert_allclose(decoded[:3], env.state.tcp_p, atol=1e-6)
     np.testing.assert_allclose(decoded, np.concatenate([obs["tcp_pose"], obs["tcp_vel"]]), atol=1e-6)
 
