@@ -9,6 +9,9 @@ for policy and intervened steps. Usage::
 
     python -m pakt_rl.motion_report --task busbar --runs results/experiment_full/busbar \\
         --out results/diagnostics/motion/busbar.json
+
+``--override`` takes the Hydra overrides a comparison ran with (``pakt-experiment --override``),
+e.g. ``task.action_scale=[0.0035,0.02]``, so that the probe steps the env those runs trained in.
 """
 
 from __future__ import annotations
@@ -62,11 +65,14 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", required=True)
     parser.add_argument("--runs", help="a comparison's folder of <condition>_seed<seed>/ runs (optional)")
+    parser.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="Hydra overrides of the probed envs, e.g. task.action_scale=[0.0035,0.02]")
     parser.add_argument("--out", required=True, help="JSON file")
     args = parser.parse_args(argv)
-    report = {"task": args.task, "probe_mm_per_step": {}, "runs": {}}
+    report = {"task": args.task, "overrides": args.override, "probe_mm_per_step": {}, "runs": {}}
     for condition in CONDITIONS:
-        cfg = TrainConfig.compose(args.task, [f"condition={condition}", "obs=state"], out_dir="unused")
+        cfg = TrainConfig.compose(args.task, [f"condition={condition}", "obs=state", *args.override],
+                                  out_dir="unused")
         env = PaktEnv(**cfg.env_kwargs())
         moved = report["probe_mm_per_step"][condition] = probe(env)
         report["action_scale_mm"] = scale_mm = 1e3 * env.action_scale[0]
