@@ -106,9 +106,18 @@ def _episode_curves(run_dir: Path, grid: np.ndarray, window: int = 10) -> dict:
     return out
 
 
+def seed_spread(stack: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean, min and max over seeds (axis 0) of curves on one grid, ignoring NaN (grid points
+    before a run's first value). The band is the seeds' range, not mean +- std: with 3-5 seeds it
+    shows every run, and a success or intervention rate's band stays within [0, 1]."""
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN grid points
+        return np.nanmean(stack, 0), np.nanmin(stack, 0), np.nanmax(stack, 0)
+
+
 def plot_curves(out: Path, conditions, seeds, env_steps: int) -> None:
-    """Mean and spread over seeds of the per-episode curves; runs without a progress.csv are
-    skipped with a note."""
+    """Mean (line) and range over seeds (band) of the per-episode curves; runs without a
+    progress.csv are skipped with a note."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -125,12 +134,9 @@ def plot_curves(out: Path, conditions, seeds, env_steps: int) -> None:
         if not curves:
             continue
         for ax, (key, _) in zip(axes, CURVES):
-            stack = np.array([cv[key] for cv in curves])
-            with np.errstate(invalid="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # grid points before the first value
-                m, sd = np.nanmean(stack, 0), np.nanstd(stack, 0)
+            m, low, high = seed_spread(np.array([cv[key] for cv in curves]))
             ax.plot(grid, m, label=f"{c} ({len(curves)} seed{'s' if len(curves) > 1 else ''})")
-            ax.fill_between(grid, m - sd, m + sd, alpha=0.2)
+            ax.fill_between(grid, low, high, alpha=0.2)
     for ax, (_, title) in zip(axes, CURVES):
         ax.set(xlabel="env step", title=title)
         ax.legend(fontsize=8)

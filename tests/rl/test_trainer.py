@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import torch
 
 from pakt_rl.demos import load_demos
@@ -178,6 +179,18 @@ def test_clopper_pearson_interval_and_the_pilot_cap():
     assert pilot_cap([{"first_99_step": 12_000}, {"first_99_step": 16_000}]) == 24_000
     assert pilot_cap([{"first_99_step": 12_000}, {"first_99_step": None}]) == 40_000  # one never got there
     assert pilot_cap([{"first_99_step": 30_000}]) == 40_000
+
+
+def test_the_curves_band_is_the_seeds_range():
+    from pakt_rl.experiment import seed_spread
+
+    # Three seeds' success rates: one learned, two did not; a run starts later (NaN before).
+    stack = np.array([[np.nan, 1.0, 1.0], [0.0, 0.0, 0.1], [0.0, 0.05, 0.0]])
+    mean, low, high = seed_spread(stack)
+    assert mean == pytest.approx([0.0, 0.35, 1.1 / 3])
+    assert low == pytest.approx([0.0, 0.0, 0.0]) and high == pytest.approx([0.0, 1.0, 1.0])
+    # mean +- std would leave [0, 1] here (0.35 + 0.46); the range cannot
+    assert np.all((low >= 0) & (high <= 1))
 
 
 def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
