@@ -189,7 +189,7 @@ def test_the_curves_band_is_the_seeds_range():
     mean, low, high = seed_spread(stack)
     assert mean == pytest.approx([0.0, 0.35, 1.1 / 3])
     assert low == pytest.approx([0.0, 0.0, 0.0]) and high == pytest.approx([0.0, 1.0, 1.0])
-    # mean +- std would leave [0, 1] here (0.35 + 0.46); the range cannot
+    # mean - std would leave [0, 1] here (0.35 - 0.46 < 0); the range cannot
     assert np.all((low >= 0) & (high <= 1))
 
 
