@@ -33,7 +33,7 @@ import torch
 from tensordict import TensorDict
 
 from pakt_env.config import build_with_overrides, load_config
-from pakt_rl.encoders import FrozenEncoder, random_crop
+from pakt_rl.encoders import FrozenEncoder, batch_last, random_crop
 from pakt_rl.networks import (
     CriticEnsemble,
     Observation,
@@ -162,8 +162,8 @@ class RLPDAgent(torch.nn.Module):
         for prefix in ((), ("next",)):
             key = prefix + ("pixels",)
             if key in td.keys(include_nested=True):
-                pixels = td.pop(key)
-                td.set(prefix + ("maps",), self.encoder.maps(pixels.to(self.device)).to(torch.float16).cpu())
+                maps = self.encoder.maps(td.pop(key).to(self.device))
+                td.set(prefix + ("maps",), maps.to(torch.float16).cpu().contiguous())  # as a replay buffer stores it
         return td
 
     def observation(self, batch: TensorDict, next_: bool = False, augment: bool = False) -> Observation:
@@ -174,14 +174,14 @@ class RLPDAgent(torch.nn.Module):
         if self.encoder is None:
             return state
         if "maps" in src.keys():
-            maps = src["maps"].to(self.device).float()
+            maps = src["maps"].to(self.device)
         else:
             pixels = src["pixels"].to(self.device)
             if augment:
                 flat = random_crop(pixels.flatten(0, 1), self.config.crop_padding, self.generator)
                 pixels = flat.view_as(pixels)
             maps = self.encoder.maps(pixels)
-        return pixel_observation(state, maps)
+        return pixel_observation(state, batch_last(maps))
 
     # -- losses -------------------------------------------------------------------------
     def critic_loss(self, batch: TensorDict, obs: Observation | None = None) -> tuple[torch.Tensor, dict]:

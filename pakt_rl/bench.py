@@ -2,7 +2,10 @@
 critic-to-actor ratio 2, for state observations (the agent's update and, in the same run, its
 straightforward form :class:`ReferenceAgent`) and for pixels (two 128 x 128 wrist views) with raw
 images (random crop + frozen ResNet-10 per batch, the paper) or cached encoder maps.
-Writes ``agent.json``. ``--thread-study`` instead times state and cached-pixel gradient steps
+Writes ``agent.json`` with ``pixels_cached_over_state``, the cached-pixel step's rate as a
+fraction of the state step's in the same run (the figure that does not depend on the CPU's
+speed). ``--device cuda`` times the same updates on a GPU. ``--thread-study`` instead times state
+and cached-pixel gradient steps
 with 1 and 2 torch threads, alone and beside one busy process (the load a second run or any
 other job puts on a 2-core machine), and writes ``threads.json``: the measurement behind the
 ``threads`` default of ``conf/train.yaml``. ``--training-throughput`` runs short state-mode
@@ -11,6 +14,7 @@ training runs of the peg task in ``mode=sync``, ``mode=async`` and ``mode=distri
 (one gradient step per env step) to ``training_throughput.json``. Usage::
 
     pakt-bench-agent --out results/agent --steps 200 --pixel-steps 3
+    pakt-bench-agent --out results/agent_cuda --device cuda
     pakt-bench-agent --out results/agent --thread-study
     pakt-bench-agent --out results/agent --training-throughput --env-steps 800
 """
@@ -33,6 +37,7 @@ from tensordict import TensorDict
 from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
 from pakt_env.io import atomic_write_json
 from pakt_rl.agent import RLPDAgent, RLPDConfig
+from pakt_rl.runtime import keep_freed_memory
 from pakt_rl.transitions import StateEncoder
 
 
@@ -169,7 +174,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--training-throughput", action="store_true",
                         help="only sync vs async training env steps/s (training_throughput.json)")
     parser.add_argument("--env-steps", type=int, default=800, help="env steps per training-throughput run")
+    parser.add_argument("--device", default="cpu", help="torch device of the gradient-step timings (cpu, cuda)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (a training run's default: 1)")
     args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    device = torch.device(args.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        parser.error("--device cuda: this torch build sees no CUDA device")
+    keep_freed_memory()  # as the trainer does
     if args.training_throughput:
         atomic_write_json(Path(args.out) / "training_throughput.json", training_throughput(args.env_steps))
         return
@@ -179,11 +191,12 @@ def main(argv: list[str] | None = None) -> None:
     g = torch.Generator().manual_seed(0)
     n, size = args.batch_size, args.image_size
     report = {"batch_size": n, "image_size": size, "torch_threads": torch.get_num_threads(),
-              "device": "cpu", "gradient_steps_per_s": {}}
+              "device": str(device), "gradient_steps_per_s": {}}
     rates = report["gradient_steps_per_s"]
     dims = (StateEncoder.size, ACTION_DIM)
     state_batch = _batch(n, None, g)
-    agents = {"state": RLPDAgent(*dims, RLPDConfig.load()), "state_reference": ReferenceAgent(*dims, RLPDConfig.load())}
+    agents = {"state": RLPDAgent(*dims, RLPDConfig.load()).to(device),
+              "state_reference": ReferenceAgent(*dims, RLPDConfig.load()).to(device)}
     samples = {name: [] for name in agents}
     for _ in range(5):  # interleaved, so that both see the same machine load
         for name, agent in agents.items():
@@ -193,19 +206,22 @@ def main(argv: list[str] | None = None) -> None:
     report["state_speedup_over_reference"] = rates["state"] / rates["state_reference"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # random encoder: fine for timing
-        raw = RLPDAgent(*dims, RLPDConfig.load(image_features="raw"), cameras=len(CAMERAS), image_size=size)
-        cached = RLPDAgent(*dims, RLPDConfig.load(image_features="cached"), cameras=len(CAMERAS), image_size=size)
+        raw = RLPDAgent(*dims, RLPDConfig.load(image_features="raw"), cameras=len(CAMERAS), image_size=size).to(device)
+        cached = RLPDAgent(*dims, RLPDConfig.load(image_features="cached"), cameras=len(CAMERAS),
+                           image_size=size).to(device)
     batch = _batch(n, size, g)
     rates["pixels_raw"] = gradient_steps_per_s(raw, batch, args.pixel_steps)
-    stored = cached.storable(batch)
+    stored = cached.storable(batch)  # contiguous float16 maps, as a replay buffer returns them
     rates["pixels_cached"] = gradient_steps_per_s(cached, stored, max(args.steps // 4, 1), warmup=2)
+    report["pixels_cached_over_state"] = rates["pixels_cached"] / rates["state"]
     t0 = time.perf_counter()
     cached.storable(batch[:64])
     report["encode_ms_per_image"] = (time.perf_counter() - t0) / (64 * 2 * len(CAMERAS)) * 1e3
     atomic_write_json(Path(args.out) / "agent.json", report)
     print(", ".join(f"{k}: {v:.2f} gradient steps/s" for k, v in rates.items())
           + f" (batch {n}, {report['torch_threads']} threads); "
-          f"frozen encoder {report['encode_ms_per_image']:.1f} ms/image")
+          f"frozen encoder {report['encode_ms_per_image']:.1f} ms/image; cached pixels / state = "
+          f"{report['pixels_cached_over_state']:.3f}")
 
 
 if __name__ == "__main__":

@@ -104,10 +104,29 @@ class SpatialLearnedEmbeddings(nn.Module):
         self.head = nn.Sequential(nn.Linear(channels * num_features, bottleneck), nn.LayerNorm(bottleneck), nn.Tanh())
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Features (B, bottleneck) of maps ``x`` (B, C, h, w): per channel one (K, h*w) @
+        (h*w, B) product, batched over channels, whose (C, K, B) result is the head's (B, C*K)
+        input as a transposed view (flattened in (c, k) order). ``x.permute(1, 2, 3, 0)`` is a
+        free view when the maps lie batch-last in memory (:func:`batch_last`), a copy otherwise."""
         b, c = x.shape[:2]
-        # Per channel: (B, h*w) @ (h*w, K), batched over channels (einsum picks a slow path here).
-        features = torch.bmm(x.reshape(b, c, -1).transpose(0, 1), self.kernel.reshape(c, -1, self.kernel.shape[-1]))
-        return self.head(features.transpose(0, 1).flatten(1))
+        k = self.kernel.shape[-1]
+        per_channel = x.permute(1, 2, 3, 0).reshape(c, -1, b)  # (C, h*w, B)
+        features = torch.bmm(self.kernel.view(c, -1, k).transpose(1, 2), per_channel)  # (C, K, B)
+        return self.head(features.view(c * k, b).t())
+
+
+def batch_last(maps: torch.Tensor) -> torch.Tensor:
+    """Maps (B, n_cam, C, h, w) of any dtype as float32 of the same shape whose memory is laid
+    out (n_cam, C, h, w, B): one reordering copy per batch, after which every
+    :class:`SpatialLearnedEmbeddings` of every network reads its camera's maps as the
+    contiguous (C, h*w, B) operand of its batched product without a copy of its own."""
+    b, n, c, h, w = maps.shape
+    # Two transposes, each with contiguous runs (h*w, then B), the first in the stored dtype:
+    # faster than one strided gather.
+    by_channel = maps.reshape(b, n * c, h * w).transpose(0, 1).contiguous()  # (n*C, B, h*w)
+    out = torch.empty((n * c, h * w, b), dtype=torch.float32, device=maps.device)
+    out.copy_(by_channel.transpose(1, 2))
+    return out.view(n, c, h, w, b).permute(4, 0, 1, 2, 3)
 
 
 def random_crop(images: torch.Tensor, padding: int, generator: torch.Generator) -> torch.Tensor:

@@ -53,6 +53,7 @@ from pakt_rl.buffers import RLPDBuffers
 from pakt_rl.config import TrainConfig
 from pakt_rl.demos import load_demos, record_demos, save_demos
 from pakt_rl.policy import Policy
+from pakt_rl.runtime import keep_freed_memory
 from pakt_rl.transitions import ObservationFields, StateEncoder, transition
 
 log = logging.getLogger(__name__)
@@ -195,6 +196,7 @@ class Trainer:
         self.out = Path(cfg.out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
         torch.set_num_threads(cfg.threads)  # chosen, not inherited (see conf/train.yaml)
+        keep_freed_memory()  # pixel batches reuse freed memory instead of faulting in fresh pages
         torch.manual_seed(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)

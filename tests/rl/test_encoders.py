@@ -5,6 +5,7 @@ from pakt_rl.encoders import (
     FrozenEncoder,
     ResNet10,
     SpatialLearnedEmbeddings,
+    batch_last,
     load_encoder_weights,
     random_crop,
     same_padding,
@@ -56,3 +57,34 @@ def test_random_crop_shifts_by_at_most_the_padding_and_is_seeded():
     assert len({(int(y), int(x)) for y, x in zip(ys, xs)}) > 1  # different shifts per image
     again = random_crop(images, 4, torch.Generator().manual_seed(0))
     assert torch.equal(out, again)
+
+
+def _embeddings_by_definition(pool: SpatialLearnedEmbeddings, x: torch.Tensor) -> torch.Tensor:
+    """``f[b, c, k] = sum_{h,w} x[b, c, h, w] W[c, h, w, k]`` written out, flattened (c, k), then the head."""
+    return pool.head(torch.einsum("bchw,chwk->bck", x, pool.kernel).flatten(1))
+
+
+@pytest.mark.parametrize("layout", ["contiguous", "batch_last"])
+def test_spatial_embeddings_equal_their_definition_in_value_and_gradient(layout):
+    torch.manual_seed(0)
+    pool = SpatialLearnedEmbeddings(64, 4, 4, num_features=8, bottleneck=32)
+    maps = torch.randn(16, 2, 64, 4, 4).half()
+    x = batch_last(maps)[:, 1] if layout == "batch_last" else maps[:, 1].float()
+    out = pool(x)
+    grads = torch.autograd.grad(out.square().sum(), list(pool.parameters()))
+    ref = _embeddings_by_definition(pool, maps[:, 1].float())
+    ref_grads = torch.autograd.grad(ref.square().sum(), list(pool.parameters()))
+    torch.testing.assert_close(out, ref, rtol=1e-5, atol=1e-5)
+    for g, r in zip(grads, ref_grads):
+        torch.testing.assert_close(g, r, rtol=1e-4, atol=1e-5)
+
+
+def test_batch_last_keeps_values_and_shape_and_lays_the_batch_out_last():
+    maps = torch.randn(5, 2, 8, 3, 3).half()
+    out = batch_last(maps)
+    assert out.shape == maps.shape and out.dtype == torch.float32
+    torch.testing.assert_close(out, maps.float(), rtol=0, atol=0)
+    assert out.permute(1, 2, 3, 4, 0).is_contiguous()  # memory (n_cam, C, h, w, B)
+    # Each camera's (C, h*w, B) operand is then a view, not a copy.
+    per_channel = out[:, 1].permute(1, 2, 3, 0).reshape(8, 9, 5)
+    assert per_channel.data_ptr() == out[:, 1].permute(1, 2, 3, 0).data_ptr()

@@ -12,18 +12,18 @@ from pakt_rl.agent import RLPDAgent, RLPDConfig
 S = 32  # image side for fast tests (maps 512 x 1 x 1)
 
 
-def pixel_agent(image_features="raw", seed=0, **kw):
+def pixel_agent(image_features="raw", seed=0, image_size=S, **kw):
     torch.manual_seed(seed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # random encoder warning
         return RLPDAgent(3, 2, RLPDConfig.load(hidden=(32,), image_features=image_features, bottleneck=16,
-                                          proprio_dim=8, **kw), cameras=2, image_size=S)
+                                          proprio_dim=8, **kw), cameras=2, image_size=image_size)
 
 
-def pixel_transitions(n, seed=0):
+def pixel_transitions(n, seed=0, size=S):
     g = torch.Generator().manual_seed(seed)
     obs = lambda: {"observation": torch.randn(n, 3, generator=g),  # noqa: E731
-                   "pixels": torch.randint(0, 256, (n, 2, S, S, 3), generator=g, dtype=torch.uint8)}
+                   "pixels": torch.randint(0, 256, (n, 2, size, size, 3), generator=g, dtype=torch.uint8)}
     return TensorDict({**obs(), "action": torch.rand(n, 2, generator=g) * 2 - 1, "reward": torch.zeros(n),
                        "terminated": torch.zeros(n, dtype=torch.bool), "truncated": torch.zeros(n, dtype=torch.bool),
                        "intervention": torch.zeros(n, dtype=torch.bool), "next": obs()}, batch_size=[n])
@@ -56,6 +56,33 @@ def test_updates_train_each_network_own_embeddings_and_never_the_encoder():
     assert changed("actor.features.pools.0.") and changed("critic.features.pools.1.")
     assert changed("actor.features.proprio.") and changed("critic.features.proprio.")
     assert agent.actor.features is not agent.critic.features
+
+
+
+def test_the_batch_last_update_equals_the_update_by_definition(monkeypatch):
+    """A cached-map gradient step (maps reordered batch-last once per batch, embeddings as a
+    batched product on that layout) gives the losses and parameters of the same step computed
+    from the embeddings' definition on float32 copies of the stored maps."""
+    from pakt_rl import encoders
+
+    def by_definition(pool, x):
+        return pool.head(torch.einsum("bchw,chwk->bck", x, pool.kernel).flatten(1))
+
+    fast = pixel_agent("cached", image_size=64)
+    slow = pixel_agent("cached", image_size=64)
+    slow.load_state_dict(fast.state_dict())
+    batch = fast.storable(pixel_transitions(16, size=64))
+    assert batch["maps"].shape[-2:] == (2, 2) and batch["maps"].is_contiguous()  # as the replay buffer holds them
+    torch.manual_seed(5)
+    fast_info = fast.update(lambda: batch)
+    monkeypatch.setattr(encoders.SpatialLearnedEmbeddings, "forward", by_definition)
+    monkeypatch.setattr("pakt_rl.agent.batch_last", lambda maps: maps.float())
+    torch.manual_seed(5)
+    slow_info = slow.update(lambda: batch)
+    for key in ("critic_loss", "actor_loss", "q_mean", "entropy", "temperature"):
+        assert fast_info[key] == pytest.approx(slow_info[key], rel=1e-5, abs=1e-6), key
+    for (name, a), b in zip(fast.state_dict().items(), slow.state_dict().values()):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-6, msg=name)
 
 
 @pytest.mark.parametrize("image_features, encoded", [("raw", 2 * 2 * (8 + 8)), ("cached", 0)])
