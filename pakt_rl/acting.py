@@ -25,12 +25,13 @@ from torchrl.envs import GymWrapper
 from torchrl.envs.libs.gym import default_info_dict_reader
 
 from pakt_env.operators.intervention import TAKEOVER_REASONS
+from pakt_env.tasks import NEAR_MISS_LABELS
 from pakt_rl.config import TrainConfig
 from pakt_rl.encoders import FrozenEncoder
 from pakt_rl.networks import pixel_observation
 from pakt_rl.transitions import ObservationFields
 
-INFO_KEYS = ("success", "intervention", "takeover", "executed_action", "actor", "takeover_reason")
+INFO_KEYS = ("success", "intervention", "takeover", "executed_action", "actor", "takeover_reason", "status")
 
 
 class FieldsObservation(gym.Wrapper):
@@ -48,7 +49,8 @@ class FieldsObservation(gym.Wrapper):
                 "takeover": np.asarray(bool(info.get("takeover", False))),
                 "executed_action": np.asarray(info.get("executed_action", np.zeros(6)), np.float32),
                 "actor": np.asarray(self.actor, np.int64),
-                "takeover_reason": np.asarray(reason_code(info.get("takeover_reason", "")), np.int64)}
+                "takeover_reason": np.asarray(reason_code(info.get("takeover_reason", "")), np.int64),
+                "status": np.asarray(status_code(info.get("status")), np.int64)}
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
@@ -76,7 +78,8 @@ def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = Non
                      takeover=Unbounded(shape=(), dtype=torch.bool),
                      executed_action=Unbounded(shape=(6,), dtype=torch.float32),
                      actor=Unbounded(shape=(), dtype=torch.int64),
-                     takeover_reason=Unbounded(shape=(), dtype=torch.int64))
+                     takeover_reason=Unbounded(shape=(), dtype=torch.int64),
+                     status=Unbounded(shape=(), dtype=torch.int64))
     wrapped.set_info_dict_reader(default_info_dict_reader(list(INFO_KEYS), spec=spec))
     wrapped.set_seed(seed)
     return wrapped
@@ -128,8 +131,15 @@ def reason_code(reason: str) -> int:
     return TAKEOVER_REASONS.index(reason) if reason else -1
 
 
+def status_code(status: str | None) -> int:
+    """A ground-truth label as an integer for the collector (-1: none, a robot without a test)."""
+    return NEAR_MISS_LABELS.index(status) if status else -1
+
+
 def episode_flags(data: TensorDict) -> tuple[np.ndarray, ...]:
     """Per collected step: episode done, success, whether an intervention event began, the
-    acting process that made it, and the take-over reason's code (:func:`reason_code`)."""
+    acting process that made it, the take-over reason's code (:func:`reason_code`) and the
+    ground-truth label's index into :data:`~pakt_env.tasks.base.NEAR_MISS_LABELS`."""
     nxt = data["next"]
-    return tuple(nxt[k].reshape(-1).numpy() for k in ("done", "success", "takeover", "actor", "takeover_reason"))
+    keys = ("done", "success", "takeover", "actor", "takeover_reason", "status")
+    return tuple(nxt[k].reshape(-1).numpy() for k in keys)

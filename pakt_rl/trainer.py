@@ -47,9 +47,10 @@ from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
 from pakt_env.io import atomic_save_figure, atomic_write_bytes, atomic_write_json, existing_dir, replace_dir
 from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_env.operators.session import OperatorSession
-from pakt_env.tasks import get_task
+from pakt_env.tasks import NEAR_MISS_LABELS, get_task
 from pakt_rl.agent import RLPDAgent
 from pakt_rl.buffers import RLPDBuffers
+from pakt_rl.classifier import RewardConfusion
 from pakt_rl.config import TrainConfig
 from pakt_rl.demos import load_demos, record_demos, save_demos
 from pakt_rl.policy import Policy
@@ -60,9 +61,12 @@ log = logging.getLogger(__name__)
 
 
 class ActedStep(NamedTuple):
-    """One env step as the learner receives it: the transition [1], the episode's success and
-    end, whether an intervention event (``takeover``) began and by which supervisor rule
-    (``reason``, ``""`` for none or a person), and the acting process (``actor``) that made it."""
+    """One env step as the learner receives it: the transition [1], the ground-truth success
+    test and the state's label (``status``, one of :data:`~pakt_env.tasks.base.NEAR_MISS_LABELS`)
+    after the step, the episode's end, whether an intervention event (``takeover``) began and by
+    which supervisor rule (``reason``, ``""`` for none or a person), and the acting process
+    (``actor``) that made it. The transition's reward is the reward source's verdict (the learned
+    classifier's with ``classifier``), never replaced by the ground truth."""
 
     transition: TensorDict
     success: bool
@@ -70,8 +74,9 @@ class ActedStep(NamedTuple):
     takeover: bool
     actor: int
     reason: str
+    status: str
 
-CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "cycle_time_s", "interventions",
+CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "reward_success", "cycle_time_s", "interventions",
               "cumulative_interventions", "intervention_rate", "takeovers", "takeover_reasons", "cumulative_takeovers",
               "eval_success_rate", "eval_cycle_time_s", "critic_loss", "actor_loss", "temperature", "wall_s")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -87,10 +92,11 @@ def make_agent(cfg: TrainConfig, generator: torch.Generator | None = None) -> RL
 
 
 def make_training_env(cfg: TrainConfig) -> PaktEnv:
-    """The env a training run acts in. With a ``classifier`` file the reward is the learned
-    classifier on the wrist images (``sigmoid(f) > threshold``), so the env renders them even
-    when the policy observes the state only (``obs=state``); the policy's fields stay as
-    ``obs`` says."""
+    """The env a training run acts in (and, in simulation, evaluates in: a fresh one). With a
+    ``classifier`` file the reward, and with it the end of an episode, is the learned classifier
+    on the wrist images (``sigmoid(f) > threshold``), as on a real cell; the env renders them
+    even when the policy observes the state only (``obs=state``); the policy's fields stay as
+    ``obs`` says. ``info["success"]`` stays the ground-truth test, for the record only."""
     if not cfg.classifier:
         return PaktEnv(**cfg.env_kwargs())
     from pakt_rl.classifier import classifier_reward
@@ -113,11 +119,13 @@ def make_session(cfg: TrainConfig, env: PaktEnv, seed: int) -> OperatorSession:
 
 def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: int,
                            frames: list | None = None) -> list[dict]:
-    """Deterministic rollouts without interventions from ``env.reset(seed=seed + i)``: per
-    rollout ``success``, ``steps`` (10 Hz), the final TCP position ``tcp_p`` [m, base frame],
-    ``clipped_steps`` (steps on which the workspace box clipped the target) and the first and last
-    observations ``start_obs`` / ``end_obs``. With ``frames``
-    (and ``render_mode="rgb_array"``) the first rollout's frames are appended."""
+    """Deterministic rollouts without interventions from ``env.reset(seed=seed + i)``, each
+    ending where the env's reward says success or at the time limit: per rollout ``success``
+    (the ground-truth test at the last step), ``steps`` (10 Hz), the final TCP position ``tcp_p``
+    [m, base frame], ``clipped_steps`` (steps on which the workspace box clipped the target), the
+    first and last observations ``start_obs`` / ``end_obs`` and ``reward_confusion``
+    (:class:`RewardConfusion` counts of the reward's verdict against the ground truth over its
+    steps). With ``frames`` (and ``render_mode="rgb_array"``) the first rollout's frames are appended."""
     rows = []
     for i in range(rollouts):
         obs, _ = env.reset(seed=seed + i)
@@ -125,26 +133,35 @@ def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: in
         record = frames is not None and i == 0
         if record:
             frames.append(env.render())
-        clipped = 0
+        clipped, confusion = 0, RewardConfusion()
         for step in range(env.task.episode_length):  # noqa: B007 (the step count is the length)
-            obs, _, terminated, truncated, info = env.step(policy(obs, deterministic=True))
+            obs, reward, terminated, truncated, info = env.step(policy(obs, deterministic=True))
             clipped += int(info["workspace_clipped"])
+            confusion.add(reward > 0, info["success"], info["status"])
             if record:
                 frames.append(env.render())
             if terminated or truncated:
                 break
         rows.append({"success": bool(info["success"]), "steps": step + 1, "tcp_p": env.state.tcp_p.copy(),
-                     "clipped_steps": clipped, "start_obs": start_obs, "end_obs": obs})
+                     "clipped_steps": clipped, "start_obs": start_obs, "end_obs": obs,
+                     "reward_confusion": confusion.counts})
     return rows
 
 
 def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None) -> dict:
-    """Success rate and mean cycle time [s] of the successful ones (failures and timeouts
-    excluded, as the paper defines it) over :func:`deterministic_rollouts`."""
+    """Success rate (ground truth) and mean cycle time [s] of the successful ones (failures and
+    timeouts excluded, as the paper defines it) over :func:`deterministic_rollouts`; with a
+    learned reward (``env.reward_fn``) also its ``reward_confusion`` report over all their steps."""
     rows = deterministic_rollouts(policy, env, rollouts, seed, frames)
     cycle_times = [r["steps"] * env.robot.policy_dt for r in rows if r["success"]]
-    return {"success_rate": len(cycle_times) / rollouts,
-            "cycle_time_s": float(np.mean(cycle_times)) if cycle_times else None}
+    result = {"success_rate": len(cycle_times) / rollouts,
+              "cycle_time_s": float(np.mean(cycle_times)) if cycle_times else None}
+    if env.reward_fn is not None:
+        confusion = RewardConfusion()
+        for r in rows:
+            confusion.merge(r["reward_confusion"])
+        result["reward_confusion"] = confusion.report()
+    return result
 
 
 def _unguarded_main_call() -> str | None:
@@ -201,8 +218,9 @@ class Trainer:
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
         self.env = make_training_env(cfg)
-        # One robot cell (a control server, the cell's cameras): the run evaluates on its training env.
-        self.eval_env = self.env if cfg.one_cell else PaktEnv(**cfg.env_kwargs())
+        # One robot cell (a control server, the cell's cameras): the run evaluates on its training env;
+        # in simulation on one of its own, with the same reward (a learned one ends episodes there too).
+        self.eval_env = self.env if cfg.one_cell else make_training_env(cfg)
         self.session = make_session(cfg, self.env, cfg.seed)
         self.agent = make_agent(cfg, self.generator)
         self.acting_actor = copy.deepcopy(self.agent.actor).requires_grad_(False)
@@ -212,7 +230,8 @@ class Trainer:
         self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction,
                                    scratch_dir=str(self.out / "replay") if cfg.pixels else None)
         self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "cumulative_takeovers": 0,
-                         "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0), "wall_s": 0.0}
+                         "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0), "wall_s": 0.0,
+                         "reward_confusion": RewardConfusion().counts}
         self.last = {}
         self.demo_time_s = None
         self.demo_mean_steps: float | None = None  # the operator's mean demonstration length: supervisor budget
@@ -257,7 +276,8 @@ class Trainer:
         self.agent.load_state_dict_full(state["agent"])
         self.acting_actor.load_state_dict(self.agent.actor.state_dict())
         self.counters = {"wall_s": 0.0, "cumulative_takeovers": 0,
-                         "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0), **state["counters"]}
+                         "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0),
+                         "reward_confusion": RewardConfusion().counts, **state["counters"]}
         self.demo_time_s = state["demo_time_s"]
         self._set_demo_time(state.get("demo_mean_steps"))
         torch.set_rng_state(state["torch_rng"])
@@ -341,7 +361,7 @@ class Trainer:
             step = transition(observed, info["executed_action"], reward, terminated, truncated,
                               info["intervention"], next_observed)
             yield ActedStep(torch.stack([step]), info["success"], terminated or truncated, info["takeover"], 0,
-                            info["takeover_reason"])
+                            info["takeover_reason"], info["status"] or "")
             observed = next_observed
             if terminated or truncated:
                 obs, _ = self.session.reset(seed=self._episode_seed())
@@ -400,11 +420,12 @@ class Trainer:
         from pakt_rl.acting import collected_transitions, episode_flags
 
         for data in collector:
-            done, success, takeover, actor, reason = episode_flags(data)
+            done, success, takeover, actor, reason, status = episode_flags(data)
             steps = collected_transitions(data)
             for i in range(len(steps)):
                 yield ActedStep(steps[i:i + 1], bool(success[i]), bool(done[i]), bool(takeover[i]), int(actor[i]),
-                                TAKEOVER_REASONS[reason[i]] if reason[i] >= 0 else "")
+                                TAKEOVER_REASONS[reason[i]] if reason[i] >= 0 else "",
+                                NEAR_MISS_LABELS[status[i]] if status[i] >= 0 else "")
 
     # -- loop -----------------------------------------------------------------------------
     def _open_log(self, resumed: bool):
@@ -456,11 +477,15 @@ class Trainer:
         steps = acting[cfg.mode]()
         episodes: dict[int, dict[str, int]] = {}  # per acting process: the running episode's counts
         reached = None  # env step of the evaluation that met stop_at_eval_success
+        confusion = RewardConfusion()
+        confusion.counts = self.counters["reward_confusion"]  # counted into the checkpointed counters
         try:
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
                    and self._stop_signal is None and reached is None):
-                step, success, done, takeover, actor, reason = next(steps)
+                step, success, done, takeover, actor, reason, status = next(steps)
                 intervened = bool(step["intervention"][0])
+                rewarded = bool(step["reward"][0] > 0)
+                confusion.add(rewarded, success, status)
                 self.buffers.add(self.agent.storable(step))
                 self.counters["env_step"] += 1
                 episode = episodes.setdefault(actor, {"steps": 0, "interventions": 0, "takeovers": 0, "reasons": []})
@@ -487,6 +512,7 @@ class Trainer:
                     self.counters["episode"] += 1
                     episode = episodes.pop(actor)
                     row = {"episode": self.counters["episode"], "success": int(success),
+                           "reward_success": int(rewarded),
                            "cycle_time_s": episode["steps"] * self.env.robot.policy_dt if success else "",
                            "interventions": episode["interventions"],
                            "intervention_rate": episode["interventions"] / episode["steps"],
@@ -527,6 +553,8 @@ class Trainer:
                    "cumulative_takeovers": self.counters["cumulative_takeovers"],
                    "takeovers_by_reason": self.counters["takeovers_by_reason"],
                    "wall_s": round(self.counters["wall_s"], 1)}
+        if cfg.classifier:
+            summary["reward_confusion"] = confusion.report()
         if reached is not None:
             summary["stopped_at_eval_success"] = reached
             log.info("evaluation success >= %g at step %d: stopping", cfg.stop_at_eval_success, reached)

@@ -212,6 +212,64 @@ def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
     assert acting._env.unwrapped.reward_fn is not None and "pixels" not in acting.observation_spec.keys()
 
 
+
+class ScriptedVerdicts:
+    """A stand-in for a learned classifier that says success on a seeded 5 % of the frames it
+    sees, whatever the state: its verdicts disagree with the ground truth often enough to test
+    that only they reach the learner, and that the disagreement is counted."""
+
+    def __init__(self):
+        self.rng, self.said = np.random.default_rng(7), []
+
+    def __call__(self, obs):
+        assert obs["wrist_1"].shape == (32, 32, 3)  # it sees the wrist images
+        self.said.append(bool(self.rng.random() < 0.05))
+        return self.said[-1]
+
+
+def test_a_learned_reward_alone_reaches_the_learner_and_its_confusion_is_counted(tmp_path, monkeypatch):
+    verdicts = ScriptedVerdicts()
+    monkeypatch.setattr("pakt_rl.classifier.classifier_reward", lambda path: (verdicts, 32))
+    trainer = Trainer(tiny(tmp_path, max_env_steps=200, classifier="scripted.pt"))
+    truth, labels = [], []
+    session_step = trainer.session.step
+
+    def recording_step(action):
+        out = session_step(action)
+        truth.append(bool(out[4]["success"]))
+        labels.append(out[4]["status"])
+        return out
+
+    trainer.session.step = recording_step
+    summary = trainer.run()
+    said = verdicts.said[:200]  # the evaluation env shares the stand-in; it has not run yet
+    online = trainer.buffers.online[:]
+    assert online["reward"].tolist() == [float(v) for v in said]  # the verdict, never the ground truth
+    assert online["terminated"].tolist() == said  # episodes end where the verdict says success
+    assert sum(said) > 3 and any(s != t for s, t in zip(said, truth))
+    confusion = summary["reward_confusion"]
+    expected = {"true_positive": sum(s and t for s, t in zip(said, truth)),
+                "false_positive": sum(s and not t for s, t in zip(said, truth)),
+                "false_negative": sum(t and not s for s, t in zip(said, truth)),
+                "true_negative": sum(not s and not t for s, t in zip(said, truth))}
+    assert {k: confusion[k] for k in expected} == expected and confusion["steps"] == 200
+    kinds = {}
+    for s, t, label in zip(said, truth, labels):
+        if s and not t:
+            kinds[label] = kinds.get(label, 0) + 1
+    assert confusion["false_positive_by_kind"] == kinds
+    rows = [r for r in csv.DictReader((tmp_path / "progress.csv").open()) if r["episode"]]
+    ended = [(r["reward_success"], r["success"]) for r in rows]  # every verdict of success ends its episode
+    assert ended.count(("1", "0")) == expected["false_positive"]
+    assert ended.count(("1", "1")) == expected["true_positive"]
+    # The evaluation ends episodes on the same reward and judges success by the ground truth.
+    assert trainer.eval_env.reward_fn is verdicts
+    final = trainer.final_evaluation(3)["final_eval"]
+    evaluated = verdicts.said[200:]
+    assert final["reward_confusion"]["steps"] == len(evaluated)
+    assert final["reward_confusion"]["true_positive"] + final["reward_confusion"]["false_positive"] == sum(evaluated)
+
+
 def test_train_classifier_on_a_cell_needs_the_persons_switches(tmp_path):
     out = _cli("train_classifier_main", "+task=peg", "labels=person", f"hydra.run.dir={tmp_path / 'a'}", cwd=tmp_path)
     assert out.returncode == 2 and "operator.switches.dead_man.device is not set" in out.stderr
