@@ -27,6 +27,7 @@ from pakt_rl.extra import require_rl_extra
 require_rl_extra()  # before the imports below: a missing extra is named in one line
 
 import copy
+import dataclasses
 from dataclasses import dataclass
 
 import torch
@@ -43,7 +44,7 @@ from pakt_rl.networks import (
     pixel_observation,
 )
 
-IMAGE_FEATURES = ("raw", "cached")
+IMAGE_FEATURES = ("auto", "raw", "cached")
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,8 @@ class RLPDConfig:
     ``alpha log pi(a'|s')`` in the critic target (the paper's ``L_Q``) or not (HIL-SERL);
     ``actor_critic_reduction`` ``mean`` (HIL-SERL) or ``min`` (SAC) over critics in the actor
     loss; ``reward_bias`` added to every reward. Pixels only: ``image_features`` ``raw`` (crop +
-    frozen encoder per batch, the paper) or ``cached`` (maps stored once); ``encoder_weights``
+    frozen encoder per batch, the paper), ``cached`` (maps stored once) or ``auto`` (raw on a
+    GPU, cached on the CPU: :meth:`for_device`); ``encoder_weights``
     local ResNet-10 file (None: random, warned); ``num_spatial_blocks``, ``bottleneck``,
     ``proprio_dim`` feature sizes; ``crop_padding`` [px] of the random crop."""
 
@@ -99,6 +101,18 @@ class RLPDConfig:
         if not (self.lr > 0 and self.init_temperature > 0 and 0 < self.std_min < self.std_max):
             raise ValueError("agent.lr and agent.init_temperature must be positive, 0 < agent.std_min < agent.std_max")
 
+    def for_device(self, device: torch.device) -> tuple[RLPDConfig, str | None]:
+        """This config with ``image_features="auto"`` resolved for ``device``, and a sentence
+        saying what was chosen and why (None when nothing was to resolve)."""
+        if self.image_features != "auto":
+            return self, None
+        if device.type == "cuda":
+            return (dataclasses.replace(self, image_features="raw"),
+                    "agent.image_features=auto -> raw on cuda: every batch is randomly cropped and encoded (the paper)")
+        return (dataclasses.replace(self, image_features="cached"),
+                f"agent.image_features=auto -> cached on {device.type}: frozen-encoder maps are stored once, without "
+                "the random crop, because encoding every batch costs ~100x a cached update here (pakt-bench-agent)")
+
     @classmethod
     def load(cls, **overrides) -> RLPDConfig:
         """``conf/agent/rlpd.yaml`` with keyword overrides (unknown keys and wrong types are errors)."""
@@ -121,6 +135,9 @@ class RLPDAgent(torch.nn.Module):
     def __init__(self, obs_dim: int, act_dim: int, config: RLPDConfig, cameras: int = 0,
                  image_size: int = 128, generator: torch.Generator | None = None):
         super().__init__()
+        if cameras and config.image_features == "auto":
+            raise ValueError("agent.image_features='auto' must be resolved for the device first: "
+                             "RLPDConfig.for_device(device)")
         self.config, self.obs_dim, self.act_dim = config, obs_dim, act_dim
         self.cameras = cameras
         self.generator = generator if generator is not None else torch.Generator().manual_seed(0)

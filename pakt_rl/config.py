@@ -16,6 +16,7 @@ from pakt_rl.extra import require_rl_extra
 require_rl_extra()  # before the imports below: a missing extra is named in one line
 
 import dataclasses
+import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -31,6 +32,7 @@ from pakt_env.robot import RobotParams
 from pakt_env.tasks.base import TaskParams
 from pakt_rl.agent import RLPDConfig
 
+log = logging.getLogger(__name__)
 CONF_DIR = str(resources.files("pakt_env.conf"))
 OBS = ("state", "pixels")
 MODES = ("sync", "async", "distributed")
@@ -148,6 +150,11 @@ class TrainConfig:
             raise ValueError("operator=person decides when to intervene (the dead-man switch): interventions=false")
         if not 0.0 < self.demo_fraction < 1.0:
             raise ValueError(f"demo_fraction must be in (0, 1), got {self.demo_fraction}")
+        agent, chosen = self.agent.for_device(self.torch_device)
+        if chosen is not None:
+            object.__setattr__(self, "agent", agent)  # a stored config holds the resolved value
+            if self.pixels:
+                log.info(chosen)
         # Build every configured object once, so that a bad value fails here, not mid-run.
         _ = (self.task_params, self.controller_params, self.robot_params, self.operator_model, self.intervention_rule,
              PlantFidelity.load(self.plant["name"], self.plant))

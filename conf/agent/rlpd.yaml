@@ -14,8 +14,9 @@ entropy_backup: true       # the paper's L_Q: min_i Qbar_i(o', a') - alpha log p
 actor_critic_reduction: mean  # over critics in the actor loss; the paper is silent: HIL-SERL's mean ("min" = SAC)
 reward_bias: 0.0
 # Pixels: paper table "Vision encoder and data augmentation details".
-image_features: raw        # raw: uint8 images in the buffers, random crop + frozen ResNet-10 per batch (paper);
-                           # cached: frozen-encoder maps stored once (float16), no augmentation (CPU)
+image_features: auto       # raw: uint8 images in the buffers, random crop + frozen ResNet-10 per batch (paper);
+                           # cached: frozen-encoder maps stored once (float16), no augmentation;
+                           # auto: raw on a GPU, cached on the CPU (the run logs which it chose)
 encoder_weights: null      # local ResNet-10 weights (.safetensors / .pt, see pakt-convert-resnet10); null = random
 num_spatial_blocks: 8
 bottleneck: 256

@@ -1,6 +1,8 @@
 """The pixel agent: stored forms (raw uint8 vs cached maps), frozen encoder, per-network
 embeddings, a pixel bandit that is learned, and a short pixel training run with resume."""
 
+import dataclasses
+import re
 import warnings
 
 import pytest
@@ -154,7 +156,8 @@ def test_pixel_training_stores_images_on_disk_and_resumes(tmp_path, image_featur
 
 
 def test_pixel_run_refuses_to_start_without_the_disk_its_buffers_need(tmp_path, monkeypatch):
-    """Checked before anything is recorded: at 200k capacity two 128 px cameras need ~79 GB."""
+    """Checked before anything is recorded: at 200k capacity two 128 px cameras' raw frames need
+    ~79 GB (obs and next obs, both buffers)."""
     import collections
 
     from pakt_rl.trainer import Trainer
@@ -162,7 +165,34 @@ def test_pixel_run_refuses_to_start_without_the_disk_its_buffers_need(tmp_path, 
 
     usage = collections.namedtuple("usage", "total used free")
     monkeypatch.setattr("pakt_rl.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 50 * 10**9))
-    trainer = Trainer(train_config(tmp_path, obs="pixels", num_demos=1, progress=False))
+    trainer = Trainer(train_config(tmp_path, obs="pixels", num_demos=1, progress=False, agent__image_features="raw"))
     with pytest.raises(ValueError, match=r"need 78\.\d GB at buffer_capacity=200000, 50\.0 GB are free.*<=12"):
         trainer.run()
+
+
+def test_the_default_pixel_run_chooses_its_features_by_device_and_fits_a_normal_disk(tmp_path, monkeypatch, caplog):
+    """``pakt-train +task=busbar`` on a CPU: cached maps (said in one line), whose 200k-transition
+    buffers need ~26 GB, so the run starts where 76 GB are free (raw frames would need ~79)."""
+    import collections
+    import logging
+
+    from pakt_rl.trainer import Trainer
+    from tests.rl.helpers import train_config
+
+    with caplog.at_level(logging.INFO, logger="pakt_rl.config"):
+        cfg = train_config(tmp_path, task="busbar", device="cpu", progress=False)
+    assert cfg.obs == "pixels" and cfg.buffer_capacity == 200_000 and cfg.agent.image_features == "cached"
+    assert any("image_features=auto -> cached on cpu" in r.getMessage() for r in caplog.records)
+    usage = collections.namedtuple("usage", "total used free")
+    monkeypatch.setattr("pakt_rl.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 76 * 10**9))
+    trainer = Trainer(cfg)
+    with caplog.at_level(logging.INFO, logger="pakt_rl.trainer"):
+        trainer._check_disk()
+    assert any(re.search(r"26\.\d GB on disk at buffer_capacity=200000", r.getMessage()) for r in caplog.records)
+    assert trainer.agent.config.image_features == "cached"
+    # A GPU run of the same command takes the paper's per-batch crop.
+    cuda, chosen = cfg.agent.for_device(torch.device("cuda"))
+    assert chosen is None and cuda.image_features == "cached"  # already resolved: stored configs stay as run
+    raw, chosen = dataclasses.replace(cfg.agent, image_features="auto").for_device(torch.device("cuda"))
+    assert raw.image_features == "raw" and "raw on cuda" in chosen
     assert not (tmp_path / "demos.safetensors").exists()
