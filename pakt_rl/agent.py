@@ -62,7 +62,10 @@ class RLPDConfig:
     frozen encoder per batch, the paper), ``cached`` (maps stored once) or ``auto`` (raw on a
     GPU, cached on the CPU: :meth:`for_device`); ``encoder_weights``
     local ResNet-10 file (None: random, warned); ``num_spatial_blocks``, ``bottleneck``,
-    ``proprio_dim`` feature sizes; ``crop_padding`` [px] of the random crop."""
+    ``proprio_dim`` feature sizes; ``crop_padding`` [px] of the random crop; ``cached_crops``
+    (cached features only) maps stored per frame: 1 the frame as it is (no augmentation), K > 1
+    the frame and K - 1 random crops of it, one of the K drawn per sample in every update (the
+    acting policy sees the frame itself)."""
 
     hidden: tuple[int, ...]
     n_critics: int
@@ -83,6 +86,7 @@ class RLPDConfig:
     bottleneck: int
     proprio_dim: int
     crop_padding: int
+    cached_crops: int = 1  # the value of configs stored before it existed (conf/agent/rlpd.yaml sets it)
 
     def __post_init__(self):
         hidden = tuple(self.hidden)
@@ -96,6 +100,8 @@ class RLPDConfig:
                              f"got {self.actor_critic_reduction!r}")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
             raise ValueError("agent.gamma must be in (0, 1) and agent.tau in (0, 1]")
+        if isinstance(self.cached_crops, bool) or not isinstance(self.cached_crops, int) or self.cached_crops < 1:
+            raise ValueError(f"agent.cached_crops must be an integer >= 1, got {self.cached_crops!r}")
         if self.critic_actor_ratio < 1 or self.n_critics < 2:
             raise ValueError("agent.critic_actor_ratio >= 1 and agent.n_critics >= 2 required")
         if not (self.lr > 0 and self.init_temperature > 0 and 0 < self.std_min < self.std_max):
@@ -172,32 +178,44 @@ class RLPDAgent(torch.nn.Module):
     # -- observations ---------------------------------------------------------------------
     def storable(self, td: TensorDict) -> TensorDict:
         """Transitions (or observation fields) in stored form: with cached features, every
-        ``pixels`` entry is replaced by its float16 ``maps``."""
+        ``pixels`` entry (B, n_cam, S, S, 3) is replaced by its float16 ``maps`` (B, n_cam, C, h,
+        w), or with ``cached_crops`` K > 1 those of the frame and K - 1 random crops of it
+        (B, K, n_cam, C, h, w), the frame first."""
         if self.encoder is None or self.config.image_features == "raw":
             return td
         td = td.clone(recurse=False)
         for prefix in ((), ("next",)):
             key = prefix + ("pixels",)
             if key in td.keys(include_nested=True):
-                maps = self.encoder.maps(td.pop(key).to(self.device))
+                pixels = td.pop(key).to(self.device)
+                crops = [pixels] + [self._crop(pixels) for _ in range(self.config.cached_crops - 1)]
+                maps = torch.stack([self.encoder.maps(c) for c in crops], dim=1) if len(crops) > 1 else \
+                    self.encoder.maps(pixels)
                 td.set(prefix + ("maps",), maps.to(torch.float16).cpu().contiguous())  # as a replay buffer stores it
         return td
 
+    def _crop(self, pixels: torch.Tensor) -> torch.Tensor:
+        """One random crop per image of (B, n_cam, S, S, 3), offsets from the agent's generator."""
+        return random_crop(pixels.flatten(0, 1), self.config.crop_padding, self.generator).view_as(pixels)
+
     def observation(self, batch: TensorDict, next_: bool = False, augment: bool = False) -> Observation:
         """Network input from a stored batch (its ``next`` observation with ``next_``);
-        ``augment`` randomly crops raw pixels first."""
+        ``augment`` randomly crops raw pixels first, or draws one of each frame's cached crops
+        (the frame itself without ``augment``)."""
         src = batch.get("next") if next_ else batch
         state = src["observation"].to(self.device)
         if self.encoder is None:
             return state
         if "maps" in src.keys():
-            maps = src["maps"].to(self.device)
+            maps = src["maps"]
+            if maps.dim() == 6:  # (B, K, n_cam, C, h, w): cached crops, the frame first
+                pick = (torch.randint(0, maps.shape[1], (len(maps),), generator=self.generator) if augment
+                        else torch.zeros(len(maps), dtype=torch.long))
+                maps = maps[torch.arange(len(maps)), pick]
+            maps = maps.to(self.device)
         else:
             pixels = src["pixels"].to(self.device)
-            if augment:
-                flat = random_crop(pixels.flatten(0, 1), self.config.crop_padding, self.generator)
-                pixels = flat.view_as(pixels)
-            maps = self.encoder.maps(pixels)
+            maps = self.encoder.maps(self._crop(pixels) if augment else pixels)
         return pixel_observation(state, batch_last(maps))
 
     # -- losses -------------------------------------------------------------------------

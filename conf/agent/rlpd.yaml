@@ -22,3 +22,5 @@ num_spatial_blocks: 8
 bottleneck: 256
 proprio_dim: 64            # tcp_pose/tcp_vel through their own Linear + LayerNorm + tanh (HIL-SERL)
 crop_padding: 4
+cached_crops: 1            # cached only: maps stored per frame; K > 1: the frame and K - 1 random crops, one drawn
+                           # per sample in every update (the paper's augmentation at K x the storage and encoding)

@@ -47,6 +47,27 @@ def test_cached_maps_equal_the_raw_path_without_augmentation():
     torch.testing.assert_close(cached.observation(stored, augment=True)["maps"], b["maps"])
 
 
+
+def test_cached_crops_store_the_frame_first_and_updates_draw_one_crop_per_sample():
+    plain, cropped = pixel_agent("cached", image_size=64), pixel_agent("cached", image_size=64, cached_crops=3)
+    cropped.load_state_dict(plain.state_dict())
+    batch = pixel_transitions(32, size=64)
+    one, three = plain.storable(batch), cropped.storable(batch)
+    assert three["maps"].shape == (32, 3, 2, 512, 2, 2) and three["next", "maps"].shape == (32, 3, 2, 512, 2, 2)
+    torch.testing.assert_close(three["maps"][:, 0], one["maps"])  # the frame itself first
+    assert not torch.equal(three["maps"][:, 1], three["maps"][:, 2])  # two different random crops
+    # Acting (no augmentation) sees the frame; an update draws one of the three per sample.
+    torch.testing.assert_close(cropped.observation(three)["maps"], plain.observation(one)["maps"])
+    drawn = cropped.observation(three, augment=True)["maps"]
+    stored = three["maps"].float()
+    which = [[torch.equal(drawn[i], stored[i, k]) for k in range(3)] for i in range(32)]
+    assert all(sum(row) == 1 for row in which)  # each sample is exactly one of its crops
+    assert {row.index(True) for row in which} == {0, 1, 2}
+    again = pixel_agent("cached", image_size=64, cached_crops=3)
+    again.load_state_dict(plain.state_dict())
+    torch.testing.assert_close(again.storable(batch)["maps"], three["maps"])  # seeded by the agent's generator
+
+
 def test_updates_train_each_network_own_embeddings_and_never_the_encoder():
     agent = pixel_agent("raw")
     batch = pixel_transitions(8)
