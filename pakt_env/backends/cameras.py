@@ -74,11 +74,24 @@ def _crop_box(camera: str, crop: Any) -> tuple[int, int, int, int]:
     return tuple(crop)
 
 
-def _pyrealsense2():
+# Shared libraries that pyrealsense2's wheel links from the system, and the Debian package of each.
+SYSTEM_LIBRARIES = {"libusb-1.0.so.0": "libusb-1.0-0"}
+
+
+def load_pyrealsense2():
+    """The ``pyrealsense2`` module; ``ImportError`` in one line that says what to install: the
+    ``realsense`` extra where the module is missing, the Debian package where it is installed
+    but a system library it links is not (a fresh machine has no libusb)."""
     try:
         import pyrealsense2
-    except ImportError as error:
+    except ModuleNotFoundError as error:
         raise ImportError("RealSense cameras need pyrealsense2: pip install 'pakt[realsense]'") from error
+    except ImportError as error:
+        for library, package in SYSTEM_LIBRARIES.items():
+            if library in str(error):
+                raise ImportError(f"pyrealsense2 is installed but cannot load the system library {library}: "
+                                  f"apt-get install {package}") from error
+        raise
     return pyrealsense2
 
 
@@ -88,7 +101,7 @@ class RealSenseCameras:
     connected to this PC)."""
 
     def __init__(self, params: RealSenseParams, devices: Iterable[Any] | None = None):
-        rs = _pyrealsense2()
+        rs = load_pyrealsense2()
         self.params = params
         self._rs = rs
         found = list(rs.context().query_devices()) if devices is None else list(devices)

@@ -7,10 +7,13 @@ import time
 import numpy as np
 import pytest
 
-rs = pytest.importorskip("pyrealsense2")
-pytest.importorskip("cv2")
+from pakt_env.backends.cameras import RealSenseCameras, RealSenseParams, load_pyrealsense2
 
-from pakt_env.backends.cameras import RealSenseCameras, RealSenseParams  # noqa: E402
+try:  # a missing module or a missing system library (libusb on a fresh machine): the reason says what to install
+    rs = load_pyrealsense2()
+except ImportError as missing:
+    pytest.skip(str(missing), allow_module_level=True)
+pytest.importorskip("cv2")
 
 W, H, FPS = 160, 90, 15
 
