@@ -147,10 +147,13 @@ def train_main(cfg: DictConfig) -> None:
     _check_cores(run.threads)
     out = Path(run.out_dir)
     trainer = Trainer(run)
-    summary = trainer.run()
-    if "interrupted" in summary:
-        sys.exit(130 if summary["interrupted"] == "SIGINT" else 143)
-    summary = trainer.final_evaluation(run.final_eval_trials)
+    try:
+        summary = trainer.run()
+        if "interrupted" in summary:
+            sys.exit(130 if summary["interrupted"] == "SIGINT" else 143)
+        summary = trainer.final_evaluation(run.final_eval_trials)
+    finally:
+        trainer.close()
     final = summary["final_eval"]
     print(f"{run.condition} on {run.task_name}: final success {_fmt(final['success_rate'])}, cycle time "
           f"{_fmt(final['cycle_time_s'], unit=' s')}, cumulative interventions {summary['cumulative_interventions']}, "

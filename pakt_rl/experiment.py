@@ -65,11 +65,14 @@ def run_condition(task: str, condition: str, seed: int, env_steps: int, trials: 
                                      f"max_env_steps={env_steps}", "progress=false", *overrides, *stop],
                               out_dir=str(run_dir))
     trainer = Trainer(cfg)
-    summary = trainer.run()
-    if "interrupted" in summary:  # SIGINT / SIGTERM stop the whole experiment, not only this run
-        raise SystemExit(f"pakt-experiment: stopped by {summary['interrupted']} in {run_dir} (checkpoint written; "
-                         "rerun the same command to resume)")
-    trainer.final_evaluation(trials)
+    try:
+        summary = trainer.run()
+        if "interrupted" in summary:  # SIGINT / SIGTERM stop the whole experiment, not only this run
+            raise SystemExit(f"pakt-experiment: stopped by {summary['interrupted']} in {run_dir} (checkpoint "
+                             "written; rerun the same command to resume)")
+        trainer.final_evaluation(trials)
+    finally:
+        trainer.close()
     return load_result(Path(cfg.out_dir))
 
 

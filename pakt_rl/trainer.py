@@ -567,6 +567,11 @@ class Trainer:
         return summary
 
 
+    def close(self) -> None:
+        """Close the run's envs (a control server's robot is released for its next client)."""
+        for env in {id(self.env): self.env, id(self.eval_env): self.eval_env}.values():
+            env.close()
+
     def final_evaluation(self, trials: int) -> dict:
         """The run's final evaluation (``trials`` deterministic rollouts without interventions,
         from the fixed seed :data:`FINAL_EVAL_SEED`), added to ``summary.json``; returns the summary."""

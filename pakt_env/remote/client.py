@@ -4,10 +4,15 @@
 Every request waits at most ``timeout`` seconds for its reply; a server that does not answer (it
 was killed, the network is down) raises :class:`ServerUnavailable` naming the address, and the
 link is closed (on the server side the missing heartbeat makes the robot hold). An ``error``
-reply raises :class:`ServerError` with the server's one-line reason.
+reply raises :class:`ServerError` with the server's one-line reason, :class:`ServerBusy` when
+another client owns the robot. The link owns the robot from its ``configure`` until
+:meth:`RemoteRobot.close` releases it.
 """
 
 from __future__ import annotations
+
+import os
+import socket
 
 import numpy as np
 
@@ -21,6 +26,19 @@ class ServerUnavailable(ConnectionError):
 
 class ServerError(RuntimeError):
     """The control server refused a request."""
+
+
+class ServerBusy(ServerError):
+    """Another client owns the robot (``owner``: its ``client`` and ``since``)."""
+
+    def __init__(self, message: str, owner: dict):
+        super().__init__(message)
+        self.owner = owner
+
+
+def client_name() -> str:
+    """How this process names itself to a server: ``pakt_env <host>:<pid>``."""
+    return f"pakt_env {socket.gethostname()}:{os.getpid()}"
 
 
 class RemoteRobot(RobotLink):
@@ -38,10 +56,12 @@ class RemoteRobot(RobotLink):
         self.socket = zmq.Context.instance().socket(zmq.REQ)
         self.socket.setsockopt(zmq.LINGER, 0)
         self.socket.connect(address)
-        hello = self.request({"type": "hello", "client": "pakt_env"})
+        self.session: str | None = None
+        name = client_name()
+        hello = self.request({"type": "hello", "client": name})
         self.server_info = {k: hello.get(k) for k in ("server", "backend", "mode", "version")}
         self.ground_truth = bool(hello.get("ground_truth"))
-        self.request({"type": "configure", "config": configuration})
+        self.session = self.request({"type": "configure", "client": name, "config": configuration})["session"]
 
     def request(self, message: dict) -> dict:
         """Send one request, return its reply (``ok`` or ``state``)."""
@@ -52,15 +72,19 @@ class RemoteRobot(RobotLink):
 
         if self.socket is None:
             raise ServerUnavailable(f"the link to {self.address} is closed")
+        if self.session is not None:
+            message = {**message, "session": self.session}
         self.socket.send(protocol.encode(message))
         if not self.socket.poll(int(self.timeout * 1000), zmq.POLLIN):
+            self.session = None  # no release: the socket still waits for this reply
             self.close()
             raise ServerUnavailable(f"control server {self.address} did not answer a {message['type']!r} request "
                                     f"within {self.timeout:g} s (is pakt-control-server running?)")
         header, *frames = self.socket.recv_multipart()
         reply = protocol.decode(header, ("ok", "state", "image", "error"))
         if reply["type"] == "error":
-            raise ServerError(f"control server {self.address}: {reply.get('error')}")
+            text = f"control server {self.address}: {reply.get('error')}"
+            raise ServerBusy(text, reply["owner"]) if "owner" in reply else ServerError(text)
         return reply, frames
 
     def _state(self, message: dict) -> LinkState:
@@ -101,6 +125,17 @@ class RemoteRobot(RobotLink):
         return self._state({"type": "recover"})
 
     def close(self) -> None:
+        """Release the robot (the server holds its pose; another client may configure it) and
+        close the socket; a server that does not answer within a second is left to its lease."""
+        if self.socket is None:
+            return
+        if self.session is not None:
+            self.timeout = min(self.timeout, 1.0)
+            try:
+                self.request({"type": "release"})
+            except (ServerError, ServerUnavailable, protocol.ProtocolError):
+                pass
+            self.session = None
         if self.socket is not None:
             self.socket.close(0)
             self.socket = None

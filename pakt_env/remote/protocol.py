@@ -1,20 +1,35 @@
-"""The control-server link's messages, version 1: UTF-8 JSON objects over ZeroMQ REQ/REP.
+"""The control-server link's messages, version 2: UTF-8 JSON objects over ZeroMQ REQ/REP.
 
 No pickle on the wire: every message is one JSON object with the protocol version ``v`` and a
 ``type``; numbers are JSON numbers (Python writes floats with ``repr``, so float64 values
 arrive bit-identical), arrays are flat lists, rotations row-major 3x3 as 9 numbers. Units are
 SI, frames as in :mod:`pakt_env.control.lie` (TCP pose in the robot base frame, deltas in the
-TCP frame). Every request gets exactly one reply: ``state``, ``ok`` or ``error``.
+TCP frame). Every request gets exactly one reply: ``state``, ``ok`` or ``error``. A request
+above :data:`MAX_MESSAGE_BYTES` is not read: the transport drops the sender's connection.
+
+One owner at a time. ``configure`` makes its sender the robot's owner and answers a ``session``
+token; every later request of the owner carries it as ``session``, except the read-only
+``hello`` and ``state``, which anyone may send. A request without the owner's token gets the
+``error`` ``busy: ...`` naming the owner (``configure.client``) and since when (UTC), and its
+reply also carries ``owner``: ``client``, ``since``. The session ends with ``release`` (the
+robot holds its pose) or, once the owner has sent nothing for ``lease_s`` seconds (the server
+already holds after the heartbeat, ``heartbeat_periods`` policy periods), when another client
+configures; until then the owner's token keeps working.
 
 =============  ================================================  ==============================
 request type   fields                                            reply
 =============  ================================================  ==============================
 ``hello``      ``client`` (str)                                  ``ok``: ``server``, ``backend``,
                                                                  ``mode``, ``version``,
-                                                                 ``ground_truth`` (bool)
-``configure``  ``config``: task, task_params, controller,        ``ok``
+                                                                 ``ground_truth`` (bool),
+                                                                 ``owner`` (null or ``client``,
+                                                                 ``since``), ``lease_s``
+``configure``  ``client`` (str: who owns the robot now),         ``ok``: ``session`` (str)
+               ``config``: task, task_params, controller,
                controller_params, robot_params, plant_params,
-               gravity_by_robot, physics_timestep
+               gravity_by_robot, physics_timestep [s] (in
+               :data:`PHYSICS_TIMESTEP_BOUNDS`, dividing 1 ms)
+``release``    (none): end the session, hold the pose            ``ok``
 ``reset``      ``p`` (3) [m], ``R`` (9): TCP pose to go to       ``state``
 ``step``       ``delta`` (6) body-frame ``[dp (m); dtheta        ``state`` after one policy
                (rad)]`` or null (no new target: guide mode)      period (100 ticks)
@@ -35,7 +50,9 @@ A ``state`` reply carries ``state``: ``tcp_p`` (3), ``tcp_R`` (9), ``tcp_twist``
 command), ``holds`` (how often), ``ticks``, ``late_ticks`` (started > 0.5 ms after their
 deadline), ``missed_ticks`` (whole periods behind), ``max_late_ms``, ``tick_period_{p50,p99,p99.9,max}_ms``
 (realtime: over the last 10,000 ticks).
-An ``error`` reply carries ``error`` (one line naming the problem).
+An ``error`` reply carries ``error`` (one line naming the problem). A request that fails
+(an unreachable reset pose, a robot fault) changes nothing or, where it had started a motion,
+leaves the robot holding its measured pose; the next valid request is served.
 """
 
 from __future__ import annotations
@@ -46,9 +63,12 @@ from typing import Any
 
 import numpy as np
 
-VERSION = 1
-REQUESTS = ("hello", "configure", "reset", "step", "guide", "wrench", "state", "recover", "image")
+VERSION = 2
+REQUESTS = ("hello", "configure", "release", "reset", "step", "guide", "wrench", "state", "recover", "image")
+READ_ONLY = ("hello", "state")  # anyone may send these; every other request needs the owner's session
 MAX_IMAGE_SIZE = 1024
+MAX_MESSAGE_BYTES = 1 << 20  # the largest request the server reads [bytes]
+PHYSICS_TIMESTEP_BOUNDS = (1e-4, 1e-3)  # [s]: 1 to 10 simulator steps per 1 ms controller tick
 
 
 class ProtocolError(ValueError):

@@ -26,14 +26,21 @@ until the next command (a simulated hand, injected for tests, lets go too); ever
 the stack's safety layer (non-finite commands refused, rate limit, joint torque limits), on the
 FR3 also bounded against the torque the robot reports it applied; a robot fault (reflex,
 communication error) stops the loop and is reported until an explicit ``recover``. Every
-request gets one reply; a malformed one gets an ``error`` reply and changes nothing.
+request gets one reply, whatever it holds: a malformed or failing one gets an ``error`` reply
+and changes nothing or, where it had started a motion, leaves the robot holding its measured
+pose. One client owns the robot at a time (the protocol's sessions, ``--lease-s``); requests
+above ``protocol.MAX_MESSAGE_BYTES`` are dropped by the transport; configuration values outside
+their stated bounds are refused by name.
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
 import gc
 import logging
+import math
+import secrets
 import socket
 import subprocess
 import sys
@@ -115,6 +122,33 @@ def franka_link(config: dict, robot_ip: str | None, commanded_torque: bool = Fal
     return link
 
 
+def check_config(config: dict) -> None:
+    """Refuse a ``configure.config`` with missing or unknown keys, or values that would stall or
+    break the server, naming key and bound: ``physics_timestep`` within
+    :data:`~pakt_env.remote.protocol.PHYSICS_TIMESTEP_BOUNDS` and an integer number of simulator
+    steps per 1 ms tick; the groups must be objects (or null). The backend checks the rest."""
+    missing = [k for k in CONFIG_KEYS if k not in config]
+    unknown = [k for k in config if k not in CONFIG_KEYS]
+    if missing or unknown:
+        raise ProtocolError(f"configure.config: missing {missing}, unknown {unknown}")
+    low, high = protocol.PHYSICS_TIMESTEP_BOUNDS
+    dt = config["physics_timestep"]
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or not low <= dt <= high:
+        raise ProtocolError(f"configure.config.physics_timestep must be a number in [{low:g}, {high:g}] s, got {dt!r}")
+    substeps = 1e-3 / dt
+    if abs(substeps - round(substeps)) > 1e-9 * substeps:
+        raise ProtocolError(f"configure.config.physics_timestep must divide the 1 ms tick, got {dt!r}")
+    for key in ("task_params", "controller_params", "robot_params", "plant_params"):
+        if config[key] is not None and not isinstance(config[key], dict):
+            raise ProtocolError(f"configure.config.{key} must be an object or null, got {type(config[key]).__name__}")
+    for key in ("task", "controller"):
+        if not isinstance(config[key], str):
+            raise ProtocolError(f"configure.config.{key} must be a name, got {config[key]!r}")
+    gravity = config["gravity_by_robot"]
+    if not isinstance(gravity, bool):
+        raise ProtocolError(f"configure.config.gravity_by_robot must be true or false, got {gravity!r}")
+
+
 BACKENDS = {"mujoco": lambda config, options: simulated_link(config),
             "fr3": lambda config, options: franka_link(config, options.get("robot_ip"),
                                                        options.get("commanded_torque", False), "fr3"),
@@ -126,23 +160,32 @@ SIMULATED = ("mujoco",)  # backends that report the simulator's ground truth (co
 
 class ControlServer:
     """Serves one robot link at ``address`` (``tcp://127.0.0.1:5555``; bind another interface
-    only on a robot network). ``realtime`` selects the clock (module docstring)."""
+    only on a robot network). ``realtime`` selects the clock (module docstring); ``lease_s`` [s]
+    how long an owner's silence keeps its session from another client."""
 
     def __init__(self, address: str = "tcp://127.0.0.1:5555", *, backend: str = "mujoco", realtime: bool = False,
-                 heartbeat_periods: float = 2.0, robot_ip: str | None = None, commanded_torque: bool = False):
+                 heartbeat_periods: float = 2.0, robot_ip: str | None = None, commanded_torque: bool = False,
+                 lease_s: float = 10.0):
         import zmq
 
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
         if backend in REAL_TIME_ONLY and not realtime:
             raise ValueError(f"the {backend} backend runs in real time: pass realtime=True (--realtime)")
+        if not lease_s > 0:
+            raise ValueError(f"lease_s must be > 0 s, got {lease_s}")
         self.backend, self.realtime = backend, realtime
         self.options = {"robot_ip": robot_ip, "commanded_torque": commanded_torque}
         self.fault: str | None = None
         self.heartbeat_periods = heartbeat_periods
+        self.lease_s = float(lease_s)
+        self.session: str | None = None  # the owner's token
+        self.owner: dict | None = None  # {"client", "since"} of the owner
+        self.owner_seen = 0.0  # perf_counter of the owner's last request
         self.context = zmq.Context.instance()
         self.socket = self.context.socket(zmq.REP)
         self.socket.setsockopt(zmq.LINGER, 0)
+        self.socket.setsockopt(zmq.MAXMSGSIZE, protocol.MAX_MESSAGE_BYTES)
         self.socket.bind(address)
         self.address = self.socket.getsockopt_string(zmq.LAST_ENDPOINT)
         self.link = None
@@ -243,17 +286,56 @@ class ControlServer:
 
     # -- requests -------------------------------------------------------------------------
     def handle(self, raw: bytes) -> tuple[dict, list[bytes]]:
-        """One request -> its reply and the reply's binary frames (images); never raises for a
-        bad request."""
+        """One request -> its reply and the reply's binary frames (images); never raises: any
+        failure of a request is its ``error`` reply, and a motion it had started holds."""
+        kind = None
         try:
             message = protocol.decode(raw, protocol.REQUESTS)
-            if message["type"] == "image":
+            kind = message["type"]
+            busy = self._not_the_owner(message)
+            if busy is not None:
+                return busy, []
+            if kind == "image":
                 return self._image(message)
             return self._dispatch(message), []
         except ProtocolError as err:
             return {"type": "error", "error": str(err)}, []
-        except (ValueError, TypeError, KeyError, NotImplementedError) as err:
-            return {"type": "error", "error": f"{type(err).__name__}: {err}"}, []
+        except Exception as err:  # whatever a request raises, the server answers the next one
+            if kind in ("reset", "step", "guide", "recover"):
+                self._hold_after_failure(kind, err)
+            log.warning("%s request failed: %s: %s", kind, type(err).__name__, err)
+            return {"type": "error", "error": f"{type(err).__name__}: {err}".splitlines()[0]}, []
+
+    def _hold_after_failure(self, kind: str, err: Exception) -> None:
+        """After a failed motion request the robot holds its measured pose (a fault stays a
+        fault: the realtime loop has stopped commanding and reports it until ``recover``)."""
+        if self.link is None or self.fault is not None:
+            return
+        try:
+            with self.lock:
+                self.link.hold()
+                self.holding = True
+        except Exception as hold_err:  # the link itself is broken: report it as a fault
+            self._on_fault(RuntimeError(f"{kind} failed ({err}) and the hold failed ({hold_err})"))
+
+    def _not_the_owner(self, message: dict) -> dict | None:
+        """The ``busy`` reply for a request that needs the owner's session and lacks it (None:
+        serve it). A lapsed owner's session ends only when another client configures."""
+        kind, now = message["type"], time.perf_counter()
+        if kind in protocol.READ_ONLY:
+            return None
+        if self.session is not None and message.get("session") == self.session:
+            self.owner_seen = now
+            return None
+        lapsed = self.session is not None and now - self.owner_seen > self.lease_s
+        if kind == "configure" and (self.session is None or lapsed):
+            return None
+        if self.session is None:
+            return {"type": "error", "error": f"{kind} before configure: no session (send configure first)"}
+        return {"type": "error", "owner": dict(self.owner),
+                "error": (f"busy: the robot is owned by client {self.owner['client']!r} since {self.owner['since']}; "
+                          f"its session ends with its release, or when another client configures after it has "
+                          f"been silent for {self.lease_s:g} s")}
 
     def _image(self, message: dict) -> tuple[dict, list[bytes]]:
         camera, size = protocol.image_request(message)
@@ -268,12 +350,24 @@ class ControlServer:
         if kind == "hello":
             return {"type": "ok", "server": "pakt-control-server", "backend": self.backend,
                     "mode": "realtime" if self.realtime else "lockstep", "version": protocol.VERSION,
-                    "ground_truth": self.backend in SIMULATED}
+                    "ground_truth": self.backend in SIMULATED, "owner": self.owner, "lease_s": self.lease_s}
         if kind == "configure":
-            config = message.get("config")
+            config, client = message.get("config"), message.get("client")
             if not isinstance(config, dict):
                 raise ProtocolError("configure.config must be an object")
+            check_config(config)
+            if not isinstance(client, str) or not 0 < len(client) <= 200:
+                raise ProtocolError(f"configure.client must name the client (1-200 characters), got {client!r}")
+            self._end_session()  # the previous owner's (lapsed, or its own) session ends here
             self._configure(config)
+            self.session = secrets.token_hex(16)
+            self.owner = {"client": client,
+                          "since": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+            self.owner_seen = time.perf_counter()
+            log.info("robot configured; owner %r", client)
+            return {"type": "ok", "session": self.session}
+        if kind == "release":
+            self._end_session()
             return {"type": "ok"}
         if self.link is None:
             raise ProtocolError(f"{kind} before configure")
@@ -322,11 +416,17 @@ class ControlServer:
             self.last_command = time.perf_counter()
             return self._state()
 
+    def _end_session(self) -> None:
+        """No owner any more; a configured robot holds its measured pose."""
+        if self.session is not None:
+            log.info("session of %r ended", self.owner["client"])
+        self.session = self.owner = None
+        if self.link is not None and self.fault is None:
+            with self.lock:
+                self.link.hold()
+                self.holding = True
+
     def _configure(self, config: dict) -> None:
-        missing = [k for k in CONFIG_KEYS if k not in config]
-        unknown = [k for k in config if k not in CONFIG_KEYS]
-        if missing or unknown:
-            raise ProtocolError(f"configure.config: missing {missing}, unknown {unknown}")
         self._stop_loop()
         if self.link is not None:
             self.link.close()
@@ -445,12 +545,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--robot-ip", default=None, help="the robot's address (fr3 and panda backends)")
     parser.add_argument("--commanded-torque", action="store_true",
                         help="the robot's tau_J mirrors the command (franka-sim, franky-sim): add model gravity")
+    parser.add_argument("--lease-s", type=float, default=10.0,
+                        help="seconds of an owner's silence after which another client may configure the robot")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
     try:
         server = ControlServer(args.address, backend=args.backend, realtime=args.realtime,
                                heartbeat_periods=args.heartbeat_periods, robot_ip=args.robot_ip,
-                               commanded_torque=args.commanded_torque)
+                               commanded_torque=args.commanded_torque, lease_s=args.lease_s)
     except ValueError as err:
         parser.error(str(err))
     log.info("serving %s (%s, %s)", server.address, args.backend, "realtime" if args.realtime else "lockstep")

@@ -15,7 +15,7 @@ zmq = pytest.importorskip("zmq")
 
 from pakt_env.envs import PaktEnv  # noqa: E402
 from pakt_env.remote import protocol  # noqa: E402
-from pakt_env.remote.client import ServerError, ServerUnavailable  # noqa: E402
+from pakt_env.remote.client import ServerBusy, ServerError, ServerUnavailable  # noqa: E402
 from pakt_env.remote.server import ControlServer, local_server  # noqa: E402
 
 
@@ -42,10 +42,10 @@ def serve():
 def test_protocol_refuses_malformed_messages_by_name():
     assert protocol.decode(protocol.encode({"type": "hello"}))["type"] == "hello"
     for raw, message in ((b"\xff\xfe", "not a UTF-8 JSON"), (b"[1, 2]", "must be a JSON object"),
-                         (b'{"v": 2, "type": "hello"}', "protocol version 2 is not supported"),
+                         (b'{"v": 1, "type": "hello"}', "protocol version 1 is not supported"),
                          (b'{"type": "hello"}', "protocol version None"),
-                         (b'{"v": 1, "type": "jump"}', "unknown message type 'jump'"),
-                         (b'{"v": 1, "type": "step", "delta": NaN}', "NaN is not a valid number")):
+                         (b'{"v": 2, "type": "jump"}', "unknown message type 'jump'"),
+                         (b'{"v": 2, "type": "step", "delta": NaN}', "NaN is not a valid number")):
         with pytest.raises(protocol.ProtocolError, match=message):
             protocol.decode(raw, protocol.REQUESTS)
     for delta in ([0.0] * 5, [0.0] * 5 + ["x"], [0.0] * 5 + [True], None):
@@ -86,13 +86,20 @@ def test_a_server_answers_bad_requests_with_an_error_and_keeps_serving(serve):
         env.link.render("wrist_1", 4096)
     with pytest.raises(ServerError, match="nope"):
         env.link.render("nope", 32)
-    with pytest.raises(ServerError, match="unknown controller 'nope'; available: c2"):  # checked by the server
-        PaktEnv(task="peg", controller="nope", obs_mode="state", server=server.address)
-    with pytest.raises(ServerError, match="step before configure"):  # a failed configure leaves no robot
-        env.step(np.zeros(6))
     with pytest.raises(TypeError, match="per-tick wrench callback runs only in the embedded simulation"):
         env.set_hand_wrench(lambda plant: np.zeros(6))
-    env.close()
+    with pytest.raises(ServerBusy, match=r"busy: the robot is owned by client 'pakt_env .+' since 20\d\d-"):
+        PaktEnv(task="peg", obs_mode="state", server=server.address)  # a second client while the first owns it
+    env.close()  # releases the robot
+    with pytest.raises(ServerError, match="unknown controller 'nope'; available: c2"):  # checked by the server
+        PaktEnv(task="peg", controller="nope", obs_mode="state", server=server.address)
+    sock = zmq.Context.instance().socket(zmq.REQ)
+    sock.setsockopt(zmq.LINGER, 0)
+    sock.connect(server.address)
+    try:  # a failed configure leaves no robot
+        assert "state before configure" in ask(protocol.encode({"type": "state"}))["error"]
+    finally:
+        sock.close(0)
 
 
 def test_pixels_through_a_server_are_the_embedded_images(serve):
@@ -205,6 +212,7 @@ def test_training_through_a_server_gives_the_embedded_run_history(serve, tmp_pat
         assert (trainer.env.link.__class__.__name__ == "RemoteRobot") == bool(extra)
         assert (trainer.eval_env is trainer.env) == bool(extra)  # one server is one robot
         trainer.run()
+        trainer.close()  # releases the served robot for the next run
         rows = list(csv.DictReader((tmp_path / name / "progress.csv").open()))
         histories.append([{k: v for k, v in r.items() if k != "wall_s"} for r in rows])
     assert histories[0] == histories[1] and len(histories[0]) >= 1

@@ -1,0 +1,168 @@
+"""The control server as a trusted system, from a raw ZeroMQ client written from the protocol
+docstring: no request stops it, one client owns the robot, oversized requests are not read.
+Every server binds 127.0.0.1 only; every serving loop is bounded by a stop event."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+zmq = pytest.importorskip("zmq")
+
+from pakt_env.remote import protocol  # noqa: E402
+from pakt_env.remote.server import CONFIG_KEYS, ControlServer  # noqa: E402
+
+CONFIG = {"task": "peg", "task_params": {}, "controller": "pakt", "controller_params": {}, "robot_params": {},
+          "plant_params": {}, "gravity_by_robot": False, "physics_timestep": 5e-4}
+assert set(CONFIG) == set(CONFIG_KEYS)
+DOWN = [1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0]  # tool pointing down
+
+
+@pytest.fixture
+def server():
+    """A lockstep MuJoCo server in a thread (lease 0.5 s, so that lapsing is quick to test)."""
+    srv = ControlServer("tcp://127.0.0.1:*", lease_s=0.5)
+    stop = threading.Event()
+    thread = threading.Thread(target=srv.serve, args=(stop,), daemon=True)
+    thread.start()
+    yield srv
+    stop.set()
+    thread.join(timeout=5)
+    srv.close()
+
+
+class RawClient:
+    """REQ socket speaking protocol version 2 by hand; ``session`` is sent when set."""
+
+    def __init__(self, address: str, name: str):
+        self.sock = zmq.Context.instance().socket(zmq.REQ)
+        self.sock.setsockopt(zmq.LINGER, 0)
+        self.sock.connect(address)
+        self.name, self.session = name, None
+
+    def ask(self, message: dict, timeout_ms: int = 30_000) -> dict:
+        if self.session is not None:
+            message = {"session": self.session, **message}
+        self.sock.send(protocol.encode(message))
+        assert self.sock.poll(timeout_ms), f"no reply to {message['type']}"
+        return protocol.decode(self.sock.recv_multipart()[0])
+
+    def configure(self, **config) -> dict:
+        reply = self.ask({"type": "configure", "client": self.name, "config": {**CONFIG, **config}})
+        if reply["type"] == "ok":
+            self.session = reply["session"]
+        return reply
+
+    def close(self):
+        self.sock.close(0)
+
+
+def finite_state(client: RawClient) -> dict:
+    reply = client.ask({"type": "state"})
+    assert reply["type"] == "state", reply
+    values = [v for key, v in reply["state"].items() if isinstance(v, list) for v in v]
+    assert values and np.all(np.isfinite(values))
+    return reply["state"]
+
+
+def reset_pose(client: RawClient) -> dict:
+    return client.ask({"type": "reset", "p": [0.5, 0.0, 0.25], "R": DOWN})
+
+
+def test_no_request_stops_the_server_and_failed_motions_hold(server):
+    a = RawClient(server.address, "a")
+    try:
+        assert a.configure()["type"] == "ok"
+        assert reset_pose(a)["type"] == "state"
+        for p in ([5.0, 5.0, 5.0], [0.5, 0.0, -0.5]):  # unreachable, below the table: inverse kinematics fails
+            reply = a.ask({"type": "reset", "p": p, "R": DOWN})
+            assert reply["type"] == "error" and "inverse kinematics" in reply["error"], reply
+            finite_state(a)
+        # An unexpected exception inside a step (here a broken link) is an error reply, and the robot holds.
+        step, holds = server.link.step, []
+        hold = server.link.hold
+        server.link.step = lambda delta: 1 / 0
+        server.link.hold = lambda: (holds.append(True), hold())[1]
+        reply = a.ask({"type": "step", "delta": [0.001, 0, 0, 0, 0, 0]})
+        assert reply["type"] == "error" and reply["error"] == "ZeroDivisionError: division by zero"
+        assert holds == [True] and server.holding
+        server.link.step, server.link.hold = step, hold
+        assert a.ask({"type": "step", "delta": [0.001, 0, 0, 0, 0, 0]})["type"] == "state"  # served again
+        assert reset_pose(a)["type"] == "state"
+    finally:
+        a.close()
+
+
+@pytest.mark.parametrize("value, why", [(0, "in [0.0001, 0.001] s, got 0"), (1e-9, "got 1e-09"),
+                                        ("x", "got 'x'"), (True, "got True"), (3e-4, "must divide the 1 ms tick")])
+def test_configuration_values_are_checked_against_their_bounds(server, value, why):
+    a = RawClient(server.address, "a")
+    try:
+        t0 = time.monotonic()
+        reply = a.configure(physics_timestep=value)
+        assert reply["type"] == "error" and "configure.config.physics_timestep must" in reply["error"], reply
+        assert why in reply["error"] and time.monotonic() - t0 < 5.0
+        assert a.configure()["type"] == "ok"  # and the next valid request is served
+    finally:
+        a.close()
+
+
+def test_one_client_owns_the_robot_until_it_releases_it(server):
+    a, b = RawClient(server.address, "trainer on policy-pc"), RawClient(server.address, "intruder")
+    try:
+        assert a.configure()["type"] == "ok" and reset_pose(a)["type"] == "state"
+        owner = b.ask({"type": "hello", "client": "intruder"})["owner"]
+        assert owner["client"] == "trainer on policy-pc" and owner["since"].startswith("20")
+        before = finite_state(b)  # read-only requests are anyone's
+        for message in ({"type": "configure", "client": "intruder", "config": CONFIG},
+                        {"type": "step", "delta": [0.01, 0, 0, 0, 0, 0]},
+                        {"type": "reset", "p": [0.5, 0, 0.3], "R": DOWN},
+                        {"type": "guide", "engaged": True}, {"type": "wrench", "wrench": [50.0, 0, 0, 0, 0, 0]},
+                        {"type": "recover"}, {"type": "release"}, {"type": "image", "camera": "wrist_1", "size": 32},
+                        {"type": "step", "delta": None, "session": "0" * 32}):
+            reply = b.ask(message)
+            assert reply["type"] == "error" and reply["error"].startswith("busy: the robot is owned by client "
+                                                                          "'trainer on policy-pc' since 20"), reply
+            assert reply["owner"] == owner
+        assert finite_state(b)["tcp_p"] == before["tcp_p"]  # nothing the intruder sent moved the robot
+        assert a.ask({"type": "step", "delta": [0.001, 0, 0, 0, 0, 0]})["type"] == "state"  # the owner is served
+        assert a.ask({"type": "release"})["type"] == "ok" and server.holding
+        assert b.ask({"type": "hello", "client": "intruder"})["owner"] is None
+        assert b.configure()["type"] == "ok"  # now b owns it, and a is the one refused
+        reply = a.ask({"type": "step", "delta": None})
+        assert reply["type"] == "error" and "owned by client 'intruder'" in reply["error"]
+    finally:
+        a.close()
+        b.close()
+
+
+def test_a_silent_owner_keeps_its_session_until_another_client_takes_the_lapsed_lease(server):
+    a, b = RawClient(server.address, "a"), RawClient(server.address, "b")
+    try:
+        assert a.configure()["type"] == "ok" and reset_pose(a)["type"] == "state"
+        time.sleep(0.7)  # past the 0.5 s lease; nobody else asked: the owner goes on
+        assert a.ask({"type": "step", "delta": None})["type"] == "state"
+        assert b.configure()["type"] == "error"  # within the lease again after that step
+        time.sleep(0.7)
+        assert b.configure()["type"] == "ok"  # lapsed: b takes the robot, a's session has ended
+        assert "owned by client 'b'" in a.ask({"type": "step", "delta": None})["error"]
+    finally:
+        a.close()
+        b.close()
+
+
+def test_a_request_above_the_size_limit_is_not_read_and_the_server_goes_on(server):
+    big = RawClient(server.address, "big")
+    try:
+        big.sock.send(protocol.encode({"type": "hello", "client": "x" * (2 * protocol.MAX_MESSAGE_BYTES)}))
+        assert not big.sock.poll(1000)  # dropped by the transport: no reply
+    finally:
+        big.close()
+    c = RawClient(server.address, "c")
+    try:
+        assert c.ask({"type": "hello", "client": "c"})["type"] == "ok"
+        just_below = "y" * (protocol.MAX_MESSAGE_BYTES - 100)
+        assert c.ask({"type": "hello", "client": just_below})["type"] == "ok"
+    finally:
+        c.close()
