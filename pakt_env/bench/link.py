@@ -2,9 +2,13 @@
 embedded simulation, and a real-time server's 1 kHz loop (tick periods, late and missed ticks)
 while a client steps it at 10 Hz, then its hold after the client goes silent. The servers run
 as their own processes (``python -m pakt_env.remote.server``) on 127.0.0.1. Writes
-``link.json`` and ``link.png`` (tick periods per policy step). Usage::
+``link.json`` and ``link.png`` (tick periods per policy step). ``--fuzz N`` instead sends ``N``
+hostile requests (:mod:`pakt_env.remote.fuzz`, half as the owner) to a lockstep server and
+writes ``fuzz.json``: requests answered per second, replies by type, and whether the server
+still answers ``state`` with finite numbers. Usage::
 
     pakt-bench-link --out results/link --steps 200 --seconds 20
+    pakt-bench-link --out results/link --fuzz 2000
 """
 
 from __future__ import annotations
@@ -71,6 +75,39 @@ def realtime_run(address: str, seconds: float, task: str) -> dict:
             "per_step": [{"late_ticks": r["late_ticks"], "p99": r.get("tick_period_p99_ms")} for r in rows]}
 
 
+def fuzz_run(address: str, messages: int, seed: int = 0) -> dict:
+    """``messages`` fuzzed requests to the server at ``address`` as fast as it answers them."""
+    import zmq
+
+    from pakt_env.remote import protocol
+    from pakt_env.remote.fuzz import CONFIG, Fuzzer
+
+    fuzzer = Fuzzer(seed)
+    sock = zmq.Context.instance().socket(zmq.REQ)
+    sock.setsockopt(zmq.LINGER, 0)
+    sock.connect(address)
+
+    def ask(frames: list[bytes]) -> dict:
+        sock.send_multipart(frames)
+        if not sock.poll(30_000):
+            raise RuntimeError(f"no reply within 30 s to {frames[0][:200]!r}")
+        return protocol.decode(sock.recv_multipart()[0])
+
+    session = ask([protocol.encode({"type": "configure", "client": "bench", "config": CONFIG})])["session"]
+    replies: dict[str, int] = {}
+    t0 = time.perf_counter()
+    for i in range(messages):
+        reply = ask(fuzzer.raw(session if i % 2 == 0 else None))
+        replies[reply["type"]] = replies.get(reply["type"], 0) + 1
+        session = reply.get("session", session)
+    seconds = time.perf_counter() - t0
+    state = ask([protocol.encode({"type": "state"})])
+    sock.close(0)
+    numbers = [x for v in state.get("state", {}).values() if isinstance(v, list) for x in v]
+    return {"messages": messages, "seconds": seconds, "requests_per_s": messages / seconds, "replies": replies,
+            "state_finite_after": bool(numbers) and bool(np.all(np.isfinite(numbers)))}
+
+
 def plot(result: dict, path: Path) -> None:
     import matplotlib
 
@@ -99,8 +136,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--task", default="peg")
     parser.add_argument("--steps", type=int, default=200, help="lockstep env steps per measurement")
     parser.add_argument("--seconds", type=float, default=20.0, help="real-time stepping")
+    parser.add_argument("--fuzz", type=int, default=0, metavar="N", help="only: N hostile requests (fuzz.json)")
     args = parser.parse_args(argv)
     out = Path(args.out)
+    if args.fuzz:
+        with local_server("--lease-s", "1000000") as (address, proc):
+            result = {**fuzz_run(address, args.fuzz), "server_alive_after": proc.poll() is None}
+        atomic_write_json(out / "fuzz.json", result)
+        print(f"{result['messages']} fuzzed requests in {result['seconds']:.1f} s: {result['requests_per_s']:.0f} "
+              f"requests/s, replies {result['replies']}, server alive {result['server_alive_after']}, state finite "
+              f"{result['state_finite_after']} -> {out}")
+        return
     embedded = steps_per_second(PaktEnv(task=args.task, obs_mode="state"), args.steps)
     with local_server() as (address, _):
         served = PaktEnv(task=args.task, obs_mode="state", server=address)
