@@ -9,6 +9,7 @@ defaults:
   - _self_
 labels: simulated           # simulated: the ground-truth test labels simulated states | person: a person's success key
 server: null                # tcp://HOST:PORT of a pakt-control-server (labels=person)
+server_keys: null           # CURVE keys for a server bound beyond loopback: {server_public: FILE.key, client_secret: FILE.key_secret}
 max_label_steps: 20000      # labels=person: give up after this many 10 Hz steps per dataset
 num_positives: 1500
 num_negatives: 3000

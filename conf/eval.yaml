@@ -8,6 +8,7 @@ checkpoint: ???
 trials: 100
 seed: 123456
 server: null            # tcp://HOST:PORT of a pakt-control-server (robot or simulation); null: the embedded MuJoCo simulation
+server_keys: null       # CURVE keys for a server bound beyond loopback: {server_public: FILE.key, client_secret: FILE.key_secret}
 obs: null               # null: the checkpoint's; "state" / "pixels": refuse a checkpoint of the other mode
 video: false            # save an mp4 of the first trial (needs .[examples])
 out: null               # default: <run dir>/eval.json

@@ -10,6 +10,7 @@ num_demos: 20
 obs: state              # "pixels" stores the wrist images too
 image_size: 128
 server: null            # tcp://HOST:PORT of a pakt-control-server (robot or simulation); null: the embedded MuJoCo simulation
+server_keys: null       # CURVE keys for a server bound beyond loopback: {server_public: FILE.key, client_secret: FILE.key_secret}
 classifier: null        # a classifier.pt whose decision is success (a real robot has no ground truth); needs obs=pixels
 seed: 0
 out: null               # default: <run dir>/demos.safetensors

@@ -18,6 +18,7 @@ defaults:
 obs: pixels             # "pixels": wrist images + state (paper); "state": tcp_pose/tcp_vel only (fast CPU runs)
 image_size: 128         # network image size (pixels)
 server: null            # tcp://HOST:PORT of a pakt-control-server (robot or simulation); null: the embedded MuJoCo simulation
+server_keys: null       # CURVE keys for a server bound beyond loopback: {server_public: FILE.key, client_secret: FILE.key_secret}
 device: auto            # "auto": cuda if available, else cpu
 mode: sync              # sync: acting and learning in one process (reproducible); async: acting in its own
                         # process (TorchRL AsyncCollector, weights pushed every publish_interval steps);

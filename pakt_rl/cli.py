@@ -93,7 +93,7 @@ def record_demos_main(cfg: DictConfig) -> None:
     c = OmegaConf.to_container(cfg, resolve=True)
     operator, model = c["operator"]["name"], operator_model(c["operator"])
     kwargs = env_kwargs(c["task"], c["controller"], c["robot"], c["plant"], c["obs"], c["image_size"], c["server"],
-                        c["cameras"])
+                        c["cameras"], c["server_keys"])
     reward_fn = None
     if cfg.classifier:  # on a robot: success is the classifier's decision
         from pakt_rl.classifier import classifier_reward
@@ -194,7 +194,7 @@ def train_classifier_main(cfg: DictConfig) -> None:
         switches = operator_model(c["operator"])
         dead_man, success = switches.open("dead_man"), switches.open("success")
         env = PaktEnv(**env_kwargs(c["task"], {"name": "pakt"}, c["robot"], {"name": "perfect"}, "pixels",
-                                   cfg.image_size, cfg.server, c["cameras"]), reward_fn=never_success)
+                                   cfg.image_size, cfg.server, c["cameras"], c["server_keys"]), reward_fn=never_success)
         try:
             print(f"label {cfg.num_positives} success and {cfg.num_negatives} other frames: guide the robot while "
                   "holding the dead-man switch, hold the success key while the task is done")
@@ -234,7 +234,8 @@ def eval_main(cfg: DictConfig) -> None:
     if cfg.obs is not None and cfg.obs != run.obs:
         raise UserError(f"{cfg.checkpoint} was trained with obs={run.obs}, not obs={cfg.obs}")
     # The robot and the cameras evaluated with are this command's.
-    run = dataclasses.replace(run, server=cfg.server, cameras=OmegaConf.to_container(cfg.cameras, resolve=True))
+    run = dataclasses.replace(run, server=cfg.server, cameras=OmegaConf.to_container(cfg.cameras, resolve=True),
+                              server_keys=OmegaConf.to_container(cfg.server_keys) if cfg.server_keys else None)
     env = PaktEnv(**run.env_kwargs())
     log.info("evaluating %s (%s, obs=%s) over %d trials", cfg.checkpoint, run.controller["name"], run.obs, cfg.trials)
     result = evaluate(policy, env, cfg.trials, seed=cfg.seed)

@@ -57,15 +57,19 @@ def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel |
 
 def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Mapping[str, Any],
                plant: Mapping[str, Any], obs_mode: str, image_size: int, server: str | None = None,
-               cameras: Mapping[str, Any] | None = None) -> dict[str, Any]:
+               cameras: Mapping[str, Any] | None = None,
+               server_keys: Mapping[str, str] | None = None) -> dict[str, Any]:
     """Keyword arguments of :class:`~pakt_env.envs.PaktEnv` from composed ``task``,
     ``controller``, ``robot``, ``plant`` and ``cameras`` groups (plain data: overrides of their
-    files) and the ``server`` address of a ``pakt-control-server`` (None: the embedded simulation)."""
+    files), the ``server`` address of a ``pakt-control-server`` (None: the embedded simulation)
+    and its CURVE ``server_keys`` (``server_public``, ``client_secret`` files; None: none)."""
     kwargs = {"task": task["name"], "controller": controller["name"], "obs_mode": obs_mode, "image_size": image_size,
               "task_params": dict(task), "controller_params": dict(controller), "robot_params": dict(robot),
               "plant_params": dict(plant)}
     if server is not None:
         kwargs["server"] = server
+        if server_keys:
+            kwargs["server_keys"] = dict(server_keys)
     if cameras is not None and cameras["name"] != "link":
         kwargs.update(cameras=cameras["name"], camera_params=dict(cameras))
     return kwargs
@@ -73,7 +77,7 @@ def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Ma
 
 # Settings added after runs were stored, with the value that means "as before".
 ADDED_SETTINGS = {"server": None, "stop_at_eval_success": None, "cameras": {"name": "link"}, "actors": 1,
-                  "ray_address": None}
+                  "ray_address": None, "server_keys": None}
 
 
 @dataclass(frozen=True)
@@ -93,6 +97,7 @@ class TrainConfig:
     obs: str
     image_size: int
     server: str | None
+    server_keys: dict[str, str] | None
     cameras: dict[str, Any]
     device: str
     mode: str
@@ -201,7 +206,7 @@ class TrainConfig:
     def env_kwargs(self, obs_mode: str | None = None) -> dict[str, Any]:
         """Keyword arguments of :class:`~pakt_env.envs.PaktEnv` for this run."""
         return env_kwargs(self.task, self.controller, self.robot, self.plant, obs_mode or self.obs, self.image_size,
-                          self.server, self.cameras)
+                          self.server, self.cameras, self.server_keys)
 
     @property
     def one_cell(self) -> bool:

@@ -41,13 +41,14 @@ Configuration: ``task``, ``controller`` and the robot are the names of ``conf/``
 keys and wrong types raise ``ValueError``); ``plant_params`` selects and overrides the plant's
 fidelity effects (``conf/plant/<name>.yaml``, default ``perfect``; ``{"name": "franka"}``).
 ``server`` (``tcp://HOST:PORT``) drives a ``pakt-control-server`` instead of the embedded
-simulation; ``cameras="realsense"`` reads the wrist images from the cell's RealSense cameras on
-this PC (``camera_params`` override ``conf/cameras/realsense.yaml``, e.g. the serials) instead of
-the robot link's renderer (``"link"``, the default). Every keyword is plain data, so ``env.spec``
-round-trips through ``gym.make(env.spec)``. The
-registered ids state the paper's episode length as ``max_episode_steps``; the env also
-truncates itself at ``task.episode_length``, so pass ``max_episode_steps`` to ``gym.make``
-when you lengthen episodes with ``task_params``.
+simulation (``server_keys``: ``server_public`` and ``client_secret`` key files for a server
+bound beyond loopback, which speaks CURVE only, see :mod:`pakt_env.remote.keys`);
+``cameras="realsense"`` reads the wrist images from the cell's RealSense cameras on this PC
+(``camera_params`` override ``conf/cameras/realsense.yaml``, e.g. the serials) instead of the
+robot link's renderer (``"link"``, the default). Every keyword is plain data, so ``env.spec``
+round-trips through ``gym.make(env.spec)``. The registered ids state the paper's episode
+length as ``max_episode_steps``; the env also truncates itself at ``task.episode_length``, so
+pass ``max_episode_steps`` to ``gym.make`` when you lengthen episodes with ``task_params``.
 
 Reset (``reset(seed=...)``): the robot is placed directly (no motion, a few ms) at the task's
 reset pose above the insertion site, offset uniformly by +-``reset_xy_range`` in x, y and
@@ -96,6 +97,7 @@ class PaktEnv(gym.Env):
         plant_params: Mapping[str, Any] | None = None,
         server: str | None = None,
         server_timeout: float = 5.0,
+        server_keys: Mapping[str, str] | None = None,
         cameras: str = "link",
         camera_params: Mapping[str, Any] | None = None,
     ):
@@ -131,8 +133,10 @@ class PaktEnv(gym.Env):
                                        physics_timestep=physics_timestep)
         else:
             from pakt_env.remote.client import RemoteRobot
+            from pakt_env.remote.keys import ClientKeys
 
-            self.link = RemoteRobot(server, timeout=server_timeout, configuration={
+            keys = ClientKeys.from_mapping(server_keys) if server_keys else None
+            self.link = RemoteRobot(server, timeout=server_timeout, keys=keys, configuration={
                 "task": task, "task_params": dict(task_params or {}), "controller": controller,
                 "controller_params": dict(controller_params or {}), "robot_params": dict(robot_params or {}),
                 "plant_params": dict(plant_params or {}), "gravity_by_robot": gravity_by_robot,

@@ -18,6 +18,7 @@ import numpy as np
 
 from pakt_env.backends.link import LinkState, RobotLink
 from pakt_env.remote import protocol
+from pakt_env.remote.keys import ClientKeys
 
 
 class ServerUnavailable(ConnectionError):
@@ -43,9 +44,10 @@ def client_name() -> str:
 
 class RemoteRobot(RobotLink):
     """A robot link served at ``address`` (``tcp://HOST:PORT``), configured at connect with
-    ``configuration`` (the env's task, controller, robot and plant settings)."""
+    ``configuration`` (the env's task, controller, robot and plant settings); ``keys`` for a
+    CURVE server (:mod:`pakt_env.remote.keys`)."""
 
-    def __init__(self, address: str, *, timeout: float = 5.0, configuration: dict):
+    def __init__(self, address: str, *, timeout: float = 5.0, configuration: dict, keys: ClientKeys | None = None):
         import zmq
 
         if not isinstance(address, str) or not address.startswith(("tcp://", "ipc://", "inproc://")):
@@ -55,6 +57,8 @@ class RemoteRobot(RobotLink):
         self.address, self.timeout = address, float(timeout)
         self.socket = zmq.Context.instance().socket(zmq.REQ)
         self.socket.setsockopt(zmq.LINGER, 0)
+        if keys is not None:
+            keys.apply(self.socket)
         self.socket.connect(address)
         self.session: str | None = None
         name = client_name()

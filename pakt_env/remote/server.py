@@ -31,6 +31,14 @@ and changes nothing or, where it had started a motion, leaves the robot holding 
 pose. One client owns the robot at a time (the protocol's sessions, ``--lease-s``); requests
 above ``protocol.MAX_MESSAGE_BYTES`` are dropped by the transport; configuration values outside
 their stated bounds are refused by name.
+
+Security model: a server bound beyond loopback (a robot network's interface) must have CURVE
+keys (:mod:`pakt_env.remote.keys`, ``--server-key``, ``--client-keys``): every message is then
+encrypted and authenticated, and a client whose public key is not in the admitted folder gets no
+reply at all. Loopback may stay open (whoever runs code on the control PC owns it anyway). It
+protects the robot from strangers on the network and from a second client taking it mid-run;
+it does not protect against an admitted client that misbehaves (its requests are still bounded
+and checked), nor against anyone with the control PC's keys or root on it.
 """
 
 from __future__ import annotations
@@ -52,6 +60,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from pakt_env.remote import protocol
+from pakt_env.remote.keys import ServerKeys, is_local, write_key_pair
 from pakt_env.remote.protocol import ProtocolError
 
 log = logging.getLogger(__name__)
@@ -165,7 +174,7 @@ class ControlServer:
 
     def __init__(self, address: str = "tcp://127.0.0.1:5555", *, backend: str = "mujoco", realtime: bool = False,
                  heartbeat_periods: float = 2.0, robot_ip: str | None = None, commanded_torque: bool = False,
-                 lease_s: float = 10.0):
+                 lease_s: float = 10.0, keys: ServerKeys | None = None):
         import zmq
 
         if backend not in BACKENDS:
@@ -174,6 +183,9 @@ class ControlServer:
             raise ValueError(f"the {backend} backend runs in real time: pass realtime=True (--realtime)")
         if not lease_s > 0:
             raise ValueError(f"lease_s must be > 0 s, got {lease_s}")
+        if keys is None and not is_local(address):
+            raise ValueError(f"binding {address} beyond loopback needs CURVE keys: --server-key FILE.key_secret "
+                             "--client-keys DIR (pakt-control-server keygen DIR --name NAME writes them)")
         self.backend, self.realtime = backend, realtime
         self.options = {"robot_ip": robot_ip, "commanded_torque": commanded_torque}
         self.fault: str | None = None
@@ -182,10 +194,12 @@ class ControlServer:
         self.session: str | None = None  # the owner's token
         self.owner: dict | None = None  # {"client", "since"} of the owner
         self.owner_seen = 0.0  # perf_counter of the owner's last request
-        self.context = zmq.Context.instance()
+        # A context of its own: the CURVE authenticator (ZAP handler) then guards this socket only.
+        self.context = zmq.Context() if keys is not None else zmq.Context.instance()
         self.socket = self.context.socket(zmq.REP)
         self.socket.setsockopt(zmq.LINGER, 0)
         self.socket.setsockopt(zmq.MAXMSGSIZE, protocol.MAX_MESSAGE_BYTES)
+        self.auth = keys.apply(self.context, self.socket) if keys is not None else None
         self.socket.bind(address)
         self.address = self.socket.getsockopt_string(zmq.LAST_ENDPOINT)
         self.link = None
@@ -505,6 +519,9 @@ class ControlServer:
         if self.link is not None:
             self.link.close()
         self.socket.close(0)
+        if self.auth is not None:
+            self.auth.stop()
+            self.context.term()
 
 
 def free_loopback_address() -> str:
@@ -534,8 +551,27 @@ def local_server(*args: str, startup_s: float = 60.0):
         proc.wait(timeout=10)
 
 
+def keygen_main(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(prog="pakt-control-server keygen",
+                                     description="write a CURVE key pair: DIR/NAME.key (public) and "
+                                                 "DIR/NAME.key_secret (readable by its owner only)")
+    parser.add_argument("folder")
+    parser.add_argument("--name", default="server", help="the pair's name (server, or a client machine's)")
+    args = parser.parse_args(argv)
+    try:
+        public, secret = write_key_pair(args.folder, args.name)
+    except FileExistsError as err:
+        parser.error(str(err))
+    print(f"public key {public} (hand it out), secret key {secret} (keep it on this machine)")
+
+
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="pakt-control-server", description=__doc__.split("\n\n")[0])
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["keygen"]:
+        keygen_main(argv[1:])
+        return
+    parser = argparse.ArgumentParser(prog="pakt-control-server", description=__doc__.split("\n\n")[0],
+                                     epilog="pakt-control-server keygen DIR --name NAME: write a CURVE key pair")
     parser.add_argument("--address", default="tcp://127.0.0.1:5555",
                         help="ZeroMQ endpoint to bind (default: loopback only; a robot network needs its interface)")
     parser.add_argument("--backend", default="mujoco", choices=sorted(BACKENDS))
@@ -547,15 +583,21 @@ def main(argv: list[str] | None = None) -> None:
                         help="the robot's tau_J mirrors the command (franka-sim, franky-sim): add model gravity")
     parser.add_argument("--lease-s", type=float, default=10.0,
                         help="seconds of an owner's silence after which another client may configure the robot")
+    parser.add_argument("--server-key", default=None, help="CURVE: this server's .key_secret file")
+    parser.add_argument("--client-keys", default=None, help="CURVE: folder of the admitted clients' public .key files")
     args = parser.parse_args(argv)
+    if (args.server_key is None) != (args.client_keys is None):
+        parser.error("--server-key and --client-keys go together")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
     try:
+        keys = ServerKeys(args.server_key, args.client_keys) if args.server_key else None
         server = ControlServer(args.address, backend=args.backend, realtime=args.realtime,
                                heartbeat_periods=args.heartbeat_periods, robot_ip=args.robot_ip,
-                               commanded_torque=args.commanded_torque, lease_s=args.lease_s)
-    except ValueError as err:
+                               commanded_torque=args.commanded_torque, lease_s=args.lease_s, keys=keys)
+    except (ValueError, OSError) as err:
         parser.error(str(err))
-    log.info("serving %s (%s, %s)", server.address, args.backend, "realtime" if args.realtime else "lockstep")
+    log.info("serving %s (%s, %s%s)", server.address, args.backend, "realtime" if args.realtime else "lockstep",
+             ", CURVE" if keys else "")
     try:
         server.serve()
     except KeyboardInterrupt:

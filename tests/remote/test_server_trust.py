@@ -166,3 +166,63 @@ def test_a_request_above_the_size_limit_is_not_read_and_the_server_goes_on(serve
         assert c.ask({"type": "hello", "client": just_below})["type"] == "ok"
     finally:
         c.close()
+
+
+def test_curve_keys_admit_listed_clients_only_and_beyond_loopback_they_are_required(tmp_path):
+    import stat
+
+    from pakt_env.envs import PaktEnv
+    from pakt_env.remote.keys import ClientKeys, ServerKeys, write_key_pair
+    from pakt_env.remote.server import main as server_main
+
+    server_public, server_secret = write_key_pair(tmp_path / "server", "server")
+    client_public, client_secret = write_key_pair(tmp_path / "client", "policy-pc")
+    _, stranger_secret = write_key_pair(tmp_path / "stranger", "stranger")
+    assert stat.S_IMODE(server_secret.stat().st_mode) == 0o600 and stat.S_IMODE(client_secret.stat().st_mode) == 0o600
+    with pytest.raises(FileExistsError, match="never overwritten"):
+        write_key_pair(tmp_path / "server", "server")
+    admitted = tmp_path / "admitted"
+    admitted.mkdir()
+    (admitted / client_public.name).write_bytes(client_public.read_bytes())
+    # Beyond loopback, no keys: refused before anything is bound.
+    with pytest.raises(ValueError, match=r"beyond loopback needs CURVE keys: --server-key"):
+        ControlServer("tcp://0.0.0.0:5555")
+    with pytest.raises(SystemExit):
+        server_main(["--address", "tcp://0.0.0.0:5555"])
+    server_secret.chmod(0o644)
+    with pytest.raises(PermissionError, match="readable by others"):
+        ServerKeys(str(server_secret), str(admitted))
+    server_secret.chmod(0o600)
+
+    srv = ControlServer("tcp://127.0.0.1:*", keys=ServerKeys(str(server_secret), str(admitted)))
+    stop = threading.Event()
+    thread = threading.Thread(target=srv.serve, args=(stop,), daemon=True)
+    thread.start()
+    try:
+        def hello(secret=None) -> bool:
+            sock = zmq.Context.instance().socket(zmq.REQ)
+            sock.setsockopt(zmq.LINGER, 0)
+            if secret is not None:
+                ClientKeys(str(server_public), str(secret)).apply(sock)
+            sock.connect(srv.address)
+            sock.send(protocol.encode({"type": "hello", "client": "probe"}))
+            answered = bool(sock.poll(1500))
+            sock.close(0)
+            return answered
+
+        assert hello(client_secret)  # an admitted key is served
+        assert not hello(stranger_secret)  # a key not in the folder gets nothing
+        assert not hello()  # nor does a client without CURVE
+        # The env through the encrypted link, as a trainer would configure it.
+        keys = {"server_public": str(server_public), "client_secret": str(client_secret)}
+        env = PaktEnv(task="peg", obs_mode="state", server=srv.address, server_keys=keys)
+        env.reset(seed=0)
+        obs, *_ = env.step(np.zeros(6))
+        assert np.all(np.isfinite(obs["tcp_pose"]))
+        env.close()
+        with pytest.raises(ValueError, match="server_keys needs server_public and client_secret"):
+            PaktEnv(task="peg", obs_mode="state", server=srv.address, server_keys={"server_public": "x"})
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        srv.close()
