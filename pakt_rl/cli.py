@@ -35,6 +35,9 @@ from pakt_rl.demos import DemonstrationError
 log = logging.getLogger("pakt")
 
 
+EXIT_LINK_LOST = 75  # EX_TEMPFAIL: the robot's control server stopped answering; rerun to resume
+
+
 class UserError(Exception):
     """A problem with what the user asked for, reported as one line."""
 
@@ -72,6 +75,10 @@ def command(name: str):
                 _remove_if_empty(_run_dir())
                 print(f"{name}: error: {err}", file=sys.stderr)
                 sys.exit(2)
+            except ConnectionError as err:  # the control server went away: what to do next is in the message
+                _remove_if_empty(_run_dir())
+                print(f"{name}: error: {err}", file=sys.stderr)
+                sys.exit(EXIT_LINK_LOST)
         return main
     return wrap
 

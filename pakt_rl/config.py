@@ -151,6 +151,10 @@ class TrainConfig:
             raise ValueError("training_starts and final_eval_trials must be >= 0")
         if self.stop_at_eval_success is not None and not 0.0 < self.stop_at_eval_success <= 1.0:
             raise ValueError(f"stop_at_eval_success must be in (0, 1] or null, got {self.stop_at_eval_success}")
+        if self.server is not None and self.operator["name"] == "kinesthetic":
+            raise ValueError("operator=kinesthetic is a simulated hand whose per-tick push runs only in the embedded "
+                             "simulation: with server= use condition=baseline or condition=hybrid (a SpaceMouse), or "
+                             "operator=person interventions=false on a real cell")
         if self.operator["name"] == "person" and self.interventions:
             raise ValueError("operator=person decides when to intervene (the dead-man switch): interventions=false")
         if not 0.0 < self.demo_fraction < 1.0:

@@ -47,6 +47,7 @@ from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
 from pakt_env.io import atomic_save_figure, atomic_write_bytes, atomic_write_json, existing_dir, replace_dir
 from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_env.operators.session import OperatorSession
+from pakt_env.remote.client import ServerUnavailable
 from pakt_env.tasks import NEAR_MISS_LABELS, get_task
 from pakt_rl.agent import RLPDAgent
 from pakt_rl.buffers import RLPDBuffers
@@ -58,6 +59,11 @@ from pakt_rl.runtime import keep_freed_memory
 from pakt_rl.transitions import ObservationFields, StateEncoder, transition
 
 log = logging.getLogger(__name__)
+
+
+class LinkLost(ConnectionError):
+    """The robot's control server stopped answering; the run's checkpoint holds every
+    transition up to the last completed step."""
 
 
 class ActedStep(NamedTuple):
@@ -479,6 +485,7 @@ class Trainer:
         reached = None  # env step of the evaluation that met stop_at_eval_success
         confusion = RewardConfusion()
         confusion.counts = self.counters["reward_confusion"]  # counted into the checkpointed counters
+        lost: ServerUnavailable | None = None  # the control server stopped answering
         try:
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
                    and self._stop_signal is None and reached is None):
@@ -539,6 +546,8 @@ class Trainer:
                                               self.counters["env_step"])
                 if self.counters["env_step"] % cfg.checkpoint_period == 0:
                     self.save_checkpoint()
+        except ServerUnavailable as err:  # acting or evaluating on a served robot: keep what was collected
+            lost = err
         finally:
             for s, handler in previous.items():
                 signal.signal(s, handler)
@@ -547,6 +556,10 @@ class Trainer:
             csv_file.close()
             writer.close()
         self.save_checkpoint()
+        if lost is not None:
+            raise LinkLost(f"{lost}; checkpoint written at env step {self.counters['env_step']} (every transition "
+                           "up to the last completed step): restart pakt-control-server, then rerun the same command "
+                           "to resume")
         summary = {"env_steps": self.counters["env_step"], "gradient_steps": self.agent.gradient_steps,
                    "episodes": self.counters["episode"], "initial_demo_time_s": self.demo_time_s,
                    "cumulative_interventions": self.counters["cumulative_interventions"],

@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 import pytest
+import torch
 
 zmq = pytest.importorskip("zmq")
 
@@ -247,3 +248,56 @@ def test_the_control_side_imports_neither_mujoco_gymnasium_nor_torch():
     out = subprocess.run([sys.executable, "-c", "import sys\n" + code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "mujoco" not in out.stdout and "torch" not in out.stdout
+
+
+def test_a_server_killed_mid_run_costs_no_collected_transition(tmp_path):
+    """``kill -9`` of the control server during training: the trainer writes a checkpoint with
+    every completed step and stops with a one-line LinkLost; with the server back on the same
+    address, the same command resumes, and the logs hold one history with no step missing."""
+    import csv
+    import os
+    import signal
+
+    from pakt_env.remote.server import free_loopback_address
+    from pakt_rl.trainer import LinkLost, Trainer
+    from tests.rl.helpers import TINY, train_config
+
+    address = free_loopback_address()
+    cfg = train_config(tmp_path, **{**TINY, "condition": "hybrid", "max_env_steps": 120, "checkpoint_period": 1000,
+                                    "server": address, "task__episode_length": 25})
+    with local_server("--address", address) as (_, proc):
+        first = Trainer(cfg)
+        session_step, done = first.session.step, []
+
+        def step_then_kill(action):
+            out = session_step(action)
+            done.append(out)
+            if len(done) == 70:  # the 70th training step has its reply: now the server dies
+                os.kill(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
+            return out
+
+        first.session.step = step_then_kill
+        with pytest.raises(LinkLost, match=r"checkpoint written at env step 70 .*rerun the same command to resume"):
+            first.run()
+    collected = first.buffers.online[:]
+    assert len(collected) == 70 and first.counters["env_step"] == 70
+    with local_server("--address", address):  # the server is back
+        resumed = Trainer(cfg)
+        summary = resumed.run()
+        resumed.close()
+    assert summary["env_steps"] == 120
+    online = resumed.buffers.online[:]
+    assert len(online) == 120
+    for key in ("observation", "action", "reward", "intervention"):
+        assert torch.equal(online[key][:70], collected[key]), key  # nothing lost, nothing doubled
+    assert resumed.counters["cumulative_interventions"] == int(online["intervention"].sum())
+    steps = [int(r["env_step"]) for r in csv.DictReader((tmp_path / "progress.csv").open())]
+    assert steps == sorted(set(steps)) and min(steps) <= 70 < max(steps) <= 120  # one history across the kill
+
+
+def test_a_simulated_hand_through_a_server_is_refused_in_one_line(tmp_path):
+    from tests.rl.helpers import TINY, train_config
+
+    with pytest.raises(ValueError, match="operator=kinesthetic is a simulated hand .* with server= use condition"):
+        train_config(tmp_path, **{**TINY, "server": "tcp://127.0.0.1:1"})
