@@ -1,5 +1,5 @@
-"""The simulated supervisor: each trigger, hand-back, and the same decisions for the same task
-states under every controller (it never reads a controller's force estimate)."""
+"""The simulated supervisor: each trigger, hand-back, and decisions that are those of the task
+state under every controller (it never reads a controller's force estimate)."""
 
 import numpy as np
 import pytest
@@ -76,36 +76,46 @@ def test_excessive_ground_truth_contact_force_is_unsafe():
 
 
 @pytest.mark.parametrize("kind", ["kinesthetic", "spacemouse"])
-def test_same_task_states_give_the_same_decisions_under_every_controller(kind):
-    """Record the task states of a C1 episode, replay them into the supervisors of C1 and C5
-    sessions (whose controllers estimate very different forces): identical decisions."""
-    env = PaktEnv("peg", controller="pakt", obs_mode="state")
-    env.reset(seed=3)
-    states = []
+@pytest.mark.parametrize("controller", ["pakt", "c5"])
+def test_the_sessions_decisions_are_those_of_the_task_state_under_every_controller(kind, controller):
+    """Run a supervised episode under each controller; record the plant's task state before
+    every step (TCP pose and ground-truth contact force, read from the simulator, not from the
+    session) and the session's decision. A fresh monitor fed only those task states decides
+    exactly as the session did, so no controller's output (its force estimate, which differs from
+    the ground truth here) enters the decisions."""
+    env = PaktEnv("peg", controller=controller, obs_mode="state")
+    session = OperatorSession(env, kind, 0, rule=RULE)
+    session.reset(seed=3)
+    start = env.plant.tcp_pose()[0]
     rng = np.random.default_rng(0)
-    for _ in range(60):
-        env.step(rng.uniform(-1, 1, 6))
+    truth, gap, decisions = [], [], []
+    for _ in range(100):
         p, R = env.plant.tcp_pose()
-        states.append((p, R, float(np.linalg.norm(env.plant.contact_wrench()[:3]))))
-    decisions = []
-    for controller in ("pakt", "c5"):
-        session = OperatorSession(PaktEnv("peg", controller=controller, obs_mode="state"), kind, 0, rule=RULE)
-        session.reset(seed=3)
-        decisions.append([session.monitor.update(*state) for state in states])
-    assert decisions[0] == decisions[1] and any(decisions[0])
+        truth.append((p, R, float(np.linalg.norm(env.plant.contact_wrench()[:3]))))
+        gap.append(abs(truth[-1][2] - float(np.linalg.norm(env.stack.wrench_estimate[:3]))))
+        session.step(np.r_[rng.uniform(-0.3, 0.3, 2), -1.0, rng.uniform(-0.3, 0.3, 3)])
+        decisions.append(session.active)
+    assert any(decisions) and not all(decisions)
+    if max(f for *_, f in truth) > 1.0:  # in contact, estimate and ground truth differ [N]: distinguishable inputs
+        assert max(gap) > 1.0
+    m = InterventionMonitor(TASK, RULE)
+    m.reset(start)
+    assert [m.update(*state) for state in truth] == decisions
 
 
 def test_the_session_reads_ground_truth_contact_never_the_estimate(monkeypatch):
+    """The robot state the session decides from (the link's last report) carries a huge force
+    estimate; the supervisor still sees the ground-truth contact, zero in free space."""
     env = PaktEnv("peg", obs_mode="state")
     session = OperatorSession(env, "kinesthetic", 0, rule=RULE)
     session.reset(seed=0)
     seen = []
     update = session.monitor.update
     monkeypatch.setattr(session.monitor, "update", lambda p, R, f: seen.append(f) or update(p, R, f))
-    env.stack.wrench_estimate[:] = 500.0  # a huge estimate must not matter
     for _ in range(3):
+        env.state.wrench_estimate[:] = 500.0  # in the very report the next decision reads
         session.step(np.zeros(6))
-        env.stack.wrench_estimate[:] = 500.0
+    assert np.all(env.state.contact_wrench == 0.0)
     assert seen == [0.0, 0.0, 0.0]  # free space: zero ground-truth contact
 
 
