@@ -66,9 +66,28 @@ def test_update_keeps_critic_out_of_the_actor_step_and_polyak_averages_targets()
     batch = transitions(32)
     critic_before = [p.clone() for p in agent.critic.parameters()]
     target_before = [p.clone() for p in agent.target_critic.parameters()]
-    calls = []
+    calls, at_actor_step = [], {}
+    actor_loss, actor_step = agent.actor_loss, agent.actor_opt.step
+
+    def snapshot_then_actor_loss(*args, **kwargs):  # the critic as the critic updates left it
+        at_actor_step["params"] = [p.detach().clone() for p in agent.critic.parameters()]
+        at_actor_step["grads"] = [p.grad.clone() for p in agent.critic.parameters()]
+        return actor_loss(*args, **kwargs)
+
+    def check_then_actor_step(*args, **kwargs):  # after the actor's backward pass
+        at_actor_step["grads_after_backward"] = [p.grad.clone() for p in agent.critic.parameters()]
+        at_actor_step["actor_grads"] = [p.grad is not None for p in agent.actor.parameters()]
+        return actor_step(*args, **kwargs)
+
+    agent.actor_loss, agent.actor_opt.step = snapshot_then_actor_loss, check_then_actor_step
     agent.update(lambda: (calls.append(1), batch)[1])
     assert len(calls) == 2  # critic-to-actor ratio 2
+    assert all(at_actor_step["actor_grads"])
+    for g0, g1 in zip(at_actor_step["grads"], at_actor_step["grads_after_backward"]):
+        assert torch.equal(g0, g1)  # the actor's loss put no gradient into the critic
+    for p0, p in zip(at_actor_step["params"], agent.critic.parameters()):
+        assert torch.equal(p0, p)  # nor did the actor or temperature step move it
+    assert all(p.requires_grad for p in agent.critic.parameters())  # unfrozen again for the next update
     for t0, p, t in zip(target_before, agent.critic.parameters(), agent.target_critic.parameters()):
         torch.testing.assert_close(t, t0 + 0.005 * (p.detach() - t0))  # tau = 0.005
     assert any(not torch.equal(p0, p) for p0, p in zip(critic_before, agent.critic.parameters()))

@@ -43,7 +43,9 @@ def test_value_is_the_ensemble_mean_at_the_actors_deterministic_action(tmp_path)
         mu = torch.tanh(agent.actor.mean(agent.actor.body(agent.actor.features(net_obs))))
         expected = float(agent.critic(net_obs, mu).mean())
     assert policy.value(obs) == pytest.approx(expected, rel=1e-6)
-    assert policy.value(obs) == policy.value(obs)  # no sampled action
+    rng = torch.get_rng_state()
+    policy.value(obs)
+    assert torch.equal(torch.get_rng_state(), rng)  # no action was sampled
     with torch.no_grad():  # constant critics 0.2 and 0.6: the mean, not the minimum
         for head, bias in zip((q[-1] for q in agent.critic.critics), (0.2, 0.6), strict=True):
             head.weight.zero_()

@@ -199,7 +199,10 @@ def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
                "heldout_negatives=20", "image_size=64", "iterations=30", f"hydra.run.dir={run}", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     report = json.loads((run / "classifier_report.json").read_text())
-    assert report["heldout"]["n"] >= 30 and 0.0 <= report["heldout"]["precision"] <= 1.0
+    heldout = report["heldout"]
+    assert heldout["n"] == 30 and heldout["positives"] == 10  # the held-out set asked for
+    # Even this tiny classifier (45 frames, 30 iterations) separates held-out states; seeded: 1.0 / 0.9 here.
+    assert heldout["precision"] >= 0.8 and heldout["recall"] >= 0.7, heldout
     assert (run / "classifier.pt").exists()
     # ... and training can take its reward from it.
     trainer = Trainer(tiny(tmp_path / "train", max_env_steps=60, classifier=str(run / "classifier.pt")))
