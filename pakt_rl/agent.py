@@ -176,11 +176,12 @@ class RLPDAgent(torch.nn.Module):
         return self.log_alpha.device
 
     # -- observations ---------------------------------------------------------------------
-    def storable(self, td: TensorDict) -> TensorDict:
+    def storable(self, td: TensorDict, crops: bool = True) -> TensorDict:
         """Transitions (or observation fields) in stored form: with cached features, every
         ``pixels`` entry (B, n_cam, S, S, 3) is replaced by its float16 ``maps`` (B, n_cam, C, h,
         w), or with ``cached_crops`` K > 1 those of the frame and K - 1 random crops of it
-        (B, K, n_cam, C, h, w), the frame first."""
+        (B, K, n_cam, C, h, w), the frame first; ``crops=False`` encodes the frame only (what
+        acting needs when nothing is stored: evaluation)."""
         if self.encoder is None or self.config.image_features == "raw":
             return td
         td = td.clone(recurse=False)
@@ -188,8 +189,9 @@ class RLPDAgent(torch.nn.Module):
             key = prefix + ("pixels",)
             if key in td.keys(include_nested=True):
                 pixels = td.pop(key).to(self.device)
-                crops = [pixels] + [self._crop(pixels) for _ in range(self.config.cached_crops - 1)]
-                maps = torch.stack([self.encoder.maps(c) for c in crops], dim=1) if len(crops) > 1 else \
+                extra = self.config.cached_crops - 1 if crops else 0
+                variants = [pixels] + [self._crop(pixels) for _ in range(extra)]
+                maps = torch.stack([self.encoder.maps(v) for v in variants], dim=1) if len(variants) > 1 else \
                     self.encoder.maps(pixels)
                 td.set(prefix + ("maps",), maps.to(torch.float16).cpu().contiguous())  # as a replay buffer stores it
         return td

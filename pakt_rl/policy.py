@@ -3,7 +3,8 @@
 ``observe`` builds the stored observation fields once per frame (state vector, and the wrist
 images or, with cached image features, their frozen-encoder maps), so the same fields feed the
 actor and the replay buffer without encoding a frame twice. ``actor`` may be a copy of the
-agent's actor (the acting side's published weights).
+agent's actor (the acting side's published weights); ``stores=False`` (evaluation: nothing is
+stored) skips the cached crops, which only updates use.
 """
 
 from __future__ import annotations
@@ -17,16 +18,17 @@ from pakt_rl.transitions import ObservationFields
 
 
 class Policy:
-    def __init__(self, agent: RLPDAgent, fields: ObservationFields, actor: torch.nn.Module | None = None):
+    def __init__(self, agent: RLPDAgent, fields: ObservationFields, actor: torch.nn.Module | None = None,
+                 stores: bool = True):
         if bool(agent.cameras) != fields.pixels:
             raise ValueError(f"agent has {agent.cameras} cameras but the observation fields "
                              f"{'include' if fields.pixels else 'exclude'} pixels")
-        self.agent, self.fields = agent, fields
+        self.agent, self.fields, self.stores = agent, fields, stores
         self.actor = agent.actor if actor is None else actor
 
     def observe(self, obs: dict) -> TensorDict:
         """Stored observation fields of one env observation."""
-        return self.agent.storable(self.fields(obs).unsqueeze(0))[0]
+        return self.agent.storable(self.fields(obs).unsqueeze(0), crops=self.stores)[0]
 
     def act(self, observed: TensorDict, deterministic: bool = False) -> np.ndarray:
         """Action (6,) in [-1, 1] from :meth:`observe`'s fields."""

@@ -232,7 +232,7 @@ class Trainer:
         self.acting_actor = copy.deepcopy(self.agent.actor).requires_grad_(False)
         fields = ObservationFields(self.env.task, pixels=cfg.pixels)
         self.policy = Policy(self.agent, fields, actor=self.acting_actor)
-        self.eval_policy = Policy(self.agent, fields)
+        self.eval_policy = Policy(self.agent, fields, stores=False)
         self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction,
                                    scratch_dir=str(self.out / "replay") if cfg.pixels else None)
         self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "cumulative_takeovers": 0,
@@ -659,7 +659,7 @@ def load_policy(checkpoint: str | Path) -> tuple[Policy, TrainConfig]:
         raise ValueError(f"{path} is not a PAKT checkpoint of this version ({err})") from None
     agent = make_agent(cfg)
     agent.load_state_dict_full(state["agent"])
-    return Policy(agent, ObservationFields(get_task(cfg.task_name, cfg.task), pixels=cfg.pixels)), cfg
+    return Policy(agent, ObservationFields(get_task(cfg.task_name, cfg.task), pixels=cfg.pixels), stores=False), cfg
 
 
 def saved_online_buffer(checkpoint: str | Path) -> TensorDict:

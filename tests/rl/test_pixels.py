@@ -58,6 +58,9 @@ def test_cached_crops_store_the_frame_first_and_updates_draw_one_crop_per_sample
     assert not torch.equal(three["maps"][:, 1], three["maps"][:, 2])  # two different random crops
     # Acting (no augmentation) sees the frame; an update draws one of the three per sample.
     torch.testing.assert_close(cropped.observation(three)["maps"], plain.observation(one)["maps"])
+    frame_only = cropped.storable(batch, crops=False)  # evaluation stores nothing: the frame alone
+    assert frame_only["maps"].shape == one["maps"].shape
+    torch.testing.assert_close(cropped.observation(frame_only)["maps"], plain.observation(one)["maps"])
     drawn = cropped.observation(three, augment=True)["maps"]
     stored = three["maps"].float()
     which = [[torch.equal(drawn[i], stored[i, k]) for k in range(3)] for i in range(32)]
