@@ -203,7 +203,11 @@ def run_row(run_dir: Path, condition: str, seed: int) -> dict:
            "intervention_events": result.get("cumulative_takeovers"), "trials": trials,
            "steps_after_time_budget": steps_after_time_budget(run_dir),
            "takeovers_by_reason": result.get("takeovers_by_reason"),  # runs before it was logged: None
-           "first_99_step": first_success_step(run_dir) if (run_dir / "progress.csv").exists() else None}
+           "first_99_step": first_success_step(run_dir) if (run_dir / "progress.csv").exists() else None,
+           "wall_s": result.get("wall_s"),
+           # a learned reward: its verdicts against the ground truth in training and in the final evaluation
+           "reward_confusion": result.get("reward_confusion"),
+           "eval_reward_confusion": result.get("final_eval", {}).get("reward_confusion")}
     if trials:
         row["success_ci95"] = clopper_pearson(round(result["final_success_rate"] * trials), trials)
     return row
@@ -306,7 +310,32 @@ def markdown(task: str, args, rows: list[dict], table: dict, changes: list[dict]
                   f"{fmt(r['first_99_step'], '{}')} |")
     md += ["", f"Protocol cap from these runs (1.5x the slowest first >= 99 % evaluation, at most "
            f"{PROTOCOL_CAP}): {pilot_cap(rows)} env steps."]
+    md += learned_reward_table(rows)
     return "\n".join(md) + "\n"
+
+
+def learned_reward_table(rows: list[dict]) -> list[str]:
+    """Markdown lines: per run with a learned reward, its per-step verdicts against the ground
+    truth over all training steps and over the final evaluation's rollouts (none: no lines)."""
+    fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
+    learned = [r for r in rows if r.get("reward_confusion")]
+    if not learned:
+        return []
+    md = ["", "Learned reward against the ground-truth test, per 10 Hz step (TP / FP / FN / TN; false positives "
+          "by the state's ground-truth label):", "",
+          "| Condition | Seed | Wall time [s] | Steps | TP / FP / FN / TN | Precision | Recall | FP by kind |",
+          "|---|---|---|---|---|---|---|---|"]
+    for r in learned:
+        for where, c in (("training", r["reward_confusion"]), ("final evaluation", r["eval_reward_confusion"])):
+            if c is None:
+                continue
+            cells = " / ".join(str(c[k]) for k in ("true_positive", "false_positive", "false_negative",
+                                                      "true_negative"))
+            kinds = ", ".join(f"{k} {n}" for k, n in sorted(c["false_positive_by_kind"].items())) or "none"
+            md.append(f"| {LETTERS[r['condition']]} | {r['seed']} ({where}) | "
+                      f"{fmt(r['wall_s'] if where == 'training' else None, '{:.0f}')} | {c['steps']} | {cells} | "
+                      f"{fmt(c['precision'], '{:.3f}')} | {fmt(c['recall'], '{:.3f}')} | {kinds} |")
+    return md
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -160,11 +160,30 @@ def test_experiment_script_writes_the_results_table(tmp_path):
     for r in runs:  # take-overs by supervisor rule, as the runs counted them
         assert sum(r["takeovers_by_reason"].values()) == r["intervention_events"]
     assert "Events by rule (unsafe / time / corridor / stall)" in md
+    assert "Learned reward" not in md  # ground-truth reward: no classifier table
     # Rerunning the same command skips the finished runs instead of evaluating them again.
     before = (tmp_path / "pakt_seed0" / "summary.json").stat().st_mtime_ns
     main(["--task", "peg", "--seeds", "0", "--env-steps", "120", "--trials", "1", "--conditions", "pakt",
           "--num-demos", "2", "--out", str(tmp_path)])
     assert (tmp_path / "pakt_seed0" / "summary.json").stat().st_mtime_ns == before
+
+
+
+def test_runs_with_a_learned_reward_get_its_confusion_table():
+    from pakt_rl.classifier import RewardConfusion
+    from pakt_rl.experiment import learned_reward_table
+
+    training, evaluation = RewardConfusion(), RewardConfusion()
+    for verdict, truth, label in ((True, True, "success"), (True, False, "incomplete"), (False, True, "success"),
+                                  (False, False, "free"), (False, False, "free")):
+        training.add(verdict, truth, label)
+    evaluation.add(False, True, "success")
+    row = {"condition": "pakt", "seed": 0, "wall_s": 1234.4, "reward_confusion": training.report(),
+           "eval_reward_confusion": evaluation.report()}
+    lines = learned_reward_table([row, {**row, "condition": "baseline", "reward_confusion": None}])
+    assert lines[-2] == "| P | 0 (training) | 1234 | 5 | 1 / 1 / 1 / 2 | 0.500 | 0.500 | incomplete 1 |"
+    assert lines[-1] == "| P | 0 (final evaluation) | – | 1 | 0 / 0 / 1 / 0 | – | 0.000 | none |"
+    assert learned_reward_table([{**row, "reward_confusion": None}]) == []
 
 
 def test_clopper_pearson_interval_and_the_pilot_cap():
