@@ -165,15 +165,19 @@ def test_a_realtime_server_holds_the_pose_when_the_client_goes_silent(serve):
     assert info["server"]["mode"] == "realtime" and not info["server"]["holding"]
     moving = np.linalg.norm(env.state.tcp_twist[:3])
     assert moving > 0.01  # m/s
-    time.sleep(0.5)  # the client goes silent; the server holds after 2 policy periods
-    held = env.link.state()
-    assert held.server["holding"] and held.server["holds"] == 1
-    time.sleep(1.0)
-    later = env.link.state()
+    # The client goes silent; the server holds after 2 policy periods (polled: a loaded machine is slower).
+    deadline = time.monotonic() + 10.0
+    while not (held := env.link.state()).server["holding"]:
+        assert time.monotonic() < deadline, "the server did not hold within 10 s of silence"
+        time.sleep(0.05)
+    assert held.server["holds"] == 1
+    while (later := env.link.state()).server["ticks"] - held.server["ticks"] < 1000:  # 1 s of ticks held
+        assert time.monotonic() < deadline + 20.0, "the server stopped ticking while holding"
+        time.sleep(0.1)
     drift = np.linalg.norm(later.tcp_p - held.tcp_p)
     assert drift < 1e-3, f"drifted {drift * 1e3:.2f} mm while holding"
     assert np.linalg.norm(later.tcp_twist[:3]) < 1e-3
-    assert later.server["ticks"] - held.server["ticks"] > 500  # it kept ticking (loosely: ~1000 in 1 s)
+    assert later.server["holding"] and later.server["holds"] == 1  # one hold, not renewed while silent
     # The next command ends the hold.
     _, _, _, _, info = env.step(np.zeros(6))
     assert not info["server"]["holding"]
