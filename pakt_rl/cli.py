@@ -30,7 +30,7 @@ from omegaconf import DictConfig, OmegaConf
 from pakt_env.config import available
 from pakt_env.io import atomic_write_json
 from pakt_rl.config import CONF_DIR, TrainConfig, env_kwargs, operator_model
-from pakt_rl.demos import DemonstrationError
+from pakt_rl.demos import DemonstrationError, DemonstrationsInterrupted, load_demos
 
 log = logging.getLogger("pakt")
 
@@ -113,12 +113,22 @@ def record_demos_main(cfg: DictConfig) -> None:
     out = Path(cfg.out) if cfg.out else _run_dir() / "demos.safetensors"
     log.info("recording %d %s demonstrations of %s with %s -> %s", cfg.num_demos, operator, task,
              c["controller"]["name"], out)
+    partial = out.with_name(out.stem + ".partial" + out.suffix)  # what a lost control server left
+    resume = load_demos(partial) if partial.exists() else None
+    if resume is not None:
+        log.info("resuming from %s: %d demonstrations finished", partial, len(resume["episodes"]))
     env = PaktEnv(**kwargs, reward_fn=reward_fn)
     try:
-        demos = record_demos(env, operator, cfg.num_demos, seed=cfg.seed, operator_model=model)
+        demos = record_demos(env, operator, cfg.num_demos, seed=cfg.seed, operator_model=model, resume=resume)
+    except DemonstrationsInterrupted as lost:
+        if lost.demos["episodes"]:
+            save_demos(lost.demos, partial)
+        raise ConnectionError(f"{lost}; kept in {partial}: restart pakt-control-server, then rerun the same command "
+                              "to record the rest") from None
     finally:
         env.close()
     save_demos(demos, out)
+    partial.unlink(missing_ok=True)
     times = [e["demo_time_s"] for e in demos["episodes"]]
     print(f"{len(times)} demonstrations of {task} ({operator}, {c['controller']['name']}) in "
           f"{demos['meta']['attempts']} attempts: total demonstration time {sum(times):.1f} s, "

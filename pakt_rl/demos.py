@@ -20,22 +20,63 @@ class DemonstrationError(RuntimeError):
     """The simulated operator did not succeed often enough (e.g. episodes too short)."""
 
 
+class DemonstrationsInterrupted(ConnectionError):
+    """The robot's control server stopped answering; ``demos`` holds the demonstrations finished
+    before (the one in progress is dropped), in :func:`record_demos`' form."""
+
+    def __init__(self, message: str, demos: dict):
+        super().__init__(message)
+        self.demos = demos
+
+
 def record_demos(env: PaktEnv, operator: str, num_demos: int, seed: int = 0, operator_model=None,
-                 max_attempts: int | None = None, dead_man: Switch | None = None) -> dict:
+                 max_attempts: int | None = None, dead_man: Switch | None = None, resume: dict | None = None) -> dict:
     """Record ``num_demos`` successful demonstrations in ``env`` (failed attempts are discarded
     and counted, as the paper excludes practice rollouts); an env with ``obs_mode="pixels"``
     stores the wrist images too. A ``person`` guides the robot while holding the dead-man switch
     (``dead_man``, default: opened from ``operator_model``); the steps between presses hold the
     robot and are stored as zero actions; success is the env's (on a robot: its classifier's).
-    Returns ``transitions`` (TensorDict [N]), ``episodes`` and ``meta``."""
+    ``resume``: demonstrations already recorded (a :class:`DemonstrationsInterrupted`'s), which
+    the recording continues from, attempt seeds included. Returns ``transitions`` (TensorDict
+    [N]), ``episodes`` and ``meta``. A control server that stops answering raises
+    :class:`DemonstrationsInterrupted` with the finished ones."""
+    from pakt_env.remote.client import ServerUnavailable
+
     session = OperatorSession(env, operator, seed, model=operator_model, dead_man=dead_man)
     pixels = env.obs_mode == "pixels"
     fields = ObservationFields(env.task, pixels=pixels)
     rows, episodes, attempts = [], [], 0
+    if resume is not None and resume["episodes"]:
+        rows, episodes = list(resume["transitions"].unbind(0)), list(resume["episodes"])
+        attempts = resume["meta"]["attempts"]
     max_attempts = max_attempts or 3 * num_demos
-    while len(episodes) < num_demos and attempts < max_attempts:
-        episode_seed = seed * 100_003 + attempts
-        attempts += 1
+
+    def result() -> dict:
+        return {"transitions": torch.stack(rows) if rows else None, "episodes": episodes,
+                "meta": {"task": env.task.name, "operator": operator, "controller": env.controller_name,
+                         "obs": env.obs_mode, "image_size": env.image_size if pixels else None,
+                         "attempts": attempts, "encoder": fields.encode.metadata()}}
+
+    counter = [attempts]
+    try:
+        _record(session, env, fields, num_demos, seed, max_attempts, rows, episodes, counter)
+    except ServerUnavailable as err:
+        attempts = counter[0] - 1  # the attempt in progress is dropped and tried again on resume
+        raise DemonstrationsInterrupted(f"{err}; {len(episodes)} of {num_demos} demonstrations were finished",
+                                        result()) from None
+    attempts = counter[0]
+    if len(episodes) < num_demos:
+        raise DemonstrationError(f"only {len(episodes)} of {num_demos} demonstrations succeeded in {attempts} "
+                                 f"attempts of at most {env.task.episode_length} steps")
+    return result()
+
+
+def _record(session, env, fields, num_demos, seed, max_attempts, rows, episodes, attempts) -> None:
+    """The attempts of :func:`record_demos`; ``attempts`` is a one-element counter (the attempt
+    in progress included) so that an interrupted recording knows where it stood."""
+    while len(episodes) < num_demos and attempts[0] < max_attempts:
+        episode_seed = seed * 100_003 + attempts[0]
+        attempts[0] += 1
         first, _ = session.reset(seed=episode_seed)
         current = fields(first)
         session.take_over()
@@ -51,16 +92,6 @@ def record_demos(env: PaktEnv, operator: str, num_demos: int, seed: int = 0, ope
             episodes.append({"start": len(rows), "length": len(episode), "success": True,
                              "seed": episode_seed, "demo_time_s": len(episode) * env.robot.policy_dt})
             rows.extend(episode)
-    if len(episodes) < num_demos:
-        raise DemonstrationError(f"only {len(episodes)} of {num_demos} demonstrations succeeded in {attempts} "
-                                 f"attempts of at most {env.task.episode_length} steps")
-    return {
-        "transitions": torch.stack(rows),
-        "episodes": episodes,
-        "meta": {"task": env.task.name, "operator": operator, "controller": env.controller_name,
-                 "obs": env.obs_mode, "image_size": env.image_size if pixels else None, "attempts": attempts,
-                 "encoder": fields.encode.metadata()},
-    }
 
 
 def save_demos(demos: dict, path: str | Path) -> Path:

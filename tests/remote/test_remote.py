@@ -305,3 +305,43 @@ def test_a_simulated_hand_through_a_server_is_refused_in_one_line(tmp_path):
 
     with pytest.raises(ValueError, match="operator=kinesthetic is a simulated hand .* with server= use condition"):
         train_config(tmp_path, **{**TINY, "server": "tcp://127.0.0.1:1"})
+
+
+def test_demonstrations_survive_a_server_killed_mid_recording():
+    """The finished demonstrations come back with the error; recording resumes from them on the
+    restarted server (the attempt in progress is tried again) and ends with all of them."""
+    import os
+    import signal
+
+    from pakt_env.remote.server import free_loopback_address
+    from pakt_rl.demos import DemonstrationsInterrupted, record_demos
+
+    address = free_loopback_address()
+    kwargs = dict(task="peg", controller="pakt", obs_mode="state", server=address, server_timeout=2.0)
+    with local_server("--address", address) as (_, proc):
+        env = PaktEnv(**kwargs)
+        link_reset, link_step, resets = env.link.reset, env.link.step, []
+        env.link.reset = lambda p, R: (resets.append(1), link_reset(p, R))[1]
+
+        def step_then_maybe_die(delta):
+            state = link_step(delta)
+            if len(resets) == 3 and env.steps == 4:  # 5 steps into the third attempt: the server dies
+                os.kill(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
+            return state
+
+        env.link.step = step_then_maybe_die
+        with pytest.raises(DemonstrationsInterrupted, match="of 3 demonstrations were finished") as lost:
+            record_demos(env, "spacemouse", 3, seed=0)
+    partial = lost.value.demos
+    finished = len(partial["episodes"])
+    assert finished >= 1 and partial["meta"]["attempts"] == 2  # the third attempt is dropped, to be tried again
+    assert len(partial["transitions"]) == sum(e["length"] for e in partial["episodes"])
+    with local_server("--address", address):
+        env = PaktEnv(**kwargs)
+        demos = record_demos(env, "spacemouse", 3, seed=0, resume=partial)
+        env.close()
+    assert len(demos["episodes"]) == 3 and demos["episodes"][:finished] == partial["episodes"]
+    n = len(partial["transitions"])
+    assert torch.equal(demos["transitions"]["action"][:n], partial["transitions"]["action"])
+    assert demos["episodes"][finished]["seed"] == 2  # the dropped attempt's seed, tried again
