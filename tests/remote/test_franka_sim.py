@@ -77,15 +77,18 @@ def robot(tmp_path_factory):
         sim.wait(timeout=10)
 
 
-def make_env(address: str) -> PaktEnv:
+@pytest.fixture
+def env(robot):
+    """The env on the served FR3, closed after the test whatever happened (closing releases the
+    robot: the next test's client owns it then)."""
     # No ground truth on a robot: the reward comes from a classifier; none is needed here.
-    return PaktEnv(task="peg", obs_mode="state", server=address, reward_fn=lambda obs: False, server_timeout=30.0,
-                   robot_params=load_config("robot/fr3"))  # the FR3 controller model (conf/robot/fr3.yaml)
+    env = PaktEnv(task="peg", obs_mode="state", server=robot[0], reward_fn=lambda obs: False, server_timeout=30.0,
+                  robot_params=load_config("robot/fr3"))  # the FR3 controller model (conf/robot/fr3.yaml)
+    yield env
+    env.close()
 
 
-def test_reset_hold_and_a_2_mm_action_on_the_fr3(robot):
-    address, _, _ = robot
-    env = make_env(address)
+def test_reset_hold_and_a_2_mm_action_on_the_fr3(env):
     env.reset(seed=3)  # a move through the conservative reference generator to the randomized reset pose
     start = env.state
     assert start.success is None and start.contact_wrench is None  # a robot has no ground truth
@@ -105,12 +108,10 @@ def test_reset_hold_and_a_2_mm_action_on_the_fr3(robot):
     expected = before.tcp_R @ np.array([2e-3, 0.0, 0.0])
     assert np.linalg.norm(moved - expected) < 5e-4, f"moved {moved * 1e3} mm, expected {expected * 1e3}"
     assert env.state.server["fault"] is None  # no torque discontinuity, no limit violated
-    env.close()
 
 
-def test_the_observer_finds_a_push_the_robot_does_not_report_and_guidance_follows_it(robot):
-    address, sim, _ = robot
-    env = make_env(address)
+def test_the_observer_finds_a_push_the_robot_does_not_report_and_guidance_follows_it(robot, env):
+    sim = robot[1]
     env.reset(seed=4)
     env.set_guiding(True)
     start = env.state.tcp_p.copy()
@@ -127,12 +128,10 @@ def test_the_observer_finds_a_push_the_robot_does_not_report_and_guidance_follow
     assert max(e[0] for e in estimates) > 4.0  # our estimate sees the push (franka-sim's own is zero)
     assert info["intervention"] and np.abs(info["intervene_action"]).max() > 0
     env.set_guiding(False)
-    env.close()
 
 
-def test_a_stalled_loop_is_a_reported_reflex_recovered_only_on_request(robot):
-    address, _, server = robot
-    env = make_env(address)
+def test_a_stalled_loop_is_a_reported_reflex_recovered_only_on_request(robot, env):
+    server = robot[2]
     env.reset(seed=5)
     env.step(np.zeros(6))
     server.send_signal(signal.SIGSTOP)  # the control loop stalls (a frozen control PC)
@@ -151,4 +150,3 @@ def test_a_stalled_loop_is_a_reported_reflex_recovered_only_on_request(robot):
         _, _, _, _, info = env.step(np.zeros(6))
     assert info["server"]["fault"] is None
     assert np.linalg.norm(env.state.tcp_p - before) < 2e-3  # it holds where it stopped
-    env.close()

@@ -317,9 +317,9 @@ def test_demonstrations_survive_a_server_killed_mid_recording():
     from pakt_rl.demos import DemonstrationsInterrupted, record_demos
 
     address = free_loopback_address()
-    kwargs = dict(task="peg", controller="pakt", obs_mode="state", server=address, server_timeout=2.0)
+    kwargs = dict(task="peg", controller="pakt", obs_mode="state", server=address)
     with local_server("--address", address) as (_, proc):
-        env = PaktEnv(**kwargs)
+        env = PaktEnv(**kwargs, server_timeout=2.0)  # the kill is noticed 2 s after it
         link_reset, link_step, resets = env.link.reset, env.link.step, []
         env.link.reset = lambda p, R: (resets.append(1), link_reset(p, R))[1]
 
@@ -338,7 +338,7 @@ def test_demonstrations_survive_a_server_killed_mid_recording():
     assert finished >= 1 and partial["meta"]["attempts"] == 2  # the third attempt is dropped, to be tried again
     assert len(partial["transitions"]) == sum(e["length"] for e in partial["episodes"])
     with local_server("--address", address):
-        env = PaktEnv(**kwargs)
+        env = PaktEnv(**kwargs, server_timeout=60.0)  # a fresh server's first configure builds the robot
         demos = record_demos(env, "spacemouse", 3, seed=0, resume=partial)
         env.close()
     assert len(demos["episodes"]) == 3 and demos["episodes"][:finished] == partial["episodes"]
