@@ -196,7 +196,8 @@ class ClassifierReward:
 
     @torch.no_grad()
     def __call__(self, obs: dict) -> bool:
-        images = torch.from_numpy(np.stack([obs[c] for c in CAMERAS]))[None]
+        device = next(self.model.parameters()).device
+        images = torch.from_numpy(np.stack([obs[c] for c in CAMERAS]))[None].to(device)
         return bool(torch.sigmoid(self.model(images)).item() > self.threshold)
 
 
@@ -250,11 +251,11 @@ def save_classifier(model: SuccessClassifier, path: str | Path, meta: dict) -> P
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def classifier_reward(path: str | Path) -> tuple[ClassifierReward, int]:
-    """The ``reward_fn`` of a saved classifier (``sigmoid(f(o)) > `` its threshold) and the image
-    size [px] it was trained on."""
+def classifier_reward(path: str | Path, device: str | torch.device = "cpu") -> tuple[ClassifierReward, int]:
+    """The ``reward_fn`` of a saved classifier (``sigmoid(f(o)) > `` its threshold), evaluated on
+    ``device``, and the image size [px] it was trained on."""
     model, meta = load_classifier(path)
-    return ClassifierReward(model, meta["threshold"]), meta["image_size"]
+    return ClassifierReward(model.to(device), meta["threshold"]), meta["image_size"]
 
 
 def load_classifier(path: str | Path, encoder_weights: str | None = None) -> tuple[SuccessClassifier, dict]:

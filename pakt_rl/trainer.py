@@ -107,7 +107,7 @@ def make_training_env(cfg: TrainConfig) -> PaktEnv:
         return PaktEnv(**cfg.env_kwargs())
     from pakt_rl.classifier import classifier_reward
 
-    reward_fn, image_size = classifier_reward(cfg.classifier)
+    reward_fn, image_size = classifier_reward(cfg.classifier, cfg.torch_device)
     if cfg.pixels and image_size != cfg.image_size:
         raise ValueError(f"classifier was trained on {image_size} px images, policy uses {cfg.image_size}")
     if not cfg.pixels:

@@ -251,7 +251,7 @@ class ScriptedVerdicts:
 
 def test_a_learned_reward_alone_reaches_the_learner_and_its_confusion_is_counted(tmp_path, monkeypatch):
     verdicts = ScriptedVerdicts()
-    monkeypatch.setattr("pakt_rl.classifier.classifier_reward", lambda path: (verdicts, 32))
+    monkeypatch.setattr("pakt_rl.classifier.classifier_reward", lambda path, device: (verdicts, 32))
     trainer = Trainer(tiny(tmp_path, max_env_steps=200, classifier="scripted.pt"))
     truth, labels = [], []
     session_step = trainer.session.step
