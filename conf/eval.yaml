@@ -4,9 +4,9 @@
 defaults:
   - cameras: link          # link: the simulator's renderer (here or on a control server) | realsense: this PC's cameras
   - _self_
-checkpoint: ???
-trials: 100
-seed: 123456
+checkpoint: ???             # required: a run's checkpoint/ folder (pakt-train writes <run>/checkpoint)
+trials: 100                 # evaluation episodes without interventions (the paper's 100 trials)
+seed: 123456                # reset states of the trials are drawn from this seed
 server: null            # tcp://HOST:PORT of a pakt-control-server (robot or simulation); null: the embedded MuJoCo simulation
 server_keys: null       # CURVE keys for a server bound beyond loopback: {server_public: FILE.key, client_secret: FILE.key_secret}
 obs: null               # null: the checkpoint's; "state" / "pixels": refuse a checkpoint of the other mode

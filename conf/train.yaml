@@ -27,26 +27,26 @@ async_frames_per_batch: 1   # env steps per batch an acting process sends (async
 actors: 1               # acting processes of mode=distributed, each with its own env and operator
 ray_address: null       # mode=distributed: null starts a local Ray instance on 127.0.0.1; "auto" or
                         # "ray://HEAD:10001" joins a running cluster (its actors may run on other machines)
-seed: 0
+seed: 0                     # every random draw of the run: demonstrations, resets, networks, sampling, operator noise
 threads: 1              # torch threads of this run (results/agent/threads.json); in a sweep n_jobs x threads
                         # must not exceed the machine's cores
-num_demos: 20
+num_demos: 20               # demonstrations recorded (or loaded from demos_path) into the demo buffer before training
 demos_path: null        # default: <run dir>/demos.safetensors, recorded if missing
-max_env_steps: 1000000
-max_gradient_steps: 1000000
+max_env_steps: 1000000      # 10 Hz env steps of training (the run's budget)
+max_gradient_steps: 1000000  # learner updates at most (each critic_actor_ratio critic steps + one actor step)
 batch_size: 256         # 128 demo + 128 online
-demo_fraction: 0.5
+demo_fraction: 0.5          # share of each batch drawn from the demo buffer (RLPD's symmetric sampling)
 buffer_capacity: 200000 # per buffer (demo and online); pixel runs check the disk it needs at start
 training_starts: 100    # online transitions
-updates_per_step: 1
+updates_per_step: 1         # gradient steps per env step once training has started (the update-to-data ratio)
 publish_interval: 50    # env steps between actor publications to the acting side
 eval_period: 2000       # env steps (reset states seeded by the step: the same for every run)
-eval_rollouts: 5
+eval_rollouts: 5            # rollouts without interventions per evaluation
 stop_at_eval_success: null  # e.g. 0.99: end the run at the first evaluation with this success rate (pilots)
 checkpoint_period: 5000 # env steps (SIGINT / SIGTERM also write one before exiting)
 interventions: true     # the simulated supervisor (conf/supervisor) takes over during training
 classifier: null        # path to a pakt-train-classifier classifier.pt: learned reward instead of ground truth
-final_eval_trials: 100
+final_eval_trials: 100      # trials of the final evaluation (fixed reset states), written to summary.json
 progress: true          # tqdm progress bar
 out_dir: null           # null: Hydra's run directory
 

@@ -3,4 +3,4 @@
 defaults:
   - override /controller: c5
   - override /operator: spacemouse
-condition: baseline
+condition: baseline         # the condition's name in the run folder, summary.json and the comparison tables

@@ -3,4 +3,4 @@
 defaults:
   - override /controller: pakt
   - override /operator: spacemouse
-condition: hybrid
+condition: hybrid           # the condition's name in the run folder, summary.json and the comparison tables

@@ -3,4 +3,4 @@
 defaults:
   - override /controller: pakt
   - override /operator: kinesthetic
-condition: pakt
+condition: pakt             # the condition's name in the run folder, summary.json and the comparison tables

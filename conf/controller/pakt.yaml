@@ -1,8 +1,8 @@
 # C1 (PAKT): reference generator + fully compensated Cartesian impedance (paper Eq. impedance_controller).
 # Values: paper appendix table "Baseline-versus-ours comparison", column "Ours".
-name: pakt
-law: c1
-uses_reference_generator: true
+name: pakt                  # the controller's name (the group option, env keyword controller=)
+law: c1                     # the control law the stack runs (c1 | c2 | hilserl)
+uses_reference_generator: true  # whether targets pass the jerk/acceleration/velocity-limited reference generator
 stiffness: [3000.0, 3000.0, 3000.0, 300.0, 300.0, 300.0]     # K [N/m, Nm/rad]
 damping_factors: [0.7, 0.7, 0.7, 0.7, 0.7, 0.7]              # zeta, double diagonalization
 reference_bandwidth: 30.0                                     # omega [1/s], triple pole at -omega

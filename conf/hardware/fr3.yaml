@@ -22,4 +22,4 @@ reset_limits:
                                             # generator's bandwidth makes it cycle about the goal)
   rotation_jerk: 10000.0                    # [rad/s^3], symmetric
 reset_tolerance: [0.02, 0.1]                # [m, rad]: a move that comes to rest farther from the pose faults
-reset_timeout_s: 15.0
+reset_timeout_s: 15.0       # [s] a reset move still moving after this long faults

@@ -24,7 +24,7 @@ reset_limits:
                                             # generator's bandwidth makes it cycle about the goal)
   rotation_jerk: 10000.0                    # [rad/s^3], symmetric
 reset_tolerance: [0.02, 0.1]                # [m, rad]: a move that comes to rest farther from the pose faults
-reset_timeout_s: 15.0
+reset_timeout_s: 15.0       # [s] a reset move still moving after this long faults
 # libfranka 0.9's control loop calls back every 1 ms; a cycle waits this long [s] for the torque
 # computed from its state, else the newest torque goes out and the cycle counts as missed.
 reply_budget_s: 5.0e-4

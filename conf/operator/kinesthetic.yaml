@@ -1,6 +1,6 @@
 # Simulated kinesthetic operator through GuideMode (pakt_env.operators.KinestheticOperator).
 # A human hand guiding a robot; values fixed from first principles before any comparison run.
-name: kinesthetic
+name: kinesthetic           # the operator's name (the group option)
 hand:
   # Arm endpoint stiffness of a relaxed-to-moderately co-contracted arm is 200-1000 N/m
   # (Mussa-Ivaldi et al. 1985; Burdet et al. 2001).

@@ -1,6 +1,6 @@
 # The simulated plant's fidelity effects (pakt_env.backends.PlantFidelity), all off: the plant
 # is the controller's own rigid-body model (the default). Each effect acts in the plant only.
-name: perfect
+name: perfect               # the plant option's name
 armature: 0.0                          # [kg m^2] reflected rotor inertia per joint (MuJoCo joint armature)
 joint_damping: 0.0                     # [Nm s/rad] viscous joint friction
 joint_friction: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]   # [Nm] Coulomb joint friction (MuJoCo frictionloss)

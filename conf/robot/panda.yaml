@@ -1,7 +1,7 @@
 # Franka Emika Panda (7 DoF, Franka Hand held rigid). Frames: base = world, TCP = panda_hand_tcp
 # (+ tcp_offset in the TCP frame). Units: SI (m, rad, N, Nm, s).
-urdf: example-robot-data/robots/panda_description/urdf/panda.urdf
-tcp_frame: panda_hand_tcp
+urdf: example-robot-data/robots/panda_description/urdf/panda.urdf  # URDF, resolved inside the installed example-robot-data package
+tcp_frame: panda_hand_tcp   # the TCP frame of the model (poses, twists and wrenches are about it)
 tcp_offset: [0.0, 0.0, 0.0]          # [m] extra translation of the TCP, expressed in panda_hand_tcp
 # Reset / nullspace configuration [rad]: elbow up, hand pointing down (SRDF "default" pose).
 home_q: [0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398]

@@ -1,5 +1,5 @@
 # Paper appendix tables "Task-specific configuration" and "Task-specific reference-generator limits".
-name: limit_fixture
+name: limit_fixture         # the task's name (+task=, the env id's task)
 episode_length: 150            # [steps at 10 Hz]
 action_scale: [0.01, 0.02]     # [m, rad] per unit action (translation, rotation)
 reset_xy_range: 0.02           # [m], uniform +-

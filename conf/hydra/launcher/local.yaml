@@ -2,4 +2,4 @@
 # n_jobs x threads must not exceed the cores (pakt-train checks it); 2 cores: 2 runs of 1 thread.
 defaults:
   - joblib
-n_jobs: 2
+n_jobs: 2                   # runs in parallel (processes)
