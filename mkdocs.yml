@@ -78,3 +78,7 @@ nav:
           - pakt_env.operators: reference/api/pakt_env.operators.md
           - pakt_env.bench: reference/api/pakt_env.bench.md
           - pakt_rl: reference/api/pakt_rl.md
+          - pakt_rl.agent: reference/api/pakt_rl.agent.md
+          - pakt_rl.training: reference/api/pakt_rl.training.md
+          - pakt_rl.data: reference/api/pakt_rl.data.md
+          - pakt_rl.analysis: reference/api/pakt_rl.analysis.md

@@ -36,9 +36,9 @@ from tensordict import TensorDict
 
 from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
 from pakt_env.io import atomic_write_json
-from pakt_rl.agent import RLPDAgent, RLPDConfig
-from pakt_rl.runtime import keep_freed_memory
-from pakt_rl.transitions import StateEncoder
+from pakt_rl.agent.rlpd import RLPDAgent, RLPDConfig
+from pakt_rl.agent.transitions import StateEncoder
+from pakt_rl.training.runtime import keep_freed_memory
 
 
 def _tanh_normal_sample(actor, obs):
@@ -131,7 +131,7 @@ def training_throughput(env_steps: int, training_starts: int = 100) -> dict:
     import tempfile
 
     from pakt_rl.config import TrainConfig
-    from pakt_rl.trainer import Trainer
+    from pakt_rl.training.trainer import Trainer
 
     rows = []
     for mode, frames, actors in (("sync", 1, 1), ("async", 1, 1), ("async", 10, 1), ("distributed", 1, 1),

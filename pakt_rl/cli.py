@@ -30,7 +30,7 @@ from omegaconf import DictConfig, OmegaConf
 from pakt_env.config import available
 from pakt_env.io import atomic_write_json
 from pakt_rl.config import CONF_DIR, TrainConfig, env_kwargs, operator_model
-from pakt_rl.demos import DemonstrationError, DemonstrationsInterrupted, load_demos
+from pakt_rl.data.demos import DemonstrationError, DemonstrationsInterrupted, load_demos
 
 log = logging.getLogger("pakt")
 
@@ -94,7 +94,7 @@ def _task(cfg: DictConfig) -> str:
 @command("pakt-record-demos")
 def record_demos_main(cfg: DictConfig) -> None:
     from pakt_env.envs import PaktEnv
-    from pakt_rl.demos import record_demos, save_demos
+    from pakt_rl.data.demos import record_demos, save_demos
 
     task = _task(cfg)
     c = OmegaConf.to_container(cfg, resolve=True)
@@ -103,7 +103,7 @@ def record_demos_main(cfg: DictConfig) -> None:
                         c["cameras"], c["server_keys"])
     reward_fn = None
     if cfg.classifier:  # on a robot: success is the classifier's decision
-        from pakt_rl.classifier import classifier_reward
+        from pakt_rl.agent.classifier import classifier_reward
 
         if cfg.obs != "pixels":
             raise UserError("classifier= needs obs=pixels (the classifier reads the wrist images)")
@@ -157,7 +157,7 @@ def train_config(cfg: DictConfig, out_dir: Path) -> TrainConfig:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="train")
 @command("pakt-train")
 def train_main(cfg: DictConfig) -> None:
-    from pakt_rl.trainer import Trainer
+    from pakt_rl.training.trainer import Trainer
 
     _task(cfg)
     run = train_config(cfg, _run_dir())
@@ -181,7 +181,7 @@ def train_main(cfg: DictConfig) -> None:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="classifier")
 @command("pakt-train-classifier")
 def train_classifier_main(cfg: DictConfig) -> None:
-    from pakt_rl.classifier import (
+    from pakt_rl.agent.classifier import (
         SuccessClassifier,
         collect_dataset,
         evaluate_classifier,
@@ -204,7 +204,7 @@ def train_classifier_main(cfg: DictConfig) -> None:
                                   image_size=cfg.image_size, task_params=task_params)
     elif cfg.labels == "person":
         from pakt_env.envs import PaktEnv
-        from pakt_rl.classifier import collect_labelled_frames, never_success
+        from pakt_rl.agent.classifier import collect_labelled_frames, never_success
 
         if c["operator"]["name"] != "person":
             raise UserError("labels=person needs operator=person (its dead-man switch and success key)")
@@ -242,7 +242,8 @@ def train_classifier_main(cfg: DictConfig) -> None:
 @command("pakt-eval")
 def eval_main(cfg: DictConfig) -> None:
     from pakt_env.envs import PaktEnv
-    from pakt_rl.trainer import evaluate, load_policy
+    from pakt_rl.training.checkpoints import load_policy
+    from pakt_rl.training.evaluation import evaluate
 
     task = _task(cfg)
     policy, run = load_policy(cfg.checkpoint)
@@ -272,7 +273,7 @@ def _video(policy, run: TrainConfig, seed: int, path: Path) -> None:
     import imageio.v2 as imageio
 
     from pakt_env.envs import PaktEnv
-    from pakt_rl.trainer import evaluate
+    from pakt_rl.training.evaluation import evaluate
 
     frames: list = []
     env = PaktEnv(**run.env_kwargs(), render_mode="rgb_array")

@@ -30,7 +30,7 @@ from pakt_env.control.params import ControllerParams
 from pakt_env.operators import HandModel, InterventionRule, PersonSwitches, SpaceMouseModel
 from pakt_env.robot import RobotParams
 from pakt_env.tasks.base import TaskParams
-from pakt_rl.agent import RLPDConfig
+from pakt_rl.agent.rlpd import RLPDConfig
 
 log = logging.getLogger(__name__)
 CONF_DIR = str(resources.files("pakt_env.conf"))

@@ -8,7 +8,7 @@ from hydra.errors import ConfigCompositionException
 from pakt_env.control.stack import run_ticks
 from pakt_env.envs import PaktEnv
 from pakt_rl.config import TrainConfig
-from pakt_rl.trainer import make_agent, make_session, make_training_env
+from pakt_rl.training.setup import make_agent, make_session, make_training_env
 
 
 def compose(*overrides, task="peg"):

@@ -6,6 +6,7 @@ stack blocked."""
 import subprocess
 import sys
 from importlib.metadata import requires
+from pathlib import Path
 
 from packaging.requirements import Requirement
 
@@ -42,7 +43,7 @@ def test_the_env_runs_without_the_training_stack_and_training_names_the_missing_
             "obs, *_ = env.step(np.array([1, 0, 0, 0, 0, 0], dtype=np.float32))\n"
             "moved = obs['tcp_pose'][0] - start['tcp_pose'][0]\n"
             "print('env ok' if np.isfinite(obs['tcp_pose']).all() and moved > 1e-3 else f'moved {moved}')\n"
-            "import pakt_rl.demo_file  # the file format needs no training stack\n"
+            "import pakt_rl.data.demo_file  # the file format needs no training stack\n"
             "try:\n"
             "    import pakt_rl.cli\n"
             "except ImportError as error:\n"
@@ -52,3 +53,59 @@ def test_the_env_runs_without_the_training_stack_and_training_names_the_missing_
     lines = out.stdout.strip().splitlines()
     assert lines[0] == "env ok"
     assert "pip install 'pakt[rl]'" in lines[1] and "torch" in lines[1]
+
+
+def _pakt_rl_imports() -> dict[str, set[str]]:
+    """Module -> the pakt_rl modules it imports (lazy imports inside functions included), read
+    from the installed package's sources."""
+    import ast
+
+    import pakt_rl
+
+    root = Path(pakt_rl.__file__).parent
+    names = {".".join(("pakt_rl", *p.relative_to(root).with_suffix("").parts)).removesuffix(".__init__"): p
+             for p in root.rglob("*.py")}
+    graph: dict[str, set[str]] = {}
+    for name, path in names.items():
+        deps: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("pakt_rl"):
+                deps.add(node.module)
+                deps |= {f"{node.module}.{a.name}" for a in node.names if f"{node.module}.{a.name}" in names}
+            elif isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names if a.name.startswith("pakt_rl")}
+        graph[name] = deps - {name}
+    return graph
+
+
+def test_pakt_rl_has_no_import_circle_and_its_rooms_import_one_way():
+    graph = _pakt_rl_imports()
+    assert {"pakt_rl.agent.rlpd", "pakt_rl.training.trainer", "pakt_rl.data.demo_file",
+            "pakt_rl.analysis.experiment"} <= set(graph), "the subpackage layout changed: update this test"
+    state: dict[str, int] = {}
+
+    def visit(module: str, path: list[str]) -> None:
+        if state.get(module) == 1:
+            raise AssertionError("import circle: " + " -> ".join(path[path.index(module):] + [module]))
+        if state.get(module) == 2:
+            return
+        state[module] = 1
+        for dep in sorted(graph.get(module, ())):
+            visit(dep, [*path, module])
+        state[module] = 2
+
+    for module in sorted(graph):
+        visit(module, [])
+    # Rooms: analysis -> training -> agent; data -> agent; the agent reads only data.demo_file.
+    forbidden = {"pakt_rl.agent": ("pakt_rl.training", "pakt_rl.analysis", "pakt_rl.cli"),
+                 "pakt_rl.data": ("pakt_rl.training", "pakt_rl.analysis", "pakt_rl.cli"),
+                 "pakt_rl.training": ("pakt_rl.analysis", "pakt_rl.cli")}
+    for module, deps in graph.items():
+        for room, banned in forbidden.items():
+            if module.startswith(room):
+                bad = sorted(d for d in deps if d.startswith(banned))
+                assert not bad, f"{module} imports {bad}, against the rooms' one-way order"
+        if module.startswith("pakt_rl.agent"):
+            data = sorted(d for d in deps if d.startswith("pakt_rl.data") and d != "pakt_rl.data.demo_file")
+            assert not data, f"{module} imports {data}; the agent may read only pakt_rl.data.demo_file"
+    assert not graph["pakt_rl.data.demo_file"], "the file format must stay a leaf (no pakt_rl imports)"

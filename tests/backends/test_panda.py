@@ -113,11 +113,17 @@ def test_commands_are_bounded_against_the_applied_torque_and_late_cycles_are_cou
     slow.start()
     slow.read_state()
     first, missed_before = stalled.cycle, slow.missed_ticks
-    time.sleep(0.02)  # the server's loop stalls: these cycles go out with the newest torque there is
-    elapsed = stalled.cycle - first
+    # The server's loop stalls until the robot has run 10 cycles (polled, however loaded the
+    # machine): those cycles go out with the newest torque there is, and each counts as missed.
+    deadline = time.monotonic() + 10.0
+    while stalled.cycle - first < 10 and time.monotonic() < deadline:
+        time.sleep(1e-3)
+    at_least = stalled.cycle - first
     slow.write_torque(np.zeros(7))
     slow.tick()
-    assert elapsed >= 5 and elapsed - 1 <= slow.missed_ticks - missed_before <= elapsed + 1
+    at_most = stalled.cycle - first
+    assert at_least >= 10, "the simulated robot's 1 kHz thread did not run"
+    assert at_least - 1 <= slow.missed_ticks - missed_before <= at_most + 1
     backend.close()
     slow.close()
 

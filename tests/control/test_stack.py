@@ -159,7 +159,10 @@ def test_momentum_observer_recovers_an_applied_wrench():
     step(stack, backend, n=2)
     backend.set_tcp_wrench(applied)
     step(stack, backend, n=5)
-    np.testing.assert_allclose(stack.wrench_estimate, applied, atol=0.02 * np.abs(applied).max())
+    # After 0.5 s (50 observer time constants) only the model and discretization error is left:
+    # every component within 1 % of its own value (measured: <= 0.005 N and <= 0.001 Nm). A
+    # wrench at the wrong point (torques about the base origin) or in the wrong axes is far off.
+    np.testing.assert_allclose(stack.wrench_estimate, applied, rtol=0.01, atol=0.0)
 
 
 @pytest.mark.parametrize("force, expected", [(5.0, 0.05), (20.0, 0.10)])

@@ -117,13 +117,28 @@ def test_info_contract_and_episode_limit():
     assert set(info["saturation"]) == {"velocity", "acceleration", "jerk"}
 
 
-def test_full_scale_actions_hit_and_report_the_reference_limits():
+@pytest.mark.parametrize("axis", range(6))
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_full_scale_actions_hit_and_report_the_reference_limits(axis, sign):
+    """Full-scale actions along each body axis, both signs: on every 1 ms tick the reference
+    twist and acceleration stay inside the task's signed limits (base axes), the motion reaches
+    its velocity limit, and the step's ``saturation`` counts report the limits it hit."""
     env = PaktEnv("peg", obs_mode="state")
     env.reset(seed=0)
-    counts = [env.step(np.array([1.0, 0, 0, 0, 0, 0]))[-1]["saturation"] for _ in range(5)]
-    assert sum(c["acceleration"] for c in counts) > 0 and sum(c["velocity"] for c in counts) > 0
-    obs, *_ = env.step(np.zeros(6))
-    assert obs["tcp_vel"][0] <= 0.10 + 1e-3  # never faster than the peg velocity limit
+    reference, limits = env.stack.reference, env.stack.reference.limits
+    ticks = []  # (v, a) of the reference after every tick; the hand's wrench stays zero
+    env.set_hand_wrench(lambda plant: (ticks.append((reference.v.copy(), reference.a.copy())), np.zeros(6))[1])
+    action = np.zeros(6)
+    action[axis] = sign
+    counts = [env.step(action)[-1]["saturation"] for _ in range(6)]
+    v, a = (np.array(x) for x in zip(*ticks))
+    assert len(ticks) == 600
+    tol = 1e-9
+    assert np.all(v >= limits.vel_min - tol) and np.all(v <= limits.vel_max + tol)
+    assert np.all(a >= limits.acc_min - tol) and np.all(a <= limits.acc_max + tol)
+    reached = np.max(np.maximum(v / limits.vel_max, v / limits.vel_min))  # fraction of the bound on its side
+    assert reached > 0.99, f"a full-scale action reached only {reached:.2f} of the velocity limit"
+    assert sum(c["velocity"] for c in counts) > 0 and sum(c["acceleration"] for c in counts) > 0
 
 
 def test_reward_source_is_switchable():

@@ -36,7 +36,7 @@ def test_a_persons_session_intervenes_exactly_while_the_dead_man_switch_is_held(
 def test_a_person_records_demonstrations_accepted_by_the_envs_reward():
     """Success is the env's reward (here a stand-in classifier: the fifth step of an episode);
     guided steps are stored as the realized guided action, the others as holding (zero)."""
-    from pakt_rl.demos import record_demos
+    from pakt_rl.data.demos import record_demos
 
     steps = {"n": 0}
 
@@ -57,7 +57,7 @@ def test_a_person_records_demonstrations_accepted_by_the_envs_reward():
 
 
 def test_the_success_key_labels_frames_and_episodes_restart_at_their_length():
-    from pakt_rl.classifier import collect_labelled_frames, never_success
+    from pakt_rl.agent.classifier import collect_labelled_frames, never_success
 
     env = PaktEnv(task="peg", obs_mode="pixels", image_size=16, task_params={"episode_length": 4},
                   reward_fn=never_success)

@@ -206,7 +206,7 @@ def test_training_through_a_server_gives_the_embedded_run_history(serve, tmp_pat
     served robot ends the training episode there (the embedded run evaluates on its own copy)."""
     import csv
 
-    from pakt_rl.trainer import Trainer
+    from pakt_rl.training.trainer import Trainer
     from tests.rl.helpers import TINY, train_config
 
     server = serve()
@@ -263,7 +263,7 @@ def test_a_server_killed_mid_run_costs_no_collected_transition(tmp_path):
     import signal
 
     from pakt_env.remote.server import free_loopback_address
-    from pakt_rl.trainer import LinkLost, Trainer
+    from pakt_rl.training.trainer import LinkLost, Trainer
     from tests.rl.helpers import TINY, train_config
 
     address = free_loopback_address()
@@ -314,7 +314,7 @@ def test_demonstrations_survive_a_server_killed_mid_recording():
     import signal
 
     from pakt_env.remote.server import free_loopback_address
-    from pakt_rl.demos import DemonstrationsInterrupted, record_demos
+    from pakt_rl.data.demos import DemonstrationsInterrupted, record_demos
 
     address = free_loopback_address()
     kwargs = dict(task="peg", controller="pakt", obs_mode="state", server=address)

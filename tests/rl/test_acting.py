@@ -7,8 +7,8 @@ import sys
 import numpy as np
 import torch
 
-from pakt_rl.demos import load_demos
-from pakt_rl.trainer import Trainer
+from pakt_rl.data.demos import load_demos
+from pakt_rl.training.trainer import Trainer
 from tests.rl.helpers import make_deterministic, train_config
 
 
@@ -54,7 +54,7 @@ def _script(tmp_path, body: str) -> subprocess.CompletedProcess:
     """Run a training script (tiny async run) in its own interpreter; killed after 180 s."""
     script = tmp_path / "train_script.py"
     script.write_text(
-        "from pakt_rl.config import TrainConfig\nfrom pakt_rl.trainer import Trainer\n"
+        "from pakt_rl.config import TrainConfig\nfrom pakt_rl.training.trainer import Trainer\n"
         "def train():\n"
         "    cfg = TrainConfig.compose('peg', ['obs=state', 'mode=async', 'num_demos=1', 'max_env_steps=40', "
         "'training_starts=20', 'eval_period=1000000000', 'final_eval_trials=1', 'progress=false'], "
@@ -79,6 +79,6 @@ def test_a_trainer_built_while_a_spawned_process_reruns_the_script_ends_that_pro
     """The backstop inside the acting process (for code the script check cannot see)."""
     script = tmp_path / "child.py"
     script.write_text("import multiprocessing\nmultiprocessing.current_process()._inheriting = True\n"
-                      "from pakt_rl.trainer import Trainer\nTrainer(None)\n")
+                      "from pakt_rl.training.trainer import Trainer\nTrainer(None)\n")
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
     assert done.returncode == 1 and "a Trainer was built while an acting process re-ran" in done.stderr

@@ -7,8 +7,8 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from pakt_rl.agent import RLPDAgent, RLPDConfig, td_target
-from pakt_rl.buffers import RLPDBuffers
+from pakt_rl.agent.buffers import RLPDBuffers
+from pakt_rl.agent.rlpd import RLPDAgent, RLPDConfig, td_target
 
 
 def transitions(n, obs_dim=3, act_dim=2, intervention=None, seed=0):
@@ -169,7 +169,7 @@ def test_agent_learns_a_contextual_bandit():
 
 def test_state_encoder_maps_the_reset_spread_to_order_one():
     from pakt_env.envs import PaktEnv
-    from pakt_rl.transitions import StateEncoder
+    from pakt_rl.agent.transitions import StateEncoder
 
     env = PaktEnv("peg", obs_mode="state")
     encode = StateEncoder(env.task)

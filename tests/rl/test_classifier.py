@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from pakt_env.config import load_config
-from pakt_rl.classifier import (
+from pakt_rl.agent.classifier import (
     ClassifierReward,
     SuccessClassifier,
     collect_dataset,

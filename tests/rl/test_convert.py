@@ -9,8 +9,8 @@ import pytest
 import torch
 from numpy.lib.stride_tricks import sliding_window_view
 
-from pakt_rl.convert import convert_flax_params, main
-from pakt_rl.encoders import FrozenEncoder, ResNet10
+from pakt_rl.agent.encoders import FrozenEncoder, ResNet10
+from pakt_rl.data.convert import convert_flax_params, main
 
 WIDTHS = (64, 128, 256, 512)
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from pakt_rl.critic_report import critic_bias, discounted_returns
+from pakt_rl.analysis.critic_report import critic_bias, discounted_returns
 
 
 def test_discounted_returns_end_at_each_episode_and_mark_unknown_ones():
@@ -20,7 +20,7 @@ def test_discounted_returns_end_at_each_episode_and_mark_unknown_ones():
 def test_the_bias_is_the_critics_q_minus_the_return_that_followed(tiny_run):
     from tensordict import TensorDict
 
-    from pakt_rl.trainer import load_policy
+    from pakt_rl.training.checkpoints import load_policy
 
     checkpoint = tiny_run / "checkpoint"
     report = critic_bias(checkpoint, later_fraction=1.0)

@@ -5,8 +5,8 @@ import pytest
 
 from pakt_env.operators.intervention import InterventionMonitor
 from pakt_env.tasks import get_task
-from pakt_rl.demo_file import write_demo_file
-from pakt_rl.demo_report import main, statistics
+from pakt_rl.analysis.demo_report import main, statistics
+from pakt_rl.data.demo_file import write_demo_file
 
 CENTER = np.array([0.5, 0.0, 0.1, 0.0, 0.0, 0.0])
 

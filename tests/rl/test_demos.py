@@ -6,8 +6,8 @@ import torch
 from safetensors.numpy import load_file, save_file
 
 from pakt_env.envs import PaktEnv
-from pakt_rl.demo_file import decode_state
-from pakt_rl.demos import load_demos, record_demos, save_demos
+from pakt_rl.data.demo_file import decode_state
+from pakt_rl.data.demos import load_demos, record_demos, save_demos
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,8 @@ import torch
 
 pytest.importorskip("ray")
 
-from pakt_rl.demos import load_demos  # noqa: E402
-from pakt_rl.trainer import Trainer  # noqa: E402
+from pakt_rl.data.demos import load_demos  # noqa: E402
+from pakt_rl.training.trainer import Trainer  # noqa: E402
 from tests.rl.helpers import make_deterministic, train_config  # noqa: E402
 
 

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from pakt_rl.encoders import (
+from pakt_rl.agent.encoders import (
     FrozenEncoder,
     ResNet10,
     SpatialLearnedEmbeddings,

@@ -10,7 +10,7 @@ import time
 
 import torch
 
-from pakt_rl.demos import load_demos
+from pakt_rl.data.demos import load_demos
 
 ARGS = ["+task=peg", "obs=state", "num_demos=2", "max_env_steps=320", "checkpoint_period=100", "training_starts=40",
         "batch_size=32", "eval_period=100", "eval_rollouts=1", "final_eval_trials=1", "progress=false"]

@@ -13,16 +13,16 @@ import textwrap
 import pytest
 
 from pakt_env.envs import PaktEnv
-from pakt_rl.demos import record_demos, save_demos
-from pakt_rl.lerobot_export import features
+from pakt_rl.data.demos import record_demos, save_demos
+from pakt_rl.data.lerobot_export import features
 
 LEROBOT_PYTHON = os.environ.get("PAKT_LEROBOT_PYTHON")
 
 CHECK = textwrap.dedent("""
     import json, sys
     import numpy as np
-    from pakt_rl.demo_file import decode_state, read_demo_file
-    from pakt_rl.lerobot_export import export, lerobot_dataset_class
+    from pakt_rl.data.demo_file import decode_state, read_demo_file
+    from pakt_rl.data.lerobot_export import export, lerobot_dataset_class
     demo_file, out, images = sys.argv[1:4]
     export(demo_file, out, images=images)
     arrays, meta, episodes = read_demo_file(demo_file)

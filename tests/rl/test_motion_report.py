@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pakt_env.envs import PaktEnv
-from pakt_rl.motion_report import buffer_motion, probe
+from pakt_rl.analysis.motion_report import buffer_motion, probe
 
 
 def test_a_saturated_action_moves_the_pakt_stack_at_its_limits_and_c5_less():
@@ -24,7 +24,7 @@ def test_a_saturated_action_moves_the_pakt_stack_at_its_limits_and_c5_less():
 def test_buffer_motion_splits_policy_and_intervened_steps(tiny_run):
     from tensordict import TensorDict
 
-    from pakt_rl.trainer import load_policy
+    from pakt_rl.training.checkpoints import load_policy
 
     checkpoint = tiny_run / "checkpoint"
     report = buffer_motion(checkpoint)
@@ -48,7 +48,7 @@ def test_the_override_reaches_the_probed_env(tmp_path):
     first step the TCP moves the commanded 3.5 mm; C5 realizes less of it."""
     import json
 
-    from pakt_rl.motion_report import main
+    from pakt_rl.analysis.motion_report import main
 
     out = tmp_path / "motion.json"
     main(["--task", "peg", "--override", "task.action_scale=[0.0035,0.02]", "--out", str(out)])

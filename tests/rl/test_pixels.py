@@ -9,7 +9,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from pakt_rl.agent import RLPDAgent, RLPDConfig
+from pakt_rl.agent.rlpd import RLPDAgent, RLPDConfig
 
 S = 32  # image side for fast tests (maps 512 x 1 x 1)
 
@@ -89,7 +89,7 @@ def test_the_batch_last_update_equals_the_update_by_definition(monkeypatch):
     """A cached-map gradient step (maps reordered batch-last once per batch, embeddings as a
     batched product on that layout) gives the losses and parameters of the same step computed
     from the embeddings' definition on float32 copies of the stored maps."""
-    from pakt_rl import encoders
+    from pakt_rl.agent import encoders
 
     def by_definition(pool, x):
         return pool.head(torch.einsum("bchw,chwk->bck", x, pool.kernel).flatten(1))
@@ -102,7 +102,7 @@ def test_the_batch_last_update_equals_the_update_by_definition(monkeypatch):
     torch.manual_seed(5)
     fast_info = fast.update(lambda: batch)
     monkeypatch.setattr(encoders.SpatialLearnedEmbeddings, "forward", by_definition)
-    monkeypatch.setattr("pakt_rl.agent.batch_last", lambda maps: maps.float())
+    monkeypatch.setattr("pakt_rl.agent.rlpd.batch_last", lambda maps: maps.float())
     torch.manual_seed(5)
     slow_info = slow.update(lambda: batch)
     for key in ("critic_loss", "actor_loss", "q_mean", "entropy", "temperature"):
@@ -152,7 +152,8 @@ def test_pixel_agent_learns_which_image_it_sees():
 
 @pytest.mark.parametrize("image_features", ["raw", "cached"])
 def test_pixel_training_stores_images_on_disk_and_resumes(tmp_path, image_features):
-    from pakt_rl.trainer import Trainer, load_policy
+    from pakt_rl.training.checkpoints import load_policy
+    from pakt_rl.training.trainer import Trainer
     from tests.rl.helpers import train_config
 
     cfg = dict(obs="pixels", image_size=S, num_demos=1, max_env_steps=40, training_starts=20, progress=False,
@@ -184,11 +185,11 @@ def test_pixel_run_refuses_to_start_without_the_disk_its_buffers_need(tmp_path, 
     ~79 GB (obs and next obs, both buffers)."""
     import collections
 
-    from pakt_rl.trainer import Trainer
+    from pakt_rl.training.trainer import Trainer
     from tests.rl.helpers import train_config
 
     usage = collections.namedtuple("usage", "total used free")
-    monkeypatch.setattr("pakt_rl.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 50 * 10**9))
+    monkeypatch.setattr("pakt_rl.training.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 50 * 10**9))
     trainer = Trainer(train_config(tmp_path, obs="pixels", num_demos=1, progress=False, agent__image_features="raw"))
     with pytest.raises(ValueError, match=r"need 78\.\d GB at buffer_capacity=200000, 50\.0 GB are free.*<=12"):
         trainer.run()
@@ -200,7 +201,7 @@ def test_the_default_pixel_run_chooses_its_features_by_device_and_fits_a_normal_
     import collections
     import logging
 
-    from pakt_rl.trainer import Trainer
+    from pakt_rl.training.trainer import Trainer
     from tests.rl.helpers import train_config
 
     with caplog.at_level(logging.INFO, logger="pakt_rl.config"):
@@ -208,9 +209,9 @@ def test_the_default_pixel_run_chooses_its_features_by_device_and_fits_a_normal_
     assert cfg.obs == "pixels" and cfg.buffer_capacity == 200_000 and cfg.agent.image_features == "cached"
     assert any("image_features=auto -> cached on cpu" in r.getMessage() for r in caplog.records)
     usage = collections.namedtuple("usage", "total used free")
-    monkeypatch.setattr("pakt_rl.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 76 * 10**9))
+    monkeypatch.setattr("pakt_rl.training.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 76 * 10**9))
     trainer = Trainer(cfg)
-    with caplog.at_level(logging.INFO, logger="pakt_rl.trainer"):
+    with caplog.at_level(logging.INFO, logger="pakt_rl.training.trainer"):
         trainer._check_disk()
     assert any(re.search(r"26\.\d GB on disk at buffer_capacity=200000", r.getMessage()) for r in caplog.records)
     assert trainer.agent.config.image_features == "cached"

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from pakt_env.envs import PaktEnv
-from pakt_rl.rollout_report import rollout_endings
+from pakt_rl.analysis.rollout_report import rollout_endings
 
 
 def test_a_policy_that_pushes_into_a_wall_ends_there_clipped():
@@ -24,9 +24,9 @@ def test_a_policy_that_pushes_into_a_wall_ends_there_clipped():
 
 def _random_policy(tmp_path):
     from pakt_env.tasks import get_task
-    from pakt_rl.policy import Policy
-    from pakt_rl.trainer import make_agent
-    from pakt_rl.transitions import ObservationFields
+    from pakt_rl.agent.policy import Policy
+    from pakt_rl.agent.transitions import ObservationFields
+    from pakt_rl.training.setup import make_agent
     from tests.rl.helpers import TINY, train_config
 
     cfg = train_config(tmp_path, **TINY)
@@ -67,8 +67,8 @@ def test_the_critics_value_each_rollouts_first_and_last_observation(tmp_path):
 
 
 def test_decoding_with_the_encoders_metadata_gives_back_the_state():
-    from pakt_rl.demo_file import decode_state
-    from pakt_rl.transitions import StateEncoder
+    from pakt_rl.agent.transitions import StateEncoder
+    from pakt_rl.data.demo_file import decode_state
 
     env = PaktEnv(task="ram", obs_mode="state")
     obs, _ = env.reset(seed=4)
@@ -83,8 +83,8 @@ def test_decoding_with_the_encoders_metadata_gives_back_the_state():
 def test_buffer_visits_count_the_saved_states_near_each_point(tmp_path):
     from tensordict import TensorDict
 
-    from pakt_rl.rollout_report import buffer_visits
-    from pakt_rl.transitions import StateEncoder
+    from pakt_rl.agent.transitions import StateEncoder
+    from pakt_rl.analysis.rollout_report import buffer_visits
 
     task = PaktEnv(task="peg", obs_mode="state").task
     encoder = StateEncoder(task)
@@ -103,7 +103,7 @@ def test_buffer_visits_count_the_saved_states_near_each_point(tmp_path):
 def test_the_report_with_critics_writes_values_and_buffer_visits(tiny_run, tmp_path, capsys):
     import json
 
-    from pakt_rl.rollout_report import buffer_visits, main
+    from pakt_rl.analysis.rollout_report import buffer_visits, main
 
     checkpoint = str(tiny_run / "checkpoint")
     main(["--checkpoint", checkpoint, "--rollouts", "2", "--out", str(tmp_path / "r.json"),

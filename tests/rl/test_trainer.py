@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from pakt_rl.demos import load_demos
-from pakt_rl.trainer import Trainer
+from pakt_rl.data.demos import load_demos
+from pakt_rl.training.trainer import Trainer
 from tests.rl.helpers import TINY, train_config
 
 
@@ -71,7 +71,7 @@ def test_a_crashed_run_resumes_from_its_checkpoint(tmp_path):
 
 
 def test_evaluations_fall_on_env_step_multiples_and_the_run_stops_at_the_success_threshold(tmp_path, monkeypatch):
-    import pakt_rl.trainer as trainer_module
+    import pakt_rl.training.trainer as trainer_module
 
     seen = []  # (env step when evaluated, reset seed, rollouts)
     trainers = []
@@ -143,7 +143,7 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
 
 
 def test_experiment_script_writes_the_results_table(tmp_path):
-    from pakt_rl.experiment import main
+    from pakt_rl.analysis.experiment import main
 
     main(["--task", "peg", "--seeds", "0", "--env-steps", "120", "--trials", "1",
           "--eval-period", "1000000", "--conditions", "hybrid", "pakt", "--num-demos", "2", "--out", str(tmp_path)])
@@ -170,8 +170,8 @@ def test_experiment_script_writes_the_results_table(tmp_path):
 
 
 def test_runs_with_a_learned_reward_get_its_confusion_table():
-    from pakt_rl.classifier import RewardConfusion
-    from pakt_rl.experiment import learned_reward_table
+    from pakt_rl.agent.classifier import RewardConfusion
+    from pakt_rl.analysis.experiment import learned_reward_table
 
     training, evaluation = RewardConfusion(), RewardConfusion()
     for verdict, truth, label in ((True, True, "success"), (True, False, "incomplete"), (False, True, "success"),
@@ -187,7 +187,7 @@ def test_runs_with_a_learned_reward_get_its_confusion_table():
 
 
 def test_clopper_pearson_interval_and_the_pilot_cap():
-    from pakt_rl.experiment import clopper_pearson, pilot_cap
+    from pakt_rl.analysis.experiment import clopper_pearson, pilot_cap
 
     low, high = clopper_pearson(0, 100)  # closed form at the edges: 1 - (alpha/2)^(1/n)
     assert low == 0.0 and abs(high - (1 - 0.025 ** (1 / 100))) < 1e-12
@@ -201,7 +201,7 @@ def test_clopper_pearson_interval_and_the_pilot_cap():
 
 
 def test_the_curves_band_is_the_seeds_range():
-    from pakt_rl.experiment import seed_spread
+    from pakt_rl.analysis.experiment import seed_spread
 
     # Three seeds' success rates: one learned, two did not; a run starts later (NaN before).
     stack = np.array([[np.nan, 1.0, 1.0], [0.0, 0.0, 0.1], [0.0, 0.05, 0.0]])
@@ -228,7 +228,7 @@ def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
     assert trainer.env.obs_mode == "pixels" and trainer.env.reward_fn is not None
     assert trainer.run()["env_steps"] == 60
     # The asynchronous acting side rewards from the classifier too.
-    from pakt_rl.acting import make_acting_env
+    from pakt_rl.training.acting import make_acting_env
 
     acting = make_acting_env(tiny(tmp_path / "acting", classifier=str(run / "classifier.pt")).as_dict(), 0)
     assert acting._env.unwrapped.reward_fn is not None and "pixels" not in acting.observation_spec.keys()
@@ -251,7 +251,7 @@ class ScriptedVerdicts:
 
 def test_a_learned_reward_alone_reaches_the_learner_and_its_confusion_is_counted(tmp_path, monkeypatch):
     verdicts = ScriptedVerdicts()
-    monkeypatch.setattr("pakt_rl.classifier.classifier_reward", lambda path, device: (verdicts, 32))
+    monkeypatch.setattr("pakt_rl.agent.classifier.classifier_reward", lambda path, device: (verdicts, 32))
     trainer = Trainer(tiny(tmp_path, max_env_steps=200, classifier="scripted.pt"))
     truth, labels = [], []
     session_step = trainer.session.step
@@ -329,7 +329,7 @@ def test_a_local_sweep_runs_in_parallel_resumes_and_aggregates(tmp_path):
     again = _cli(*args[:-1], f"hydra.sweep.dir={sweep}", cwd=tmp_path)
     assert again.returncode == 0 and again.stderr.count("resuming from step 60") + again.stdout.count(
         "resuming from step 60") == 2
-    from pakt_rl.experiment import main
+    from pakt_rl.analysis.experiment import main
 
     main(["--aggregate", "--task", "peg", "--seeds", "0", "--conditions", "hybrid", "pakt", "--env-steps", "60",
           "--trials", "1", "--out", str(sweep / "peg")])
@@ -348,7 +348,7 @@ def test_a_stop_signal_ends_the_whole_experiment(tmp_path, monkeypatch):
     evaluating the cut run and going on with the next condition."""
     import pytest
 
-    import pakt_rl.experiment as experiment
+    import pakt_rl.analysis.experiment as experiment
 
     started = []
 
@@ -367,7 +367,7 @@ def test_a_stop_signal_ends_the_whole_experiment(tmp_path, monkeypatch):
 def test_steps_past_the_supervisors_time_budget_are_counted_per_episode(tmp_path):
     """Budget = 3 x the mean demonstration (20 demos, 40 s -> 20 steps -> 60 steps): episodes of
     50 (success), 75 (success) and a failure (the full 150 steps) are 0 + 15 + 90 steps past it."""
-    from pakt_rl.experiment import steps_after_time_budget
+    from pakt_rl.analysis.experiment import steps_after_time_budget
 
     run = tmp_path / "pakt_seed0"
     run.mkdir()

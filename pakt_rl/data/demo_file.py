@@ -2,7 +2,7 @@
 file, no pickled code, written atomically. Needs only NumPy and safetensors (the LeRobot
 exporter reads it in an environment without the rest of PAKT).
 
-Tensors, N transitions in recording order (fields: :mod:`pakt_rl.transitions`):
+Tensors, N transitions in recording order (fields: :mod:`pakt_rl.agent.transitions`):
 
 =====================  =====================  ==================================================
 key                    shape, dtype           meaning

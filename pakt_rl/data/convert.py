@@ -1,5 +1,5 @@
 """Convert HIL-SERL's pretrained Flax ResNet-10 (``resnet10_params.pkl``, ImageNet) into a
-state dict of :class:`pakt_rl.encoders.ResNet10` saved as ``.safetensors``. Usage::
+state dict of :class:`pakt_rl.agent.encoders.ResNet10` saved as ``.safetensors``. Usage::
 
     pakt-convert-resnet10 ~/.serl/resnet10_params.pkl --out resnet10.safetensors
     pakt-train +task=peg agent.encoder_weights=resnet10.safetensors
@@ -24,7 +24,7 @@ import safetensors.torch
 import torch
 
 from pakt_env.io import atomic_write_bytes
-from pakt_rl.encoders import ResNet10
+from pakt_rl.agent.encoders import ResNet10
 
 N_BLOCKS = 4
 

@@ -23,7 +23,8 @@ from pakt_env.config import load_config
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
 from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_rl.config import CONDITIONS, TrainConfig
-from pakt_rl.trainer import Trainer, column, trailing_mean
+from pakt_rl.training.curves import column, trailing_mean
+from pakt_rl.training.trainer import Trainer
 
 
 def _ended_summary(run_dir: Path) -> dict | None:

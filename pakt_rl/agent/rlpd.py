@@ -34,8 +34,8 @@ import torch
 from tensordict import TensorDict
 
 from pakt_env.config import build_with_overrides, load_config
-from pakt_rl.encoders import FrozenEncoder, batch_last, random_crop
-from pakt_rl.networks import (
+from pakt_rl.agent.encoders import FrozenEncoder, batch_last, random_crop
+from pakt_rl.agent.networks import (
     CriticEnsemble,
     Observation,
     PixelFeatures,

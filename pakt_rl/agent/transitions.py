@@ -40,12 +40,12 @@ class StateEncoder:
 
     def metadata(self) -> dict[str, list[float]]:
         """``center`` and ``scale`` as plain lists: what a demonstration file stores and
-        :func:`~pakt_rl.demo_file.decode_state` inverts the encoding with."""
+        :func:`~pakt_rl.data.demo_file.decode_state` inverts the encoding with."""
         return {"center": self.center.tolist(), "scale": self.scale.tolist()}
 
     def decode(self, encoded: np.ndarray) -> np.ndarray:
-        """``[tcp_pose, tcp_vel]`` of encoded observations (..., 12): :func:`~pakt_rl.demo_file.decode_state`."""
-        from pakt_rl.demo_file import decode_state
+        """``[tcp_pose, tcp_vel]`` of encoded observations (..., 12): :func:`~pakt_rl.data.demo_file.decode_state`."""
+        from pakt_rl.data.demo_file import decode_state
 
         return decode_state(encoded, self.metadata())
 

@@ -6,7 +6,7 @@ Each network owns its observation features (HIL-SERL's ``EncodingWrapper``): the
 itself (``obs=state``), or, with pixels, the frozen ResNet-10 maps of every camera pooled by the
 network's own spatial learned embeddings (256 each) next to the state through its own small
 proprioception layer (64, LayerNorm, tanh). The frozen ResNet runs outside the networks (see
-:class:`pakt_rl.agent.RLPDAgent`), so actor and critic share its maps.
+:class:`pakt_rl.agent.rlpd.RLPDAgent`), so actor and critic share its maps.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from tensordict import TensorDict
 from torch import nn
 from torchrl.modules import TanhNormal
 
-from pakt_rl.encoders import SpatialLearnedEmbeddings
+from pakt_rl.agent.encoders import SpatialLearnedEmbeddings
 
 Observation = torch.Tensor | TensorDict  # (B, state_dim) or {"state": (B, d), "maps": (B, n_cam, C, h, w)}
 LOG_2, HALF_LOG_2PI = math.log(2.0), 0.5 * math.log(2.0 * math.pi)

@@ -7,7 +7,7 @@ over; the transition stores the executed action (the interface's ``intervene_act
 operator acted) and goes to the online buffer, and to the demo buffer too when it was an
 intervention. After ``training_starts`` online transitions, every env step makes
 ``updates_per_step`` RLPD gradient steps. ``mode="sync"`` acts in this process (reproducible
-under a seed); ``mode="async"`` acts in its own process (:mod:`pakt_rl.acting`). Evaluation
+under a seed); ``mode="async"`` acts in its own process (:mod:`pakt_rl.training.acting`). Evaluation
 every ``eval_period`` gradient steps (``eval_rollouts`` deterministic rollouts, no
 interventions, ground-truth success). The policy observes the state vector (``obs="state"``)
 or the two wrist images and the state (``obs="pixels"``; replay buffers then live on disk as
@@ -43,20 +43,22 @@ import torch
 from tensordict import TensorDict
 
 from pakt_env.envs import PaktEnv
-from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
-from pakt_env.io import atomic_save_figure, atomic_write_bytes, atomic_write_json, existing_dir, replace_dir
+from pakt_env.envs.pakt_env import ACTION_DIM
+from pakt_env.io import atomic_write_bytes, atomic_write_json, existing_dir, replace_dir
 from pakt_env.operators.intervention import TAKEOVER_REASONS
-from pakt_env.operators.session import OperatorSession
 from pakt_env.remote.client import ServerUnavailable
-from pakt_env.tasks import NEAR_MISS_LABELS, get_task
-from pakt_rl.agent import RLPDAgent
-from pakt_rl.buffers import RLPDBuffers
-from pakt_rl.classifier import RewardConfusion
+from pakt_env.tasks import NEAR_MISS_LABELS
+from pakt_rl.agent.buffers import RLPDBuffers
+from pakt_rl.agent.classifier import RewardConfusion
+from pakt_rl.agent.policy import Policy
+from pakt_rl.agent.transitions import ObservationFields, transition
 from pakt_rl.config import TrainConfig
-from pakt_rl.demos import load_demos, record_demos, save_demos
-from pakt_rl.policy import Policy
-from pakt_rl.runtime import keep_freed_memory
-from pakt_rl.transitions import ObservationFields, StateEncoder, transition
+from pakt_rl.data.demos import load_demos, record_demos, save_demos
+from pakt_rl.training.acting import acting_policy, collected_transitions, episode_flags, make_acting_env
+from pakt_rl.training.curves import plot_curves
+from pakt_rl.training.evaluation import evaluate
+from pakt_rl.training.runtime import keep_freed_memory
+from pakt_rl.training.setup import make_agent, make_session, make_training_env
 
 log = logging.getLogger(__name__)
 
@@ -87,87 +89,6 @@ CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "reward_success
               "eval_success_rate", "eval_cycle_time_s", "critic_loss", "actor_loss", "temperature", "wall_s")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 FINAL_EVAL_SEED = 999_000  # the same evaluation reset states for every run and condition
-
-
-def make_agent(cfg: TrainConfig, generator: torch.Generator | None = None) -> RLPDAgent:
-    """The run's agent: state size from :class:`StateEncoder`, action size from the env's
-    action space, cameras when ``obs=pixels``."""
-    agent = RLPDAgent(StateEncoder.size, ACTION_DIM, cfg.agent, cameras=len(CAMERAS) if cfg.pixels else 0,
-                      image_size=cfg.image_size, generator=generator)
-    return agent.to(cfg.torch_device)
-
-
-def make_training_env(cfg: TrainConfig) -> PaktEnv:
-    """The env a training run acts in (and, in simulation, evaluates in: a fresh one). With a
-    ``classifier`` file the reward, and with it the end of an episode, is the learned classifier
-    on the wrist images (``sigmoid(f) > threshold``), as on a real cell; the env renders them
-    even when the policy observes the state only (``obs=state``); the policy's fields stay as
-    ``obs`` says. ``info["success"]`` stays the ground-truth test, for the record only."""
-    if not cfg.classifier:
-        return PaktEnv(**cfg.env_kwargs())
-    from pakt_rl.classifier import classifier_reward
-
-    reward_fn, image_size = classifier_reward(cfg.classifier, cfg.torch_device)
-    if cfg.pixels and image_size != cfg.image_size:
-        raise ValueError(f"classifier was trained on {image_size} px images, policy uses {cfg.image_size}")
-    if not cfg.pixels:
-        log.info("classifier reward: the env renders the wrist images for the classifier; "
-                 "the policy observes the state")
-    return PaktEnv(**{**cfg.env_kwargs("pixels"), "image_size": image_size}, reward_fn=reward_fn)
-
-
-def make_session(cfg: TrainConfig, env: PaktEnv, seed: int) -> OperatorSession:
-    """The simulated operator on ``env``, intervening by the supervisor's rule when
-    ``interventions`` is on."""
-    return OperatorSession(env, cfg.operator_name, seed=seed, model=cfg.operator_model,
-                           rule=cfg.intervention_rule if cfg.interventions else None)
-
-
-def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: int,
-                           frames: list | None = None) -> list[dict]:
-    """Deterministic rollouts without interventions from ``env.reset(seed=seed + i)``, each
-    ending where the env's reward says success or at the time limit: per rollout ``success``
-    (the ground-truth test at the last step), ``steps`` (10 Hz), the final TCP position ``tcp_p``
-    [m, base frame], ``clipped_steps`` (steps on which the workspace box clipped the target), the
-    first and last observations ``start_obs`` / ``end_obs`` and ``reward_confusion``
-    (:class:`RewardConfusion` counts of the reward's verdict against the ground truth over its
-    steps). With ``frames`` (and ``render_mode="rgb_array"``) the first rollout's frames are appended."""
-    rows = []
-    for i in range(rollouts):
-        obs, _ = env.reset(seed=seed + i)
-        start_obs = obs
-        record = frames is not None and i == 0
-        if record:
-            frames.append(env.render())
-        clipped, confusion = 0, RewardConfusion()
-        for step in range(env.task.episode_length):  # noqa: B007 (the step count is the length)
-            obs, reward, terminated, truncated, info = env.step(policy(obs, deterministic=True))
-            clipped += int(info["workspace_clipped"])
-            confusion.add(reward > 0, info["success"], info["status"])
-            if record:
-                frames.append(env.render())
-            if terminated or truncated:
-                break
-        rows.append({"success": bool(info["success"]), "steps": step + 1, "tcp_p": env.state.tcp_p.copy(),
-                     "clipped_steps": clipped, "start_obs": start_obs, "end_obs": obs,
-                     "reward_confusion": confusion.counts})
-    return rows
-
-
-def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None) -> dict:
-    """Success rate (ground truth) and mean cycle time [s] of the successful ones (failures and
-    timeouts excluded, as the paper defines it) over :func:`deterministic_rollouts`; with a
-    learned reward (``env.reward_fn``) also its ``reward_confusion`` report over all their steps."""
-    rows = deterministic_rollouts(policy, env, rollouts, seed, frames)
-    cycle_times = [r["steps"] * env.robot.policy_dt for r in rows if r["success"]]
-    result = {"success_rate": len(cycle_times) / rollouts,
-              "cycle_time_s": float(np.mean(cycle_times)) if cycle_times else None}
-    if env.reward_fn is not None:
-        confusion = RewardConfusion()
-        for r in rows:
-            confusion.merge(r["reward_confusion"])
-        result["reward_confusion"] = confusion.report()
-    return result
 
 
 def _unguarded_main_call() -> str | None:
@@ -381,7 +302,6 @@ class Trainer:
         from torchrl.collectors import AsyncCollector
         from torchrl.weight_update import MultiProcessWeightSyncScheme
 
-        from pakt_rl.acting import acting_policy, make_acting_env
 
         cfg = self.cfg
         make_env = partial(make_acting_env, cfg.as_dict(), self._episode_seed(), self.demo_mean_steps)
@@ -401,7 +321,6 @@ class Trainer:
 
         from torchrl.collectors.distributed import RayCollector
 
-        from pakt_rl.acting import acting_policy, make_acting_env
 
         cfg = self.cfg
         makers = [partial(make_acting_env, cfg.as_dict(), self._episode_seed() + 100_003 * actor, self.demo_mean_steps,
@@ -423,7 +342,6 @@ class Trainer:
     @staticmethod
     def _collected(collector):
         """A collector's batches as single :class:`ActedStep` s."""
-        from pakt_rl.acting import collected_transitions, episode_flags
 
         for data in collector:
             done, success, takeover, actor, reason, status = episode_flags(data)
@@ -595,74 +513,3 @@ class Trainer:
                                                               seed=FINAL_EVAL_SEED)}
         atomic_write_json(path, summary)
         return summary
-
-
-def column(rows: list[dict], key: str) -> np.ndarray:
-    """A progress.csv column as floats, empty cells as NaN."""
-    return np.array([float(r[key]) if r[key] != "" else np.nan for r in rows])
-
-
-def trailing_mean(vals: np.ndarray, window: int) -> np.ndarray:
-    """Mean of the last ``window`` non-NaN values at each index (NaN where there is none)."""
-    out = np.full(len(vals), np.nan)
-    for i in range(len(vals)):
-        recent = vals[max(0, i - window + 1): i + 1]
-        if np.any(~np.isnan(recent)):
-            out[i] = np.nanmean(recent)
-    return out
-
-
-def plot_curves(csv_path: Path, png_path: Path, window: int = 10) -> None:
-    """Success rate, cycle time and intervention rate over env steps: training episodes
-    (points and a trailing mean over ``window`` episodes, with the operator's help) beside the
-    deterministic evaluations without interventions."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = list(csv.DictReader(csv_path.open()))
-    episodes = [r for r in rows if r["episode"]]
-    evals = [r for r in rows if r["eval_success_rate"]]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8))
-    if not episodes:
-        fig.suptitle("no finished episode yet")
-    ep_steps = np.array([float(r["env_step"]) for r in episodes])
-    ev_steps = np.array([float(r["env_step"]) for r in evals])
-    panels = (("success", "eval_success_rate", "success rate"),
-              ("cycle_time_s", "eval_cycle_time_s", "cycle time of successes [s]"),
-              ("intervention_rate", None, "intervention rate (train episodes)"))
-    for ax, (train_key, eval_key, title) in zip(axes, panels):
-        vals = column(episodes, train_key)
-        ax.plot(ep_steps, vals, ".", alpha=0.25, color="C0", label="train episode")
-        ax.plot(ep_steps, trailing_mean(vals, window), color="C0", label=f"train, mean of {window} episodes")
-        if eval_key and evals:
-            ax.plot(ev_steps, column(evals, eval_key), "o-", color="C3", label="evaluation (no interventions)")
-        ax.set(xlabel="env step", title=title)
-        ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    atomic_save_figure(fig, png_path, dpi=100)
-    plt.close(fig)
-
-
-def load_policy(checkpoint: str | Path) -> tuple[Policy, TrainConfig]:
-    """The trained policy and the run's config from a checkpoint folder or its ``state.pt``."""
-    path = Path(checkpoint)
-    if path.is_dir():
-        path = path / "state.pt"
-    if not path.is_file():
-        raise FileNotFoundError(f"no checkpoint at {path} (give a run's checkpoint/ folder or its state.pt)")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-        cfg = TrainConfig.from_mapping(state["config"], "checkpoint config")
-    except (KeyError, RuntimeError, EOFError, ValueError) as err:
-        raise ValueError(f"{path} is not a PAKT checkpoint of this version ({err})") from None
-    agent = make_agent(cfg)
-    agent.load_state_dict_full(state["agent"])
-    return Policy(agent, ObservationFields(get_task(cfg.task_name, cfg.task), pixels=cfg.pixels), stores=False), cfg
-
-
-def saved_online_buffer(checkpoint: str | Path) -> TensorDict:
-    """The online replay buffer a checkpoint folder saved (:meth:`ReplayBuffers.save`), in storage
-    order: the order of the steps as long as the run stayed within the buffer's capacity."""
-    return TensorDict.load_memmap(Path(checkpoint) / "buffers" / "online")

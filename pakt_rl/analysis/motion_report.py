@@ -7,7 +7,7 @@ over a finished run's saved online buffer, the mean norm of the stored translati
 (normalized) and of the TCP translation that followed (``|p' - p| / action_scale``), separately
 for policy and intervened steps. Usage::
 
-    python -m pakt_rl.motion_report --task busbar --runs results/experiment_full/busbar \\
+    python -m pakt_rl.analysis.motion_report --task busbar --runs results/experiment_full/busbar \\
         --out results/diagnostics/motion/busbar.json
 
 ``--override`` takes the Hydra overrides a comparison ran with (``pakt-experiment --override``),
@@ -41,8 +41,8 @@ def probe(env: PaktEnv, steps: int = 6) -> list[float]:
 def buffer_motion(checkpoint: str | Path) -> dict:
     """``buffer_motion`` of the module docstring for one run's checkpoint folder."""
     from pakt_env.tasks import get_task
-    from pakt_rl.trainer import load_policy, saved_online_buffer
-    from pakt_rl.transitions import StateEncoder
+    from pakt_rl.agent.transitions import StateEncoder
+    from pakt_rl.training.checkpoints import load_policy, saved_online_buffer
 
     _, cfg = load_policy(checkpoint)
     task = get_task(cfg.task_name, cfg.task)
@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"probe {condition:8s} ({cfg.controller['name']}): " + " ".join(f"{m:4.1f}" for m in moved)
               + f" mm per step (commanded {scale_mm:.1f})")
     if args.runs:
-        from pakt_rl.experiment import finished_runs
+        from pakt_rl.analysis.experiment import finished_runs
 
         for run in finished_runs(args.runs):
             row = report["runs"][run.name] = buffer_motion(run / "checkpoint")

@@ -13,8 +13,8 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
-from pakt_rl.agent import RLPDAgent
-from pakt_rl.transitions import ObservationFields
+from pakt_rl.agent.rlpd import RLPDAgent
+from pakt_rl.agent.transitions import ObservationFields
 
 
 class Policy:

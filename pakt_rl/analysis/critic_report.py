@@ -8,7 +8,7 @@ has ``bias > 0``. Also the run's temperature ``alpha`` and the soft target's ent
 ``-alpha log pi(a'|s')`` averaged over the buffer's next states (negative: a narrow policy, the
 soft value lies below the plain return). Usage::
 
-    python -m pakt_rl.critic_report --runs results/experiment_full/peg \\
+    python -m pakt_rl.analysis.critic_report --runs results/experiment_full/peg \\
         --out results/diagnostics/critic_bias/peg.json
 """
 
@@ -42,7 +42,7 @@ def critic_bias(checkpoint: str | Path, later_fraction: float = 0.5) -> dict:
     ``later_fraction`` of its online buffer."""
     import torch
 
-    from pakt_rl.trainer import load_policy, saved_online_buffer
+    from pakt_rl.training.checkpoints import load_policy, saved_online_buffer
 
     policy, cfg = load_policy(checkpoint)
     agent = policy.agent
@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--later-fraction", type=float, default=0.5)
     parser.add_argument("--out", required=True, help="JSON file")
     args = parser.parse_args(argv)
-    from pakt_rl.experiment import finished_runs
+    from pakt_rl.analysis.experiment import finished_runs
 
     if not 0.0 < args.later_fraction <= 1.0:
         parser.error(f"--later-fraction must be in (0, 1], got {args.later_fraction}")

@@ -3,12 +3,12 @@ evaluation's resets), success, length [10 Hz steps], the final TCP distance from
 base xy plane and its height above the goal [mm], and the steps on which the workspace box
 clipped the target. With ``--critics NAME=CHECKPOINT ...`` also what each named run's critic
 makes of the rollout's first and last observation, ``V(o) = mean_i Q_i(o, mu(o))`` under that
-run's own actor (:meth:`~pakt_rl.policy.Policy.value`): whether a critic has learned that the
+run's own actor (:meth:`~pakt_rl.agent.policy.Policy.value`): whether a critic has learned that the
 place where the policy ends is worse than where it started, and how many of that run's
 online-buffer states lie within 5 mm of it (``buffer_near_end``: whether the critic has seen
 the place at all). Usage::
 
-    python -m pakt_rl.rollout_report --checkpoint results/experiment_full/peg/hybrid_seed1/checkpoint \\
+    python -m pakt_rl.analysis.rollout_report --checkpoint results/experiment_full/peg/hybrid_seed1/checkpoint \\
         --rollouts 20 --out results/diagnostics/rollouts/peg_hybrid_seed1.json \\
         --critics B=results/experiment_full/peg/baseline_seed1/checkpoint \\
                   H=results/experiment_full/peg/hybrid_seed1/checkpoint
@@ -29,18 +29,18 @@ from pakt_env.io import atomic_write_json
 
 if TYPE_CHECKING:
     from pakt_env.tasks.base import InsertionTask
-    from pakt_rl.policy import Policy
+    from pakt_rl.agent.policy import Policy
 
 EVAL_SEED = load_config("eval")["seed"]  # pakt-eval's default first reset seed
 
 
 def rollout_endings(policy: Callable, env: PaktEnv, rollouts: int, seed: int = EVAL_SEED,
                     critics: Mapping[str, Policy] | None = None) -> list[dict]:
-    """One row per :func:`~pakt_rl.trainer.deterministic_rollouts` rollout, the final TCP position
+    """One row per :func:`~pakt_rl.training.trainer.deterministic_rollouts` rollout, the final TCP position
     as its distance from the goal in the base xy plane and its height above the goal [mm]; with
     ``critics`` also ``value_start`` / ``value_end``: each named policy's ``value`` of the first
     and last observation."""
-    from pakt_rl.trainer import deterministic_rollouts
+    from pakt_rl.training.evaluation import deterministic_rollouts
 
     goal_p, _ = env.task.goal_tcp_pose()
     rows = []
@@ -60,8 +60,8 @@ def buffer_visits(checkpoint: str | Path, task: InsertionTask, points: np.ndarra
     """For each TCP position of ``points`` (N, 3) [m, base frame]: how many states of the run's
     saved online buffer (``<checkpoint>/buffers/online``; ``task`` as that run configured it, for
     its state encoding) lie within ``radius`` [m] of it, and the fraction of those intervened."""
-    from pakt_rl.trainer import saved_online_buffer
-    from pakt_rl.transitions import StateEncoder
+    from pakt_rl.agent.transitions import StateEncoder
+    from pakt_rl.training.checkpoints import saved_online_buffer
 
     online = saved_online_buffer(checkpoint)
     visited = StateEncoder(task).decode(online["observation"].numpy())[:, :3]
@@ -82,7 +82,7 @@ def _named_checkpoint(text: str) -> tuple[str, str]:
 
 def main(argv: list[str] | None = None) -> None:
     from pakt_env.tasks import get_task
-    from pakt_rl.trainer import load_policy
+    from pakt_rl.training.checkpoints import load_policy
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--checkpoint", required=True)

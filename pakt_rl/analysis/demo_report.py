@@ -8,7 +8,7 @@ actions, and the share of steps with any action component saturated (``|a_i| > 0
 The path and corridor are the supervisor's (:class:`~pakt_env.operators.intervention.InterventionMonitor`,
 ``conf/supervisor/default.yaml``). Usage::
 
-    python -m pakt_rl.demo_report --task peg --runs results/experiment_full/peg \\
+    python -m pakt_rl.analysis.demo_report --task peg --runs results/experiment_full/peg \\
         --out results/diagnostics/demo_paths
 """
 
@@ -23,7 +23,7 @@ from pakt_env.io import atomic_write_json
 from pakt_env.operators.intervention import InterventionMonitor
 from pakt_env.tasks import get_task
 from pakt_rl.config import CONDITIONS
-from pakt_rl.demo_file import decode_state, read_demo_file
+from pakt_rl.data.demo_file import decode_state, read_demo_file
 
 SATURATED = 0.99
 

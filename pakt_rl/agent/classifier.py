@@ -32,7 +32,7 @@ from pakt_env.io import atomic_write_bytes
 from pakt_env.operators import KinestheticOperator, Switch
 from pakt_env.tasks.base import NEAR_MISS_LABELS
 from pakt_env.wrappers import DeadManGuidance, GuideMode
-from pakt_rl.encoders import FrozenEncoder, SpatialLearnedEmbeddings
+from pakt_rl.agent.encoders import FrozenEncoder, SpatialLearnedEmbeddings
 
 HOLD_STEPS = 10  # steps recorded after success with the part held seated
 

@@ -20,7 +20,7 @@ LeRobot does not install beside PAKT's torch pin (``lerobot`` 0.4.4, the last re
 3.11, needs ``torch<2.11``), so this module runs in an environment of its own with LeRobot's
 dataset library: ``lerobot`` (``lerobot.datasets``) or the standalone ``lerobot-dataset``
 release of the same code (module ``ledataset``), and PAKT installed without dependencies: it
-imports only NumPy, safetensors and :mod:`pakt_rl.demo_file` (README "Datasets").
+imports only NumPy, safetensors and :mod:`pakt_rl.data.demo_file` (README "Datasets").
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pakt_rl.demo_file import decode_state, read_demo_file
+from pakt_rl.data.demo_file import decode_state, read_demo_file
 
 CAMERAS = ("wrist_1", "wrist_2")  # the order of the ``pixels`` field (pakt_env.envs.pakt_env.CAMERAS)
 STATE_NAMES = ["x", "y", "z", "yaw", "pitch", "roll", "vx", "vy", "vz", "wx", "wy", "wz"]

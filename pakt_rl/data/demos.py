@@ -1,5 +1,5 @@
 """Demonstration recording (a simulated operator, or a person at a real cell); the file format is
-:mod:`pakt_rl.demo_file`."""
+:mod:`pakt_rl.data.demo_file`."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from tensordict import TensorDict
 from pakt_env.envs import PaktEnv
 from pakt_env.operators import Switch
 from pakt_env.operators.session import OperatorSession
-from pakt_rl.demo_file import SEPARATOR, read_demo_file, write_demo_file
-from pakt_rl.transitions import ObservationFields, transition
+from pakt_rl.agent.transitions import ObservationFields, transition
+from pakt_rl.data.demo_file import SEPARATOR, read_demo_file, write_demo_file
 
 
 class DemonstrationError(RuntimeError):

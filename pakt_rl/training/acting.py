@@ -26,10 +26,11 @@ from torchrl.envs.libs.gym import default_info_dict_reader
 
 from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_env.tasks import NEAR_MISS_LABELS
+from pakt_rl.agent.encoders import FrozenEncoder
+from pakt_rl.agent.networks import pixel_observation
+from pakt_rl.agent.transitions import ObservationFields
 from pakt_rl.config import TrainConfig
-from pakt_rl.encoders import FrozenEncoder
-from pakt_rl.networks import pixel_observation
-from pakt_rl.transitions import ObservationFields
+from pakt_rl.training.setup import make_session, make_training_env
 
 INFO_KEYS = ("success", "intervention", "takeover", "executed_action", "actor", "takeover_reason", "status")
 
@@ -65,8 +66,6 @@ def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = Non
     """The acting side's TorchRL env for a run's config (:meth:`TrainConfig.as_dict`, plain
     data for the process boundary): the training env -> operator session (its supervisor's time
     budget from ``demo_mean_steps``) -> stored fields, tagged with the acting process ``actor``."""
-    from pakt_rl.trainer import make_session, make_training_env
-
     cfg = TrainConfig.from_mapping(config)
     torch.set_num_threads(cfg.threads)
     env = make_training_env(cfg)

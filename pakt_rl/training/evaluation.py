@@ -1,0 +1,57 @@
+"""Evaluation without interventions: deterministic rollouts of a policy and their success rate
+and cycle time, with the reward source's verdicts counted against the ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pakt_env.envs import PaktEnv
+from pakt_rl.agent.classifier import RewardConfusion
+from pakt_rl.agent.policy import Policy
+
+
+def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: int,
+                           frames: list | None = None) -> list[dict]:
+    """Deterministic rollouts without interventions from ``env.reset(seed=seed + i)``, each
+    ending where the env's reward says success or at the time limit: per rollout ``success``
+    (the ground-truth test at the last step), ``steps`` (10 Hz), the final TCP position ``tcp_p``
+    [m, base frame], ``clipped_steps`` (steps on which the workspace box clipped the target), the
+    first and last observations ``start_obs`` / ``end_obs`` and ``reward_confusion``
+    (:class:`RewardConfusion` counts of the reward's verdict against the ground truth over its
+    steps). With ``frames`` (and ``render_mode="rgb_array"``) the first rollout's frames are appended."""
+    rows = []
+    for i in range(rollouts):
+        obs, _ = env.reset(seed=seed + i)
+        start_obs = obs
+        record = frames is not None and i == 0
+        if record:
+            frames.append(env.render())
+        clipped, confusion = 0, RewardConfusion()
+        for step in range(env.task.episode_length):  # noqa: B007 (the step count is the length)
+            obs, reward, terminated, truncated, info = env.step(policy(obs, deterministic=True))
+            clipped += int(info["workspace_clipped"])
+            confusion.add(reward > 0, info["success"], info["status"])
+            if record:
+                frames.append(env.render())
+            if terminated or truncated:
+                break
+        rows.append({"success": bool(info["success"]), "steps": step + 1, "tcp_p": env.state.tcp_p.copy(),
+                     "clipped_steps": clipped, "start_obs": start_obs, "end_obs": obs,
+                     "reward_confusion": confusion.counts})
+    return rows
+
+
+def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None) -> dict:
+    """Success rate (ground truth) and mean cycle time [s] of the successful ones (failures and
+    timeouts excluded, as the paper defines it) over :func:`deterministic_rollouts`; with a
+    learned reward (``env.reward_fn``) also its ``reward_confusion`` report over all their steps."""
+    rows = deterministic_rollouts(policy, env, rollouts, seed, frames)
+    cycle_times = [r["steps"] * env.robot.policy_dt for r in rows if r["success"]]
+    result = {"success_rate": len(cycle_times) / rollouts,
+              "cycle_time_s": float(np.mean(cycle_times)) if cycle_times else None}
+    if env.reward_fn is not None:
+        confusion = RewardConfusion()
+        for r in rows:
+            confusion.merge(r["reward_confusion"])
+        result["reward_confusion"] = confusion.report()
+    return result
