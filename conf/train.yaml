@@ -1,8 +1,8 @@
 # pakt-train: human-in-the-loop RLPD in simulation. The task is required and not a default:
 #   pakt-train +task=busbar
 # Paper-scale values (pixels, 1M gradient steps, 200k buffer, evaluation every 2000 steps with 5
-# rollouts) are the defaults, for a GPU machine; see README for the short CPU run (obs=state).
-# Every key below and in the groups can be overridden (README "Configuration"); this file is
+# rollouts) are the defaults, for a GPU machine; see the README for the short CPU run (obs=state).
+# Every key below and in the groups can be overridden (docs/configuration.md); this file is
 # the only place its default is written (pakt_rl.config.TrainConfig declares the types).
 defaults:
   - agent: rlpd

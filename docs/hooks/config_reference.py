@@ -128,6 +128,11 @@ def _cell(value: object) -> str:
     return "`" + text.replace("|", "\\|") + "`"
 
 
+def _text(markdown: str) -> str:
+    """A comment as table or paragraph text: angle brackets shown, not taken for HTML."""
+    return markdown.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
 def render(conf_dir: Path) -> tuple[str, list[str]]:
     """The reference page's Markdown and the keys that have no meaning (each a build warning)."""
     lines = [
@@ -161,7 +166,7 @@ def render(conf_dir: Path) -> tuple[str, list[str]]:
                 label = f"{name}={path.stem}" if title == "Groups" else f"{path.name}"
                 lines += [f"{heading} `{label}`", "", f"`conf/{path.relative_to(conf_dir).as_posix()}`"]
                 if config.description:
-                    lines += ["", config.description]
+                    lines += ["", _text(config.description)]
                 lines += ["", "| key | default | meaning |", "|---|---|---|"]
                 is_data = path.relative_to(conf_dir).parts[0] in DATA_GROUPS
                 for dotted, value in config.leaves():
@@ -170,7 +175,7 @@ def render(conf_dir: Path) -> tuple[str, list[str]]:
                         meaning = "see the description above"
                     if not meaning:
                         missing.append(f"conf/{path.relative_to(conf_dir).as_posix()}: {dotted}")
-                    meaning = meaning.replace("|", r"\|")
+                    meaning = _text(meaning).replace("|", r"\|")
                     lines.append(f"| `{dotted}` | {_cell(value)} | {meaning} |")
                 lines.append("")
     return "\n".join(lines) + "\n", missing
