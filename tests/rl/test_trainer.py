@@ -130,16 +130,35 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
     assert report["trials"] == 2 and report["controller"] == "pakt" and 0.0 <= report["success_rate"] <= 1.0
     assert np.isfinite(report["success_rate"])
     assert (ev / "eval.mp4").stat().st_size > 1000
-    # User errors: one line, exit status 2, no traceback, no empty run folder left behind.
+    # User errors: one line, a non-zero exit status, no traceback, no empty run folder left
+    # behind. All four in one process (each CLI start costs seconds), each call as a user's.
     ckpt = f"checkpoint={run / 'checkpoint'}"
-    for args, message in ((("+task=ram", ckpt), "was trained on peg, not ram"),
-                          (("+task=peg", ckpt, "obs=pixels"), "obs=state, not obs=pixels"),
-                          (("+task=peg", f"checkpoint={tmp_path / 'nope'}"), "no checkpoint at"),
-                          (("+task=nope", ckpt), "Could not find 'task/nope'")):
-        bad = tmp_path / "bad"
-        out = _cli("eval_main", *args, f"hydra.run.dir={bad}", cwd=tmp_path)
-        assert out.returncode != 0 and message in out.stderr, out.stderr[-2000:]
-        assert "Traceback" not in out.stderr and not bad.exists()
+    cases = ((("+task=ram", ckpt), "was trained on peg, not ram"),
+             (("+task=peg", ckpt, "obs=pixels"), "obs=state, not obs=pixels"),
+             (("+task=peg", f"checkpoint={tmp_path / 'nope'}"), "no checkpoint at"),
+             (("+task=nope", ckpt), "Could not find 'task/nope'"))
+    script = (
+        "import contextlib, io, json, sys\n"
+        "from pakt_rl.cli import eval_main\n"
+        "for args in json.loads(sys.argv[1]):\n"
+        "    sys.argv, err, code = ['pakt-eval', *args], io.StringIO(), 0\n"
+        "    with contextlib.redirect_stderr(err):\n"
+        "        try:\n"
+        "            eval_main()\n"
+        "        except SystemExit as exit:\n"
+        "            code = exit.code\n"
+        "    print(json.dumps({'code': code, 'stderr': err.getvalue()}))\n")
+    bad = tmp_path / "bad"
+    argv = json.dumps([[*args, f"hydra.run.dir={bad}"] for args, _ in cases])
+    out = subprocess.run([sys.executable, "-c", script, argv], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=900)
+    assert out.returncode == 0, out.stderr[-2000:]
+    results = [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
+    assert len(results) == len(cases), out.stdout[-2000:]
+    for (args, message), result in zip(cases, results):
+        assert result["code"] not in (0, None) and message in result["stderr"], (args, result["stderr"][-2000:])
+        assert "Traceback" not in result["stderr"]
+        assert not bad.exists()
 
 
 def test_experiment_script_writes_the_results_table(tmp_path):
