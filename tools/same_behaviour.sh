@@ -8,6 +8,8 @@
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 work=${SAME_BEHAVIOUR_DIR:-$(mktemp -d)}
+trap 'git -C "$repo" worktree remove --force "$work/src-before" 2> /dev/null || true
+      git -C "$repo" worktree remove --force "$work/src-after" 2> /dev/null || true' EXIT
 run() {  # run NAME SRC
   local name=$1 src=$2 out=$work/$1
   rm -rf "$out" && mkdir -p "$out"
