@@ -36,7 +36,8 @@ max_env_steps: 1000000      # 10 Hz env steps of training (the run's budget)
 max_gradient_steps: 1000000  # learner updates at most (each critic_actor_ratio critic steps + one actor step)
 batch_size: 256         # 128 demo + 128 online
 demo_fraction: 0.5          # share of each batch drawn from the demo buffer (RLPD's symmetric sampling)
-buffer_capacity: 200000 # per buffer (demo and online); pixel runs check the disk it needs at start
+buffer_capacity: 200000 # per buffer (demo and online); with pixels it counts frames (each stored once: one per step
+                        # and one per episode start) and the run checks the disk it needs at start
 training_starts: 100    # online transitions
 updates_per_step: 1         # gradient steps per env step once training has started (the update-to-data ratio)
 publish_interval: 50    # env steps between actor publications to the acting side

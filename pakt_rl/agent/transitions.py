@@ -18,6 +18,9 @@ from tensordict import TensorDict
 from pakt_env.envs.pakt_env import CAMERAS
 from pakt_env.tasks import InsertionTask
 
+#: A transition's own fields beside its observation fields and ``next`` (:func:`transition`).
+TRANSITION_FIELDS = ("action", "reward", "terminated", "truncated", "intervention")
+
 
 class StateEncoder:
     """The policy's state observation (12,) float32: ``tcp_pose`` relative to the task's nominal

@@ -9,6 +9,7 @@ import torch
 from tensordict import TensorDict
 
 from pakt_env.tasks import get_task
+from pakt_rl.agent.buffers import saved_transitions
 from pakt_rl.agent.policy import Policy
 from pakt_rl.agent.transitions import ObservationFields
 from pakt_rl.config import TrainConfig
@@ -33,6 +34,7 @@ def load_policy(checkpoint: str | Path) -> tuple[Policy, TrainConfig]:
 
 
 def saved_online_buffer(checkpoint: str | Path) -> TensorDict:
-    """The online replay buffer a checkpoint folder saved (:meth:`ReplayBuffers.save`), in storage
-    order: the order of the steps as long as the run stayed within the buffer's capacity."""
-    return TensorDict.load_memmap(Path(checkpoint) / "buffers" / "online")
+    """The online replay buffer's transitions that a checkpoint folder saved
+    (:meth:`~pakt_rl.agent.buffers.RLPDBuffers.save`), in storage order: the order of the steps
+    as long as the run stayed within the buffer's capacity."""
+    return saved_transitions(Path(checkpoint) / "buffers", "online")

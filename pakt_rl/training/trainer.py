@@ -155,7 +155,8 @@ class Trainer:
         self.policy = Policy(self.agent, fields, actor=self.acting_actor)
         self.eval_policy = Policy(self.agent, fields, stores=False)
         self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction,
-                                   scratch_dir=str(self.out / "replay") if cfg.pixels else None)
+                                   scratch_dir=str(self.out / "replay") if cfg.pixels else None,
+                                   frame_once=cfg.pixels)
         self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "cumulative_takeovers": 0,
                          "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0), "wall_s": 0.0,
                          "reward_confusion": RewardConfusion().counts}

@@ -12,15 +12,17 @@ from pakt_rl.agent.rlpd import RLPDAgent, RLPDConfig, td_target
 
 
 def transitions(n, obs_dim=3, act_dim=2, intervention=None, seed=0):
+    """``n`` consecutive steps of one episode (each next observation the following observation)."""
     g = torch.Generator().manual_seed(seed)
+    states = torch.randn(n + 1, obs_dim, generator=g)
     return TensorDict({
-        "observation": torch.randn(n, obs_dim, generator=g),
+        "observation": states[:-1],
         "action": torch.rand(n, act_dim, generator=g) * 2 - 1,
         "reward": torch.randint(0, 2, (n,), generator=g).float(),
         "terminated": torch.zeros(n, dtype=torch.bool),
         "truncated": torch.zeros(n, dtype=torch.bool),
         "intervention": torch.zeros(n, dtype=torch.bool) if intervention is None else intervention,
-        ("next", "observation"): torch.randn(n, obs_dim, generator=g),
+        ("next", "observation"): states[1:],
     }, batch_size=[n])
 
 
@@ -107,25 +109,29 @@ def test_batches_are_exactly_half_demo_half_online_and_interventions_go_to_both(
     assert all((online_obs == o).all(-1).any() for o in online_part)
 
 
+@pytest.mark.parametrize("frame_once", [False, True])
 @pytest.mark.parametrize("scratch", [False, True])
-def test_buffer_save_and_resume_are_equal(tmp_path, scratch):
+def test_buffer_save_and_resume_are_equal(tmp_path, scratch, frame_once):
     g = torch.Generator().manual_seed(0)
     scratch_dir = str(tmp_path / "replay") if scratch else None
-    buffers = RLPDBuffers(25, 8, g, 0.5, scratch_dir=scratch_dir)  # the online buffer wraps around
+    buffers = RLPDBuffers(25, 8, g, 0.5, scratch_dir=scratch_dir, frame_once=frame_once)  # online wraps around
     buffers.add_demo(transitions(20, seed=1))
     buffers.add(transitions(30, intervention=torch.rand(30, generator=g) > 0.5, seed=2))
     buffers.save(tmp_path / "buffers")
     # Only the filled part is written, not the capacity.
     assert sum(f.stat().st_size for f in (tmp_path / "buffers").rglob("*") if f.is_file()) < 20_000
-    restored = RLPDBuffers(25, 8, torch.Generator().manual_seed(0), 0.5,
-                           scratch_dir=str(tmp_path / "replay2") if scratch else None)
+    g2 = torch.Generator().manual_seed(0)
+    restored = RLPDBuffers(25, 8, g2, 0.5, scratch_dir=str(tmp_path / "replay2") if scratch else None,
+                           frame_once=frame_once)
     restored.load(tmp_path / "buffers")
     more = transitions(3, seed=3)  # continues writing at the same slots
     buffers.add(more)
     restored.add(more)
     for a, b in ((buffers.demo, restored.demo), (buffers.online, restored.online)):
-        assert len(a) == len(b)
-        assert (a.storage[:len(a)] == b.storage[:len(b)]).all()
+        assert len(a) == len(b) > 0
+        assert (a[:] == b[:]).all()
+    g.manual_seed(7), g2.manual_seed(7)  # the same generator state draws the same batch
+    assert (buffers.sample() == restored.sample()).all()
 
 
 def test_agent_checkpoint_round_trip_keeps_temperature_and_optimizers():

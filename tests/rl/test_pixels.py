@@ -178,26 +178,31 @@ def test_pixel_training_stores_images_on_disk_and_resumes(tmp_path, image_featur
         resumed.run()
     assert resumed.counters["env_step"] == 60 and len(resumed.buffers.online) == 60
     assert torch.equal(resumed.buffers.online[:40][key], stored[key])
+    # Each frame once: one ring slot per step and one per episode start (the run's first, the
+    # resumed one, and one after each episode end), not two per step.
+    every = resumed.buffers.online[:]
+    ends = int((every["terminated"] | every["truncated"]).sum())
+    assert 61 <= resumed.buffers.online._len <= 60 + ends + 2
 
 
 def test_pixel_run_refuses_to_start_without_the_disk_its_buffers_need(tmp_path, monkeypatch):
     """Checked before anything is recorded: at 200k capacity two 128 px cameras' raw frames need
-    ~79 GB (obs and next obs, both buffers)."""
+    ~39 GB (each frame stored once, both buffers)."""
     import collections
 
     from pakt_rl.training.trainer import Trainer
     from tests.rl.helpers import train_config
 
     usage = collections.namedtuple("usage", "total used free")
-    monkeypatch.setattr("pakt_rl.training.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 50 * 10**9))
+    monkeypatch.setattr("pakt_rl.training.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 30 * 10**9))
     trainer = Trainer(train_config(tmp_path, obs="pixels", num_demos=1, progress=False, agent__image_features="raw"))
-    with pytest.raises(ValueError, match=r"need 78\.\d GB at buffer_capacity=200000, 50\.0 GB are free.*<=12"):
+    with pytest.raises(ValueError, match=r"need 39\.\d GB at buffer_capacity=200000, 30\.0 GB are free.*<=152"):
         trainer.run()
 
 
 def test_the_default_pixel_run_chooses_its_features_by_device_and_fits_a_normal_disk(tmp_path, monkeypatch, caplog):
-    """``pakt-train +task=busbar`` on a CPU: cached maps (said in one line), whose 200k-transition
-    buffers need ~26 GB, so the run starts where 76 GB are free (raw frames would need ~79)."""
+    """``pakt-train +task=busbar`` on a CPU: cached maps (said in one line), whose 200k-frame
+    buffers need ~13 GB, so the run starts where 20 GB are free (raw frames would need ~39)."""
     import collections
     import logging
 
@@ -209,11 +214,11 @@ def test_the_default_pixel_run_chooses_its_features_by_device_and_fits_a_normal_
     assert cfg.obs == "pixels" and cfg.buffer_capacity == 200_000 and cfg.agent.image_features == "cached"
     assert any("image_features=auto -> cached on cpu" in r.getMessage() for r in caplog.records)
     usage = collections.namedtuple("usage", "total used free")
-    monkeypatch.setattr("pakt_rl.training.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 76 * 10**9))
+    monkeypatch.setattr("pakt_rl.training.trainer.shutil.disk_usage", lambda path: usage(10**12, 0, 20 * 10**9))
     trainer = Trainer(cfg)
     with caplog.at_level(logging.INFO, logger="pakt_rl.training.trainer"):
         trainer._check_disk()
-    assert any(re.search(r"26\.\d GB on disk at buffer_capacity=200000", r.getMessage()) for r in caplog.records)
+    assert any(re.search(r"13\.\d GB on disk at buffer_capacity=200000", r.getMessage()) for r in caplog.records)
     assert trainer.agent.config.image_features == "cached"
     # A GPU run of the same command takes the paper's per-batch crop.
     cuda, chosen = cfg.agent.for_device(torch.device("cuda"))

@@ -83,6 +83,7 @@ def test_decoding_with_the_encoders_metadata_gives_back_the_state():
 def test_buffer_visits_count_the_saved_states_near_each_point(tmp_path):
     from tensordict import TensorDict
 
+    from pakt_rl.agent.buffers import RLPDBuffers
     from pakt_rl.agent.transitions import StateEncoder
     from pakt_rl.analysis.rollout_report import buffer_visits
 
@@ -92,9 +93,11 @@ def test_buffer_visits_count_the_saved_states_near_each_point(tmp_path):
     positions = center + np.array([[0, 0, 0], [0.003, 0, 0], [0.0, 0.004, 0], [0.02, 0, 0]])
     observation = np.zeros((4, 12), np.float32)
     observation[:, :3] = (positions - encoder.center[:3]) / encoder.scale[:3]
-    TensorDict({"observation": torch.from_numpy(observation),
-                "intervention": torch.tensor([[True], [False], [True], [True]])},
-               batch_size=[4]).memmap(tmp_path / "buffers" / "online")
+    buffers = RLPDBuffers(10, 2, torch.Generator(), 0.5)  # saved as a run's checkpoint saves them
+    buffers.online.extend(TensorDict({"observation": torch.from_numpy(observation),
+                                      "intervention": torch.tensor([[True], [False], [True], [True]])},
+                                     batch_size=[4]))
+    buffers.save(tmp_path / "buffers")
     near_center, far_away = buffer_visits(tmp_path, task, np.stack([center, center + [0, 0, 0.1]]))
     assert near_center == {"states": 3, "intervened": pytest.approx(2 / 3)}  # 0, 3 and 4 mm; not 20 mm
     assert far_away == {"states": 0, "intervened": None}
