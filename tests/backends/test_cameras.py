@@ -63,11 +63,40 @@ def params(**devices) -> RealSenseParams:
     return RealSenseParams.load(width=W, height=H, fps=FPS, timeout_s=0.3, devices=devices)
 
 
-def settle():
-    time.sleep(0.05)  # software frames reach the queue on librealsense's dispatcher thread
+class CountingQueue:
+    """What the cameras get for ``rs.frame_queue``: the real queue behind a callback that counts
+    the frames the sensor delivered (on librealsense's dispatcher thread, after ``send``)."""
+
+    def __init__(self, real, capacity, keep_frames):
+        self.queue, self.delivered = real(capacity, keep_frames=keep_frames), 0
+
+    def __call__(self, frame):  # sensor.start(callback)
+        self.queue.enqueue(frame)
+        self.delivered += 1
+
+    def wait_for_frame(self, timeout_ms):
+        return self.queue.wait_for_frame(timeout_ms)
 
 
-def test_newest_frame_centre_crop_resize_and_manual_exposure():
+@pytest.fixture
+def queues(monkeypatch):
+    """The cameras' frame queues in the order they were opened (wrist_1, wrist_2)."""
+    made, real = [], rs.frame_queue
+    monkeypatch.setattr(rs, "frame_queue", lambda capacity, keep_frames: made.append(
+        CountingQueue(real, capacity, keep_frames)) or made[-1])
+    return made
+
+
+def delivered(queues, *counts, timeout_s=10.0):
+    """Wait until each queue has received its count of frames (no fixed sleep: a loaded
+    machine's dispatcher thread may take long)."""
+    deadline = time.monotonic() + timeout_s
+    while [q.delivered for q in queues] != list(counts):
+        assert time.monotonic() < deadline, f"frames delivered {[q.delivered for q in queues]}, expected {counts}"
+        time.sleep(0.001)
+
+
+def test_newest_frame_centre_crop_resize_and_manual_exposure(queues):
     cams = [SoftwareCamera("SW-1"), SoftwareCamera("SW-2")]
     cameras = RealSenseCameras(params(wrist_1={"serial": "SW-1", "crop": None},
                                       wrist_2={"serial": "SW-2", "crop": [0, 0, 40, 30]}),
@@ -79,7 +108,7 @@ def test_newest_frame_centre_crop_resize_and_manual_exposure():
         for value in (10, 20, 30):
             cams[0].send(frame_with_centre(value))
             cams[1].send(frame_with_centre(value))
-        settle()
+        delivered(queues, 3, 3)
         image = cameras.image("wrist_1", 32)
         assert image.shape == (32, 32, 3) and image.dtype == np.uint8
         assert (image == 30).all()  # the newest frame's central square only, no white border
@@ -92,13 +121,13 @@ def test_newest_frame_centre_crop_resize_and_manual_exposure():
         cameras.close()
 
 
-def test_a_stalled_camera_raises_naming_it_and_the_timeout():
+def test_a_stalled_camera_raises_naming_it_and_the_timeout(queues):
     cam, other = SoftwareCamera("SW-3"), SoftwareCamera("SW-3b")
     cameras = RealSenseCameras(params(wrist_1={"serial": "SW-3", "crop": None},
                                       wrist_2={"serial": "SW-3b", "crop": None}), devices=[cam.device, other.device])
     try:
         cam.send(frame_with_centre(50))
-        settle()
+        delivered(queues, 1, 0)
         assert (cameras.image("wrist_1", 8) == 50).all()
         start = time.monotonic()
         with pytest.raises(TimeoutError, match=r"camera wrist_1 \(serial SW-3\) delivered no frame in 0.3 s"):
@@ -129,7 +158,7 @@ def test_configuration_errors_name_the_camera():
         RealSenseCameras(full_hd, devices=[cam.device])
 
 
-def test_the_env_observes_the_cells_cameras(monkeypatch):
+def test_the_env_observes_the_cells_cameras(monkeypatch, queues):
     """``cameras="realsense"``: the observation's wrist images are the cameras' (the plant's
     renderer is not used); the devices come from pyrealsense2's context, here two software devices."""
     cams = [SoftwareCamera("SW-5"), SoftwareCamera("SW-6")]
@@ -147,7 +176,7 @@ def test_the_env_observes_the_cells_cameras(monkeypatch):
     try:
         cams[0].send(frame_with_centre(80))
         cams[1].send(frame_with_centre(90))
-        settle()
+        delivered(queues, 1, 1)
         obs, _ = env.reset(seed=0)
         assert (obs["wrist_1"] == 80).all() and (obs["wrist_2"] == 90).all()
     finally:
@@ -158,7 +187,7 @@ def test_the_env_observes_the_cells_cameras(monkeypatch):
         PaktEnv("peg", obs_mode="pixels", cameras="usb")
 
 
-def test_the_hydra_cameras_group_reaches_the_env(monkeypatch, tmp_path):
+def test_the_hydra_cameras_group_reaches_the_env(monkeypatch, tmp_path, queues):
     """``cameras=realsense`` and its keys on the command line reach the env that a run builds."""
     from pakt_env.envs import PaktEnv
     from pakt_rl.config import TrainConfig
@@ -179,7 +208,7 @@ def test_the_hydra_cameras_group_reaches_the_env(monkeypatch, tmp_path):
     try:
         cams[0].send(frame_with_centre(40))
         cams[1].send(frame_with_centre(60))
-        settle()
+        delivered(queues, 1, 1)
         obs, _ = env.reset(seed=0)
         assert (obs["wrist_1"] == 40).all() and (obs["wrist_2"] == 255).all()  # wrist_2: its top-left border
     finally:
