@@ -316,21 +316,21 @@ class ControlServer:
             return {"type": "error", "error": str(err)}, []
         except Exception as err:  # whatever a request raises, the server answers the next one
             if kind in ("reset", "step", "guide", "recover"):
-                self._hold_after_failure(kind, err)
+                self._hold_for_request(f"{kind} failed ({err})")
             log.warning("%s request failed: %s: %s", kind, type(err).__name__, err)
             return {"type": "error", "error": f"{type(err).__name__}: {err}".splitlines()[0]}, []
 
-    def _hold_after_failure(self, kind: str, err: Exception) -> None:
-        """After a failed motion request the robot holds its measured pose (a fault stays a
-        fault: the realtime loop has stopped commanding and reports it until ``recover``)."""
+    def _hold_for_request(self, why: str) -> None:
+        """:meth:`_hold` from a request (a failed motion request, a session's end), if a robot
+        is configured. A fault stays a fault: the realtime loop has stopped commanding and
+        reports it until ``recover``; a hold that fails becomes one."""
         if self.link is None or self.fault is not None:
             return
         try:
             with self.lock:
-                self.link.hold()
-                self.holding = True
+                self._hold(why)
         except Exception as hold_err:  # the link itself is broken: report it as a fault
-            self._on_fault(RuntimeError(f"{kind} failed ({err}) and the hold failed ({hold_err})"))
+            self._on_fault(RuntimeError(f"{why} and the hold failed ({hold_err})"))
 
     def _not_the_owner(self, message: dict) -> dict | None:
         """The ``busy`` reply for a request that needs the owner's session and lacks it (None:
@@ -435,10 +435,7 @@ class ControlServer:
         if self.session is not None:
             log.info("session of %r ended", self.owner["client"])
         self.session = self.owner = None
-        if self.link is not None and self.fault is None:
-            with self.lock:
-                self.link.hold()
-                self.holding = True
+        self._hold_for_request("the session ended")
 
     def _configure(self, config: dict) -> None:
         self._stop_loop()

@@ -402,8 +402,8 @@ class Trainer:
         steps = acting[cfg.mode]()
         episodes: dict[int, dict[str, int]] = {}  # per acting process: the running episode's counts
         reached = None  # env step of the evaluation that met stop_at_eval_success
-        confusion = RewardConfusion()
-        confusion.counts = self.counters["reward_confusion"]  # counted into the checkpointed counters
+        confusion = RewardConfusion(self.counters["reward_confusion"])  # the run's so far (a resumed one's too)
+        self.counters["reward_confusion"] = confusion.counts  # counted into the checkpointed counters
         lost: ServerUnavailable | None = None  # the control server stopped answering
         try:
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps

@@ -186,9 +186,10 @@ def test_a_realtime_server_holds_the_pose_when_the_client_goes_silent(serve):
 
 def test_the_env_raises_a_clear_error_when_the_server_dies():
     with local_server() as (address, proc):
-        env = PaktEnv(task="peg", obs_mode="state", server=address, server_timeout=2.0)
+        env = PaktEnv(task="peg", obs_mode="state", server=address, server_timeout=60.0)  # configure: seconds
         env.reset(seed=0)
         env.step(np.zeros(6))
+        env.link.timeout = 2.0  # what the claim is about: a step that the dead server never answers
         proc.kill()
         proc.wait(timeout=10)
         t0 = time.monotonic()
