@@ -8,7 +8,8 @@ Offline it needs an FR3 MJCF: franky-sim's bundled one, copied here with an abso
 and without its joint friction for the step-size check (see the README for the figures with
 friction). libfranka's port 1337 is fixed: one franka-sim for the module, tests in order.
 Timing is not asserted beyond loose bounds: this 2-core machine has no real-time kernel, and the
-missed cycles of a loaded machine perturb the step (2 mm commanded: 2.0-2.4 mm here).
+longer ticks of a loaded machine perturb the step (2 mm commanded: 2.0-2.4 mm at ~1 ms ticks,
+2.6-2.8 mm at 1.9 ms ticks): the step's tolerance follows the tick period it measured.
 """
 
 import os
@@ -101,12 +102,20 @@ def test_reset_hold_and_a_2_mm_action_on_the_fr3(env):
     before = env.state
     action = np.zeros(6)
     action[0] = 0.2  # 2 mm along the TCP's x axis
+    t0 = time.monotonic()
     env.step(action)
     for _ in range(4):
         env.step(np.zeros(6))
+    tick_ms = (time.monotonic() - t0) / 500 * 1e3  # 5 policy periods of 100 ticks
     moved = env.state.tcp_p - before.tcp_p
     expected = before.tcp_R @ np.array([2e-3, 0.0, 0.0])
-    assert np.linalg.norm(moved - expected) < 5e-4, f"moved {moved * 1e3} mm, expected {expected * 1e3}"
+    error = np.linalg.norm(moved - expected)
+    said = f"moved {moved * 1e3} mm, expected {expected * 1e3}, ticks of {tick_ms:.2f} ms"
+    if tick_ms < 1.2:  # the loop kept its 1 kHz: the step is the controller's own
+        assert error < 5e-4, said
+    else:  # longer ticks (a loaded machine, no real-time kernel) hold every torque longer: the step
+        # overshoots (2.6-2.8 mm at 1.9 ms ticks here), still along the commanded axis
+        assert error < 1.2e-3 and moved @ expected > 0.9 * expected @ expected, said
     assert env.state.server["fault"] is None  # no torque discontinuity, no limit violated
 
 
