@@ -15,6 +15,7 @@ soft value lies below the plain return). Usage::
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
@@ -76,6 +77,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--runs", required=True, help="a comparison's folder of <condition>_seed<seed>/ runs")
     parser.add_argument("--later-fraction", type=float, default=0.5)
     parser.add_argument("--out", required=True, help="JSON file")
+    parser.add_argument("--update", action="store_true",
+                        help="keep the runs --out already reports and add the others that still have their "
+                             "checkpoint (a long study reports each run while its checkpoint exists)")
     args = parser.parse_args(argv)
     from pakt_rl.analysis.experiment import finished_runs
 
@@ -85,12 +89,23 @@ def main(argv: list[str] | None = None) -> None:
     if not runs:
         raise SystemExit(f"no finished <condition>_seed<seed> runs under {args.runs}")
     table = {}
+    if args.update and Path(args.out).is_file():
+        known = json.loads(Path(args.out).read_text())
+        if known["later_fraction"] != args.later_fraction:
+            parser.error(f"{args.out} was computed with --later-fraction {known['later_fraction']}")
+        table = known["table"]
     for run in runs:
+        if run.name in table:
+            continue
+        if args.update and not (run / "checkpoint").is_dir():
+            print(f"{run.name:16s} no checkpoint: not reported")
+            continue
         row = table[run.name] = critic_bias(run / "checkpoint", args.later_fraction)
         cells = "  ".join(f"{k} n={c['steps']} Q {c['q']:.3f} G {c['return']:.3f} bias {c['bias']:+.3f}"
                           for k, c in ((k, row[k]) for k in ("policy", "intervened")) if c["steps"])
         print(f"{run.name:16s} alpha {row['alpha']:.4f}  entropy term {row['entropy_term']:+.4f}  {cells}")
-    atomic_write_json(Path(args.out), {"runs": args.runs, "later_fraction": args.later_fraction, "table": table})
+    atomic_write_json(Path(args.out), {"runs": args.runs, "later_fraction": args.later_fraction,
+                                       "table": dict(sorted(table.items()))})
 
 
 if __name__ == "__main__":

@@ -49,3 +49,36 @@ def test_the_bias_is_the_critics_q_minus_the_return_that_followed(tiny_run):
     assert report["alpha"] == pytest.approx(policy.agent.alpha.item())
     later = critic_bias(checkpoint, later_fraction=0.25)
     assert later["policy"]["steps"] + later["intervened"]["steps"] <= 0.25 * report["steps"] + 1
+
+
+def test_update_keeps_reported_runs_and_adds_those_that_still_have_a_checkpoint(tiny_run, tmp_path, capsys):
+    """A long study reports each run while its checkpoint exists; checkpoints of earlier runs may be gone."""
+    import json
+    import shutil
+
+    from pakt_rl.analysis.critic_report import main
+
+    runs, out = tmp_path / "runs", tmp_path / "bias.json"
+
+    def copy_run(name, checkpoint=True):  # the tiny run, as a finished run of a comparison's folder
+        shutil.copytree(tiny_run, runs / name, ignore=shutil.ignore_patterns("tensorboard"))
+        summary = json.loads((runs / name / "summary.json").read_text())
+        summary.setdefault("final_eval", {"success_rate": 0.0, "cycle_time_s": None, "trials": 1})
+        (runs / name / "summary.json").write_text(json.dumps(summary))
+        if not checkpoint:
+            shutil.rmtree(runs / name / "checkpoint")
+
+    copy_run("pakt_seed0")
+    main(["--runs", str(runs), "--out", str(out), "--update"])
+    first = json.loads(out.read_text())["table"]
+    assert list(first) == ["pakt_seed0"]
+    shutil.rmtree(runs / "pakt_seed0" / "checkpoint")
+    copy_run("baseline_seed0")
+    copy_run("hybrid_seed0", checkpoint=False)
+    main(["--runs", str(runs), "--out", str(out), "--update"])
+    table = json.loads(out.read_text())["table"]
+    assert sorted(table) == ["baseline_seed0", "pakt_seed0"] and table["pakt_seed0"] == first["pakt_seed0"]
+    assert table["baseline_seed0"] == first["pakt_seed0"]  # the same run copied: the same figures
+    assert "hybrid_seed0     no checkpoint: not reported" in capsys.readouterr().out
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):  # without --update every run is computed
+        main(["--runs", str(runs), "--out", str(tmp_path / "all.json")])
