@@ -62,6 +62,7 @@ nav:
       - Learning the peg task (main job): experiments/main-job.md
       - Wrist images and the learned reward: experiments/pixels.md
       - The paper's comparison on four tasks: experiments/comparison.md
+      - "The action-scale study": experiments/action-scale.md
   - Benchmarks: benchmarks.md
   - CLIs: cli.md
   - Reference:

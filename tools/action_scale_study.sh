@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Issue 22: the action-scale study (docs/experiments/action-scale.md). The issue-12 protocol
+# unchanged except the translation scale (rotation at the task's paper value): 3.5 mm per unit
+# action for seeds 0-2, 6 mm for seeds 0-1, all three conditions, one run at a time in the
+# frozen wheel's venv of the protocol runs (95be1e9, docs/experiments/comparison.md), from /tmp
+# so that no checkout shadows it. Resumable: pakt-experiment skips finished runs and resumes an
+# unfinished one from its checkpoint (on the machine that wrote it). After each run the critic
+# report adds it while its checkpoint exists, and the task's tables and figure are rebuilt.
+#   tools/action_scale_study.sh [TASK ...]      (default: ram peg limit_fixture busbar)
+# Environment: PAKT_EXP_VENV (default /work/exp-venv), PAKT_ANALYSIS_PYTHON (default the
+# checkout's .venv), STUDY_CELLS (default "3.5:0,1,2 6:0,1").
+set -euo pipefail
+repo=$(cd "$(dirname "$0")/.." && pwd)
+exp=${PAKT_EXP_VENV:-/work/exp-venv}
+analysis=${PAKT_ANALYSIS_PYTHON:-$repo/.venv/bin/python}
+cells=${STUDY_CELLS:-"3.5:0,1,2 6:0,1"}
+tasks=("$@")
+[ ${#tasks[@]} -gt 0 ] || tasks=(ram peg limit_fixture busbar)
+declare -A env_steps=([peg]=27000 [ram]=18000 [limit_fixture]=40000 [busbar]=40000)  # the protocol's caps
+rotation=0.02  # rad per unit action: every task's paper value (conf/task/*.yaml)
+# Earlier runs at a study scale that match the protocol (issue 12's one-factor diagnostic, same wheel).
+declare -A reused=([busbar]=results/experiment_ablation/busbar_translation_scale_3.5mm
+                   [limit_fixture]=results/experiment_ablation/limit_fixture_translation_scale_3.5mm)
+declare -A bias=([peg]=results/diagnostics/critic_bias/peg.json [ram]=results/diagnostics/critic_bias/ram.json
+                 [limit_fixture]=results/diagnostics/critic_bias/limit_fixture.json
+                 [busbar]=results/diagnostics/critic_bias/busbar.json)
+
+aggregate() {  # aggregate TASK: the dose-response table and figure from every folder of the task
+  local task=$1 folders=("$repo/results/experiment_full/$task")
+  [ -n "${reused[$task]:-}" ] && folders+=("$repo/${reused[$task]}")
+  for d in "$repo/results/action_scale/$task"/*mm; do [ -d "$d" ] && folders+=("$d"); done
+  (cd "$repo" && "$analysis" -m pakt_rl.analysis.dose_response --task "$task" --runs "${folders[@]}" \
+      --critic-bias "${bias[$task]}" --out "results/action_scale/$task")
+}
+
+for task in "${tasks[@]}"; do
+  for cell in $cells; do
+    scale=${cell%%:*}
+    metres=$(python3 -c "print($scale / 1000)")
+    out=$repo/results/action_scale/$task/${scale}mm
+    mkdir -p "$out"
+    seeds=${cell#*:}
+    for s in ${seeds//,/ }; do
+        for condition in baseline hybrid pakt; do
+          if [ -n "${reused[$task]:-}" ] && [ "$scale" = 3.5 ] && [ -f "$repo/${reused[$task]}/${condition}_seed$s/summary.json" ]; then
+            continue  # an issue-12 diagnostic run of this cell (reused, see the docs page)
+          fi
+          (cd /tmp && OMP_NUM_THREADS=1 "$exp/bin/pakt-experiment" --task "$task" --seeds "$s" \
+              --conditions "$condition" --env-steps "${env_steps[$task]}" --trials 100 \
+              --override "task.action_scale=[$metres,$rotation]" --out "$out")
+          # Reports read the run; their failure must not stop the study (said in its log).
+          (cd "$repo" && "$analysis" -m pakt_rl.analysis.critic_report --runs "$out" \
+              --out "$out/critic_bias.json" --update) || echo "critic report of $out failed"
+          aggregate "$task" || echo "aggregation of $task failed"
+        done
+    done
+  done
+done
