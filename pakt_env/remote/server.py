@@ -274,13 +274,13 @@ class ControlServer:
         log.error("robot fault, holding off until recover: %s", err)
         self.lock.notify_all()
 
-    def _hold(self, why: str) -> None:
+    def _hold(self, why: str, level: int = logging.WARNING) -> None:
         self.link.hold()
         if self.link.ground_truth:
             self.link.set_hand_wrench(np.zeros(6))  # a simulated hand lets go with its client
         self.holding = True
         self.holds += 1
-        log.warning("holding the measured pose: %s", why)
+        log.log(level, "holding the measured pose: %s", why)
 
     def _server_info(self) -> dict:
         robot_missed = self.link.backend.missed_ticks if self.link is not None else 0
@@ -320,7 +320,7 @@ class ControlServer:
             log.warning("%s request failed: %s: %s", kind, type(err).__name__, err)
             return {"type": "error", "error": f"{type(err).__name__}: {err}".splitlines()[0]}, []
 
-    def _hold_for_request(self, why: str) -> None:
+    def _hold_for_request(self, why: str, level: int = logging.WARNING) -> None:
         """:meth:`_hold` from a request (a failed motion request, a session's end), if a robot
         is configured. A fault stays a fault: the realtime loop has stopped commanding and
         reports it until ``recover``; a hold that fails becomes one."""
@@ -328,7 +328,7 @@ class ControlServer:
             return
         try:
             with self.lock:
-                self._hold(why)
+                self._hold(why, level)
         except Exception as hold_err:  # the link itself is broken: report it as a fault
             self._on_fault(RuntimeError(f"{why} and the hold failed ({hold_err})"))
 
@@ -435,7 +435,7 @@ class ControlServer:
         if self.session is not None:
             log.info("session of %r ended", self.owner["client"])
         self.session = self.owner = None
-        self._hold_for_request("the session ended")
+        self._hold_for_request("the session ended", logging.INFO)  # routine: a release, a new owner
 
     def _configure(self, config: dict) -> None:
         self._stop_loop()
