@@ -26,9 +26,9 @@ declare -A bias=([peg]=results/diagnostics/critic_bias/peg.json [ram]=results/di
                  [busbar]=results/diagnostics/critic_bias/busbar.json)
 
 aggregate() {  # aggregate TASK: the dose-response table and figure from every folder of the task
-  local task=$1 folders=("$repo/results/experiment_full/$task")
-  [ -n "${reused[$task]:-}" ] && folders+=("$repo/${reused[$task]}")
-  for d in "$repo/results/action_scale/$task"/*mm; do [ -d "$d" ] && folders+=("$d"); done
+  local task=$1 folders=("results/experiment_full/$task")  # relative: the tables name them so
+  [ -n "${reused[$task]:-}" ] && folders+=("${reused[$task]}")
+  for d in "$repo/results/action_scale/$task"/*mm; do [ -d "$d" ] && folders+=("results/action_scale/$task/${d##*/}"); done
   (cd "$repo" && "$analysis" -m pakt_rl.analysis.dose_response --task "$task" --runs "${folders[@]}" \
       --critic-bias "${bias[$task]}" --out "results/action_scale/$task")
 }
