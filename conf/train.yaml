@@ -44,7 +44,7 @@ publish_interval: 50    # env steps between actor publications to the acting sid
 eval_period: 2000       # env steps (reset states seeded by the step: the same for every run)
 eval_rollouts: 5            # rollouts without interventions per evaluation
 stop_at_eval_success: null  # e.g. 0.99: end the run at the first evaluation with this success rate (pilots)
-checkpoint_period: 5000 # env steps (SIGINT / SIGTERM also write one before exiting)
+checkpoint_period: 5000 # env steps: a checkpoint at the first episode end from each multiple on (SIGINT / SIGTERM also write one)
 interventions: true     # the simulated supervisor (conf/supervisor) takes over during training
 classifier: null        # path to a pakt-train-classifier classifier.pt: learned reward instead of ground truth
 final_eval_trials: 100      # trials of the final evaluation (fixed reset states), written to summary.json

@@ -76,6 +76,15 @@ class OperatorSession(gym.Wrapper):
             self.monitor.reset(self.robot_env.state.tcp_p)
         return obs, info
 
+    def random_state(self) -> dict | None:
+        """The simulated operator's generator state (None for a person), for checkpoints."""
+        return None if self.operator is None else self.operator.rng.bit_generator.state
+
+    def set_random_state(self, state: dict | None) -> None:
+        """Restore what :meth:`random_state` returned (None leaves the generator as it is)."""
+        if state is not None and self.operator is not None:
+            self.operator.rng.bit_generator.state = state
+
     def take_over(self) -> None:
         if self.kind == "person":
             return

@@ -8,15 +8,17 @@ operator acted) and goes to the online buffer, and to the demo buffer too when i
 intervention. After ``training_starts`` online transitions, every env step makes
 ``updates_per_step`` RLPD gradient steps. ``mode="sync"`` acts in this process (reproducible
 under a seed); ``mode="async"`` acts in its own process (:mod:`pakt_rl.training.acting`). Evaluation
-every ``eval_period`` gradient steps (``eval_rollouts`` deterministic rollouts, no
+every ``eval_period`` env steps (``eval_rollouts`` deterministic rollouts, no
 interventions, ground-truth success). The policy observes the state vector (``obs="state"``)
 or the two wrist images and the state (``obs="pixels"``; replay buffers then live on disk as
 memmaps under ``<out>/replay``). The training reward is the ground-truth test or, with
 ``classifier``, the learned classifier on the wrist images. Checkpoints (agent, optimizers,
-temperature, both buffers, counters, RNG states, wall time) are written atomically every
-``checkpoint_period`` env steps and on SIGINT / SIGTERM; a rerun into the same folder resumes
-from the last one and cuts ``progress.csv`` and TensorBoard back to its step, so the logs hold
-one history.
+temperature, both buffers, counters, RNG states including the simulated operator's, wall time)
+are written atomically at the first episode end from every ``checkpoint_period`` env steps on
+and on SIGINT / SIGTERM; a rerun into the same folder resumes from the last one and cuts
+``progress.csv`` and TensorBoard back to its step, so the logs hold one history. Resumed from a
+periodic checkpoint, a ``mode=sync`` run continues exactly as the uninterrupted run; after a
+signal the interrupted episode starts again from its reset.
 """
 
 from __future__ import annotations
@@ -177,10 +179,12 @@ class Trainer:
         tmp = Path(tempfile.mkdtemp(dir=self.out, prefix=".checkpoint."))
         try:
             self.buffers.save(tmp / "buffers")
-            state = {"agent": self.agent.state_dict_full(), "counters": self.counters,
+            state = {"agent": self.agent.state_dict_full(), "acting_actor": self.acting_actor.state_dict(),
+                     "counters": self.counters,
                      "demo_time_s": self.demo_time_s, "demo_mean_steps": self.demo_mean_steps,
                      "torch_rng": torch.get_rng_state(),
                      "generator": self.generator.get_state(), "numpy_rng": self.rng.bit_generator.state,
+                     "operator_rng": self.session.random_state(),
                      "config": self.cfg.as_dict()}
             buf = io.BytesIO()
             torch.save(state, buf)
@@ -202,7 +206,8 @@ class Trainer:
                              f"this run is {self.cfg.task_name}/{self.cfg.controller['name']}/obs={self.cfg.obs}: "
                              "use another run folder")
         self.agent.load_state_dict_full(state["agent"])
-        self.acting_actor.load_state_dict(self.agent.actor.state_dict())
+        # The weights last published to the acting side (a checkpoint before it was kept: the actor's).
+        self.acting_actor.load_state_dict(state.get("acting_actor", self.agent.actor.state_dict()))
         self.counters = {"wall_s": 0.0, "cumulative_takeovers": 0,
                          "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0),
                          "reward_confusion": RewardConfusion().counts, **state["counters"]}
@@ -211,6 +216,7 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
         self.generator.set_state(state["generator"])
         self.rng.bit_generator.state = state["numpy_rng"]
+        self.session.set_random_state(state.get("operator_rng"))  # absent in checkpoints before it was kept
         self.buffers.load(folder / "buffers")
         return True
 
@@ -405,6 +411,7 @@ class Trainer:
         confusion = RewardConfusion(self.counters["reward_confusion"])  # the run's so far (a resumed one's too)
         self.counters["reward_confusion"] = confusion.counts  # counted into the checkpointed counters
         lost: ServerUnavailable | None = None  # the control server stopped answering
+        checkpoint_due = False
         try:
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
                    and self._stop_signal is None and reached is None):
@@ -463,8 +470,13 @@ class Trainer:
                         if row.get(key, "") != "":
                             writer.add_scalar(f"{'eval' if key.startswith('eval') else 'train'}/{key}", row[key],
                                               self.counters["env_step"])
-                if self.counters["env_step"] % cfg.checkpoint_period == 0:
+                # At the first episode end from each multiple of checkpoint_period on: a checkpoint
+                # between episodes holds everything the run's future depends on, so a run resumed
+                # from it continues exactly as the uninterrupted one (mode=sync).
+                checkpoint_due = checkpoint_due or self.counters["env_step"] % cfg.checkpoint_period == 0
+                if checkpoint_due and done:
                     self.save_checkpoint()
+                    checkpoint_due = False
         except ServerUnavailable as err:  # acting or evaluating on a served robot: keep what was collected
             lost = err
         finally:

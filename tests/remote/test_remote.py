@@ -320,7 +320,8 @@ def test_demonstrations_survive_a_server_killed_mid_recording():
     address = free_loopback_address()
     kwargs = dict(task="peg", controller="pakt", obs_mode="state", server=address)
     with local_server("--address", address) as (_, proc):
-        env = PaktEnv(**kwargs, server_timeout=2.0)  # the kill is noticed 2 s after it
+        env = PaktEnv(**kwargs, server_timeout=60.0)  # configure: seconds under load
+        env.link.timeout = 2.0  # the kill is noticed 2 s after it
         link_reset, link_step, resets = env.link.reset, env.link.step, []
         env.link.reset = lambda p, R: (resets.append(1), link_reset(p, R))[1]
 

@@ -12,8 +12,10 @@ import torch
 
 from pakt_rl.data.demos import load_demos
 
-ARGS = ["+task=peg", "obs=state", "num_demos=2", "max_env_steps=320", "checkpoint_period=100", "training_starts=40",
-        "batch_size=32", "eval_period=100", "eval_rollouts=1", "final_eval_trials=1", "progress=false"]
+STEPS = 500  # past the periodic checkpoint from step 200 on: peg episodes end by 150 steps
+ARGS = ["+task=peg", "obs=state", "num_demos=2", f"max_env_steps={STEPS}", "checkpoint_period=100",
+        "training_starts=40", "batch_size=32", "eval_period=100", "eval_rollouts=1", "final_eval_trials=1",
+        "progress=false"]
 
 
 def start(run):
@@ -55,21 +57,23 @@ def test_sigint_checkpoints_sigkill_resumes_and_the_log_keeps_one_history(tmp_pa
     assert interrupted_at == summary["env_steps"]  # the SIGINT checkpoint, not an older periodic one
     assert 40 < interrupted_at < 200
 
-    # 2. Resume, then kill -9 after the checkpoint at 200 but past it.
+    # 2. Resume, then kill -9 past the periodic checkpoint (the first episode end from step 200 on).
     proc = start(run)
-    wait_for(proc, lambda: (run / "checkpoint" / "state.pt").exists() and checkpoint_step(run) == 200
-             and int(rows(run)[-1]["env_step"]) > 205)
+    wait_for(proc, lambda: (run / "checkpoint" / "state.pt").exists() and checkpoint_step(run) >= 200
+             and int(rows(run)[-1]["env_step"]) > checkpoint_step(run))
     proc.kill()
     out, _ = proc.communicate(timeout=60)
     assert f"resuming from step {interrupted_at}" in out
     killed_rows = rows(run)
-    assert int(killed_rows[-1]["env_step"]) > checkpoint_step(run) == 200  # rows the next run must drop
+    periodic = checkpoint_step(run)
+    assert periodic in {int(r["env_step"]) for r in killed_rows if r["episode"]}  # taken at an episode end
+    assert int(killed_rows[-1]["env_step"]) > periodic  # rows the next run must drop
 
-    # 3. The same command again finishes the run from step 200.
+    # 3. The same command again finishes the run from the periodic checkpoint.
     proc = start(run)
     out, _ = proc.communicate(timeout=600)
     assert proc.returncode == 0, out[-3000:]
-    assert "resuming from step 200" in out
+    assert f"resuming from step {periodic}" in out
     log = rows(run)
     steps = [int(r["env_step"]) for r in log]
     assert steps == sorted(steps) and len(set(steps)) == len(steps)  # one history, no repeated steps
@@ -77,10 +81,10 @@ def test_sigint_checkpoints_sigkill_resumes_and_the_log_keeps_one_history(tmp_pa
     assert cumulative == sorted(cumulative)
     walls = [float(r["wall_s"]) for r in log]
     assert walls == sorted(walls)
-    kept = [r for r in killed_rows if int(r["env_step"]) <= 200]
+    kept = [r for r in killed_rows if int(r["env_step"]) <= periodic]
     assert log[:len(kept)] == kept  # the history up to the checkpoint is untouched
     summary = json.loads((run / "summary.json").read_text())
-    assert summary["env_steps"] == 320 and summary["wall_s"] >= walls[-1] - 1.0
+    assert summary["env_steps"] == STEPS and summary["wall_s"] >= walls[-1] - 1.0
     # Nothing stored is lost: every env step is in the online buffer, the demonstrations load.
-    assert json.loads((run / "checkpoint" / "buffers" / "online.json").read_text())["len"] == 320
+    assert json.loads((run / "checkpoint" / "buffers" / "online.json").read_text())["len"] == STEPS
     assert len(load_demos(run / "demos.safetensors")["episodes"]) == 2

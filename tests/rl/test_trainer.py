@@ -403,3 +403,36 @@ def test_steps_past_the_supervisors_time_budget_are_counted_per_episode(tmp_path
         writer.writerows(rows)
     assert steps_after_time_budget(run) == 15 + 90
     assert steps_after_time_budget(tmp_path / "missing") is None
+
+
+class Crash(Exception):
+    """Stands in for kill -9 right after a periodic checkpoint."""
+
+
+def _history(run_dir):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader((run_dir / "progress.csv").open())]
+
+
+def test_a_run_resumed_from_its_periodic_checkpoint_continues_as_the_uninterrupted_run(tmp_path):
+    settings = dict(checkpoint_period=60)  # condition pakt: the kinesthetic operator draws from its own generator
+    straight = Trainer(tiny(tmp_path / "straight", **settings))
+    straight.run()
+
+    crashing = Trainer(tiny(tmp_path / "crashed", **settings))
+    save = crashing.save_checkpoint
+
+    def save_then_crash():
+        save()
+        raise Crash
+
+    crashing.save_checkpoint = save_then_crash
+    with pytest.raises(Crash):
+        crashing.run()
+    crashed_at = crashing.counters["env_step"]
+    assert 60 <= crashed_at < 160  # a periodic checkpoint, not the end-of-run one
+    resumed = Trainer(tiny(tmp_path / "crashed", **settings))
+    resumed.run()
+    # The same episodes, interventions, evaluations and losses to the last digit, and the same networks.
+    assert _history(tmp_path / "crashed") == _history(tmp_path / "straight")
+    for a, b in zip(straight.agent.parameters(), resumed.agent.parameters()):
+        assert torch.equal(a, b)
