@@ -11,12 +11,15 @@ other job puts on a 2-core machine), and writes ``threads.json``: the measuremen
 ``threads`` default of ``conf/train.yaml``. ``--training-throughput`` runs short state-mode
 training runs of the peg task in ``mode=sync``, ``mode=async`` and ``mode=distributed`` with 1 and
 2 local Ray actors side by side and writes their env steps per second once training has started
-(one gradient step per env step) to ``training_throughput.json``. Usage::
+(one gradient step per env step) to ``training_throughput.json``; with ``--obs pixels`` the same for
+the two wrist views with cached encoder maps (``mode=sync`` and ``mode=async`` only) to
+``training_throughput_pixels.json``. Usage::
 
     pakt-bench-agent --out results/agent --steps 200 --pixel-steps 3
     pakt-bench-agent --out results/agent_cuda --device cuda
     pakt-bench-agent --out results/agent --thread-study
     pakt-bench-agent --out results/agent --training-throughput --env-steps 800
+    pakt-bench-agent --out results/agent --training-throughput --obs pixels --env-steps 300
 """
 
 from __future__ import annotations
@@ -124,22 +127,29 @@ def thread_study(n: int, size: int, steps: int) -> dict:
     return {"batch_size": n, "image_size": size, "rows": rows}
 
 
-def training_throughput(env_steps: int, training_starts: int = 100) -> dict:
-    """Env steps/s of ``mode=sync``, ``mode=async`` and ``mode=distributed`` (1 and 2 local
-    actors) training (peg, PAKT condition, state observations, one thread, 5 demonstrations),
-    timed from the first gradient step on."""
+THROUGHPUT_RUNS = {  # (mode, frames per batch, actors) timed per observation kind
+    "state": (("sync", 1, 1), ("async", 1, 1), ("async", 10, 1), ("distributed", 1, 1), ("distributed", 1, 2)),
+    # Pixels: the two wrist views, cached frozen-encoder maps with the paper's crop (4 cached crops), the
+    # ground-truth reward (the classifier, ~6 % of a pixel step, needs a trained file).
+    "pixels": (("sync", 1, 1), ("async", 1, 1), ("async", 10, 1)),
+}
+PIXEL_OVERRIDES = ["agent.image_features=cached", "agent.cached_crops=4", "buffer_capacity=5000"]
+
+
+def training_throughput(env_steps: int, obs: str = "state", training_starts: int = 100) -> dict:
+    """Env steps/s of the :data:`THROUGHPUT_RUNS` of ``obs`` (peg, PAKT condition, one torch
+    thread, 5 demonstrations), timed from the first gradient step on."""
     import tempfile
 
     from pakt_rl.config import TrainConfig
     from pakt_rl.training.trainer import Trainer
 
     rows = []
-    for mode, frames, actors in (("sync", 1, 1), ("async", 1, 1), ("async", 10, 1), ("distributed", 1, 1),
-                                 ("distributed", 1, 2)):
+    for mode, frames, actors in THROUGHPUT_RUNS[obs]:
         with tempfile.TemporaryDirectory() as out:
-            cfg = TrainConfig.compose("peg", ["obs=state", f"mode={mode}", f"async_frames_per_batch={frames}",
-                                              f"actors={actors}",
-                                              "num_demos=5", f"max_env_steps={env_steps}",
+            cfg = TrainConfig.compose("peg", [f"obs={obs}", f"mode={mode}", f"async_frames_per_batch={frames}",
+                                              f"actors={actors}", *(PIXEL_OVERRIDES if obs == "pixels" else []),
+                                              "threads=1", "num_demos=5", f"max_env_steps={env_steps}",
                                               f"training_starts={training_starts}", "eval_period=1000000000",
                                               "checkpoint_period=1000000000", "progress=false"], out_dir=out)
             trainer = Trainer(cfg)
@@ -159,7 +169,7 @@ def training_throughput(env_steps: int, training_starts: int = 100) -> dict:
                          "gradient_steps": grads, "seconds": elapsed, "env_steps_per_s": steps / elapsed})
             print(f"{mode} ({frames} frames/batch, {actors} actors): {steps / elapsed:.1f} env steps/s ({steps} "
                   f"steps, {grads} gradient steps, {elapsed:.1f} s)")
-    return {"task": "peg", "condition": "pakt", "obs": "state", "threads": 1, "cores": os.cpu_count(), "rows": rows,
+    return {"task": "peg", "condition": "pakt", "obs": obs, "threads": 1, "cores": os.cpu_count(), "rows": rows,
             "over_sync": [r["env_steps_per_s"] / rows[0]["env_steps_per_s"] for r in rows[1:]]}
 
 
@@ -174,6 +184,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--training-throughput", action="store_true",
                         help="only sync vs async training env steps/s (training_throughput.json)")
     parser.add_argument("--env-steps", type=int, default=800, help="env steps per training-throughput run")
+    parser.add_argument("--obs", choices=sorted(THROUGHPUT_RUNS), default="state",
+                        help="observations of the training-throughput runs")
     parser.add_argument("--device", default="cpu", help="torch device of the gradient-step timings (cpu, cuda)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (a training run's default: 1)")
     args = parser.parse_args(argv)
@@ -183,7 +195,8 @@ def main(argv: list[str] | None = None) -> None:
         parser.error("--device cuda: this torch build sees no CUDA device")
     keep_freed_memory()  # as the trainer does
     if args.training_throughput:
-        atomic_write_json(Path(args.out) / "training_throughput.json", training_throughput(args.env_steps))
+        name = "training_throughput.json" if args.obs == "state" else f"training_throughput_{args.obs}.json"
+        atomic_write_json(Path(args.out) / name, training_throughput(args.env_steps, args.obs))
         return
     if args.thread_study:
         atomic_write_json(Path(args.out) / "threads.json", thread_study(args.batch_size, args.image_size, args.steps))
