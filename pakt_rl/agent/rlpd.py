@@ -34,7 +34,7 @@ import torch
 from tensordict import TensorDict
 
 from pakt_env.config import build_with_overrides, load_config
-from pakt_rl.agent.encoders import FrozenEncoder, batch_last, random_crop
+from pakt_rl.agent.encoders import FrozenEncoder, batch_last, random_crop, stored_maps
 from pakt_rl.agent.networks import (
     CriticEnsemble,
     Observation,
@@ -189,11 +189,8 @@ class RLPDAgent(torch.nn.Module):
             key = prefix + ("pixels",)
             if key in td.keys(include_nested=True):
                 pixels = td.pop(key).to(self.device)
-                extra = self.config.cached_crops - 1 if crops else 0
-                variants = [pixels] + [self._crop(pixels) for _ in range(extra)]
-                maps = torch.stack([self.encoder.maps(v) for v in variants], dim=1) if len(variants) > 1 else \
-                    self.encoder.maps(pixels)
-                td.set(prefix + ("maps",), maps.to(torch.float16).cpu().contiguous())  # as a replay buffer stores it
+                td.set(prefix + ("maps",), stored_maps(self.encoder, pixels, self.config.cached_crops if crops else 1,
+                                                       self.config.crop_padding, self.generator))
         return td
 
     def _crop(self, pixels: torch.Tensor) -> torch.Tensor:

@@ -8,11 +8,15 @@ on the machines of a Ray cluster), weights pushed through Ray's object store. Bo
 actors race), which is why the default ``mode=sync`` runs both in one process. Every step says
 which acting process (``actor``) made it, so that episodes of several actors stay apart.
 
-The acting env emits the stored observation fields directly (``observation``, ``pixels``), so a
-collected step becomes a replay transition by renaming (:func:`collected_transitions`).
+The acting env emits the stored observation fields directly (``observation``, and ``pixels``, or
+with cached image features their ``maps`` encoded on the acting side by the learner's frozen
+encoder), so a collected step becomes a replay transition by renaming
+(:func:`collected_transitions`) and the learner encodes nothing.
 """
 
 from __future__ import annotations
+
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -26,7 +30,7 @@ from torchrl.envs.libs.gym import default_info_dict_reader
 
 from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_env.tasks import NEAR_MISS_LABELS
-from pakt_rl.agent.encoders import FrozenEncoder
+from pakt_rl.agent.encoders import FrozenEncoder, batch_last, stored_maps
 from pakt_rl.agent.networks import pixel_observation
 from pakt_rl.agent.transitions import ObservationFields
 from pakt_rl.config import TrainConfig
@@ -35,14 +39,46 @@ from pakt_rl.training.setup import make_session, make_training_env
 INFO_KEYS = ("success", "intervention", "takeover", "executed_action", "actor", "takeover_reason", "status")
 
 
-class FieldsObservation(gym.Wrapper):
-    """Emits the stored observation fields instead of the env's observation dict, and the
-    :data:`INFO_KEYS` as numpy values (their defaults at reset) for TorchRL's info reader."""
+class MapEncoding:
+    """Frames -> their stored maps (:func:`~pakt_rl.agent.encoders.stored_maps`) on the acting
+    side, with the learner's frozen encoder (its weights passed by value: a randomly initialized
+    one too) and the run's cached crops, their offsets from a generator seeded by ``seed``."""
 
-    def __init__(self, env: gym.Env, fields: ObservationFields, image_size: int, actor: int = 0):
+    def __init__(self, encoder_state: dict, crops: int, padding: int, seed: int):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # no weights file: the learner has said so; its weights follow
+            self.encoder = FrozenEncoder()
+        self.encoder.load_state_dict(encoder_state)
+        self.crops, self.padding = crops, padding
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def __call__(self, pixels: np.ndarray) -> np.ndarray:
+        """(n_cam, S, S, 3) uint8 -> (K, n_cam, C, h, w) float16, or (n_cam, C, h, w) for K = 1."""
+        maps = stored_maps(self.encoder, torch.from_numpy(pixels)[None], self.crops, self.padding, self.generator)
+        return maps[0].numpy()
+
+
+class FieldsObservation(gym.Wrapper):
+    """Emits the stored observation fields instead of the env's observation dict (with
+    ``encoding``, the frames' maps in place of the frames), and the :data:`INFO_KEYS` as numpy
+    values (their defaults at reset) for TorchRL's info reader."""
+
+    def __init__(self, env: gym.Env, fields: ObservationFields, image_size: int, actor: int = 0,
+                 encoding: MapEncoding | None = None):
         super().__init__(env)
-        self.fields, self.actor = fields, actor
-        self.observation_space = fields.space(image_size)
+        self.fields, self.actor, self.encoding = fields, actor, encoding
+        space = fields.space(image_size)
+        if encoding is not None:
+            example = encoding(np.zeros(space["pixels"].shape, np.uint8))
+            spaces = {k: v for k, v in space.spaces.items() if k != "pixels"}
+            space = gym.spaces.Dict({**spaces, "maps": gym.spaces.Box(-np.inf, np.inf, example.shape, np.float16)})
+        self.observation_space = space
+
+    def _arrays(self, obs: dict) -> dict[str, np.ndarray]:
+        arrays = self.fields.arrays(obs)
+        if self.encoding is not None:
+            arrays["maps"] = self.encoding(arrays.pop("pixels"))
+        return arrays
 
     def _info(self, info: dict) -> dict:
         return {"success": np.asarray(bool(info.get("success", False))),
@@ -55,24 +91,29 @@ class FieldsObservation(gym.Wrapper):
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        return self.fields.arrays(obs), self._info(info)
+        return self._arrays(obs), self._info(info)
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        return self.fields.arrays(obs), reward, terminated, truncated, self._info(info)
+        return self._arrays(obs), reward, terminated, truncated, self._info(info)
 
 
-def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = None, actor: int = 0) -> GymWrapper:
+def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = None, actor: int = 0,
+                    encoder_state: dict | None = None) -> GymWrapper:
     """The acting side's TorchRL env for a run's config (:meth:`TrainConfig.as_dict`, plain
     data for the process boundary): the training env -> operator session (its supervisor's time
-    budget from ``demo_mean_steps``) -> stored fields, tagged with the acting process ``actor``."""
+    budget from ``demo_mean_steps``) -> stored fields, tagged with the acting process ``actor``.
+    ``encoder_state`` (the learner's frozen encoder, for cached image features): the frames are
+    emitted as their stored maps (:class:`MapEncoding`)."""
     cfg = TrainConfig.from_mapping(config)
     torch.set_num_threads(cfg.threads)
     env = make_training_env(cfg)
     session = make_session(cfg, env, seed)
     session.set_demo_time(demo_mean_steps)
     fields = ObservationFields(env.task, pixels=cfg.pixels)
-    wrapped = GymWrapper(FieldsObservation(session, fields, cfg.image_size, actor))
+    encoding = (None if encoder_state is None else
+                MapEncoding(encoder_state, cfg.agent.cached_crops, cfg.agent.crop_padding, seed))
+    wrapped = GymWrapper(FieldsObservation(session, fields, cfg.image_size, actor, encoding))
     spec = Composite(success=Unbounded(shape=(), dtype=torch.bool), intervention=Unbounded(shape=(), dtype=torch.bool),
                      takeover=Unbounded(shape=(), dtype=torch.bool),
                      executed_action=Unbounded(shape=(6,), dtype=torch.float32),
@@ -85,26 +126,36 @@ def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = Non
 
 
 class ActingModule(nn.Module):
-    """Stochastic action (B, 6) from ``observation`` (B, 12) and, with an encoder, ``pixels``
-    (B, n_cam, S, S, 3) uint8 through the frozen encoder's maps; unbatched inputs (the
-    collector's single env) give an unbatched action."""
+    """Stochastic action (B, 6) from ``observation`` (B, 12) and, for pixels, ``images``: with an
+    encoder the frames (B, n_cam, S, S, 3) uint8, through its maps; without one their stored
+    maps (:class:`MapEncoding`), of which the frame's (the first of cached crops) is used, as
+    the learner's acting does. Unbatched inputs (the collector's single env) give an unbatched
+    action."""
 
     def __init__(self, actor: nn.Module, encoder: FrozenEncoder | None = None):
         super().__init__()
         self.actor, self.encoder = actor, encoder
 
-    def forward(self, observation: torch.Tensor, pixels: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(self, observation: torch.Tensor, images: torch.Tensor | None = None) -> torch.Tensor:
         unbatched = observation.dim() == 1
         if unbatched:
-            observation, pixels = observation[None], None if pixels is None else pixels[None]
+            observation, images = observation[None], None if images is None else images[None]
         obs = observation
-        if self.encoder is not None:
-            obs = pixel_observation(observation, self.encoder.maps(pixels))
+        if images is not None:
+            if self.encoder is not None:
+                maps = self.encoder.maps(images)
+            else:
+                maps = batch_last(images[:, 0] if images.dim() == 6 else images)
+            obs = pixel_observation(observation, maps)
         action = self.actor.act(obs)
         return action[0] if unbatched else action
 
 
-def acting_policy(actor: nn.Module, encoder: FrozenEncoder | None) -> TensorDictModule:
+def acting_policy(actor: nn.Module, encoder: FrozenEncoder | None, on_maps: bool = False) -> TensorDictModule:
+    """The acting policy module on the acting env's fields: ``pixels`` through ``encoder``, or
+    with ``on_maps`` the env's stored ``maps`` (:class:`MapEncoding`)."""
+    if on_maps:
+        return TensorDictModule(ActingModule(actor), in_keys=["observation", "maps"], out_keys=["action"])
     in_keys = ["observation"] + (["pixels"] if encoder is not None else [])
     return TensorDictModule(ActingModule(actor, encoder), in_keys=in_keys, out_keys=["action"])
 
@@ -113,7 +164,7 @@ def collected_transitions(data: TensorDict) -> TensorDict:
     """Collector steps (B,) -> replay transitions: the executed action (the operator's when it
     intervened), reward, terminated/truncated and the observation fields before and after."""
     nxt = data["next"]
-    fields = [k for k in ("observation", "pixels") if k in data.keys()]
+    fields = [k for k in ("observation", "pixels", "maps") if k in data.keys()]
     return TensorDict({
         **{k: data[k] for k in fields},
         "action": nxt["executed_action"].float(),

@@ -301,6 +301,14 @@ class Trainer:
                 obs, _ = self.session.reset(seed=self._episode_seed())
                 observed = self.policy.observe(obs)
 
+    def _acting_encoder_state(self) -> dict | None:
+        """The frozen encoder's weights (on the CPU) for acting processes that emit stored maps:
+        with cached image features they encode each frame once, beside the learner; None
+        otherwise (state, or raw frames augmented per batch)."""
+        if not self.cfg.pixels or self.cfg.agent.image_features != "cached":
+            return None
+        return {k: v.cpu() for k, v in self.agent.encoder.state_dict().items()}
+
     def _async_steps(self):
         """Acting in its own process (TorchRL AsyncCollector); :meth:`publish` pushes the
         actor's weights with the multiprocess weight-sync scheme."""
@@ -311,8 +319,10 @@ class Trainer:
 
 
         cfg = self.cfg
-        make_env = partial(make_acting_env, cfg.as_dict(), self._episode_seed(), self.demo_mean_steps)
-        collector = AsyncCollector(make_env, acting_policy(self.agent.actor, self.agent.encoder),
+        state = self._acting_encoder_state()
+        make_env = partial(make_acting_env, cfg.as_dict(), self._episode_seed(), self.demo_mean_steps,
+                           encoder_state=state)
+        collector = AsyncCollector(make_env, acting_policy(self.agent.actor, self.agent.encoder, state is not None),
                                    frames_per_batch=cfg.async_frames_per_batch, total_frames=-1,
                                    weight_sync_schemes={"policy": MultiProcessWeightSyncScheme()})
         self.publish = collector.update_policy_weights_
@@ -330,11 +340,12 @@ class Trainer:
 
 
         cfg = self.cfg
+        state = self._acting_encoder_state()
         makers = [partial(make_acting_env, cfg.as_dict(), self._episode_seed() + 100_003 * actor, self.demo_mean_steps,
-                          actor) for actor in range(cfg.actors)]
+                          actor, state) for actor in range(cfg.actors)]
         ray_init = ({"address": None, "num_cpus": cfg.actors, "_node_ip_address": "127.0.0.1"}
                     if cfg.ray_address is None else {"address": cfg.ray_address})
-        policy = acting_policy(self.agent.actor, self.agent.encoder)
+        policy = acting_policy(self.agent.actor, self.agent.encoder, state is not None)
         collector = RayCollector(makers, policy, frames_per_batch=cfg.async_frames_per_batch,
                                  total_frames=2 * cfg.max_env_steps * cfg.actors, sync=False,
                                  ray_init_config={**ray_init, "include_dashboard": False, "log_to_driver": False},

@@ -82,3 +82,46 @@ def test_a_trainer_built_while_a_spawned_process_reruns_the_script_ends_that_pro
                       "from pakt_rl.training.trainer import Trainer\nTrainer(None)\n")
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
     assert done.returncode == 1 and "a Trainer was built while an acting process re-ran" in done.stderr
+
+
+def test_async_cached_pixels_are_encoded_on_the_acting_side_as_the_learner_would(tmp_path):
+    """With cached image features the acting process emits each frame's stored maps (frame and
+    crops, by the learner's frozen encoder): the learner encodes nothing while it trains, the
+    stored maps of a frame are the learner's own encoding of it, and each frame is stored once."""
+    import warnings
+
+    from pakt_rl.agent.encoders import stored_maps
+    from pakt_rl.training.acting import MapEncoding
+
+    pixels = dict(obs="pixels", image_size=32, agent__image_features="cached", agent__cached_crops=3,
+                  agent__hidden=[32], agent__bottleneck=16, agent__proprio_dim=8, max_env_steps=40)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # randomly initialized encoder
+        trainer = Trainer(async_config(tmp_path, **pixels))
+        encoding = MapEncoding(trainer._acting_encoder_state(), crops=3, padding=4, seed=5)
+    frame = torch.randint(0, 256, (2, 32, 32, 3), generator=torch.Generator().manual_seed(0), dtype=torch.uint8)
+    stored = torch.from_numpy(encoding(frame.numpy()))
+    assert stored.shape[:2] == (3, 2) and stored.dtype == torch.float16
+    # The frame's maps are the learner's own encoding of it (its weights, random ones too, by value).
+    torch.testing.assert_close(stored[0], stored_maps(trainer.agent.encoder, frame[None], 1, 0, torch.Generator())[0],
+                               rtol=0, atol=0)
+    assert not torch.equal(stored[1], stored[0]) and not torch.equal(stored[2], stored[1])  # two crops follow
+
+    encoded, updates = [], []  # frames the learner stored as maps, once training had begun
+    storable, update = trainer.agent.storable, trainer.agent.update
+
+    def counting_storable(td, **kw):
+        if updates:
+            encoded.extend(k for k in (("pixels",), ("next", "pixels")) if k in td.keys(include_nested=True))
+        return storable(td, **kw)
+
+    trainer.agent.storable = counting_storable
+    trainer.agent.update = lambda sample: (updates.append(1), update(sample))[1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        trainer.run()
+    assert updates and not encoded  # nothing encoded by the learner once training began
+    online = trainer.buffers.online[:]
+    assert len(online) == 40 and online["maps"].shape[1:3] == (3, 2)
+    ends = int((online["terminated"] | online["truncated"]).sum())
+    assert 41 <= trainer.buffers.online._len <= 40 + ends + 1  # each frame once: obs shared with the last next
