@@ -78,7 +78,17 @@ class RemoteRobot(RobotLink):
             raise ServerUnavailable(f"the link to {self.address} is closed")
         if self.session is not None:
             message = {**message, "session": self.session}
-        self.socket.send(protocol.encode(message))
+        # A request socket queues nothing until a connection is up, and a server that refuses this
+        # client's CURVE key never lets one come up: bounded like the reply, or send waits forever.
+        self.socket.setsockopt(zmq.SNDTIMEO, int(self.timeout * 1000))
+        try:
+            self.socket.send(protocol.encode(message))
+        except zmq.Again:
+            self.session = None
+            self.close()
+            raise ServerUnavailable(f"control server {self.address} took no {message['type']!r} request within "
+                                    f"{self.timeout:g} s (is pakt-control-server running, and does it admit this "
+                                    "client's CURVE key?)") from None
         if not self.socket.poll(int(self.timeout * 1000), zmq.POLLIN):
             self.session = None  # no release: the socket still waits for this reply
             self.close()

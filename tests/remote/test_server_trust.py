@@ -205,7 +205,12 @@ def test_curve_keys_admit_listed_clients_only_and_beyond_loopback_they_are_requi
             if secret is not None:
                 ClientKeys(str(server_public), str(secret)).apply(sock)
             sock.connect(srv.address)
-            sock.send(protocol.encode({"type": "hello", "client": "probe"}))
+            sock.setsockopt(zmq.SNDTIMEO, 1500)  # a refused handshake leaves nothing to queue the request in
+            try:
+                sock.send(protocol.encode({"type": "hello", "client": "probe"}))
+            except zmq.Again:
+                sock.close(0)
+                return False
             answered = bool(sock.poll(1500))
             sock.close(0)
             return answered
@@ -220,9 +225,52 @@ def test_curve_keys_admit_listed_clients_only_and_beyond_loopback_they_are_requi
         obs, *_ = env.step(np.zeros(6))
         assert np.all(np.isfinite(obs["tcp_pose"]))
         env.close()
+        # A client whose key is not admitted gets a clear error within its timeout, never a hang.
+        from pakt_env.remote.client import ServerUnavailable
+
+        stranger = {"server_public": str(server_public), "client_secret": str(stranger_secret)}
+        outcome = []
+
+        def refused_client():
+            try:
+                PaktEnv(task="peg", obs_mode="state", server=srv.address, server_keys=stranger, server_timeout=1.5)
+            except ServerUnavailable as err:
+                outcome.append(str(err))
+
+        attempt = threading.Thread(target=refused_client, daemon=True)
+        attempt.start()
+        attempt.join(timeout=10.0)
+        assert not attempt.is_alive(), "a client with a refused key hung"
+        assert len(outcome) == 1 and "'hello' request within 1.5 s" in outcome[0]
         with pytest.raises(ValueError, match="server_keys needs server_public and client_secret"):
             PaktEnv(task="peg", obs_mode="state", server=srv.address, server_keys={"server_public": "x"})
     finally:
         stop.set()
         thread.join(timeout=5)
         srv.close()
+
+
+def test_a_request_that_cannot_even_be_queued_fails_within_the_timeout():
+    """A request socket with no connection up (a server refusing this client's CURVE key
+    never brings one up) cannot queue a request: the link says so within its timeout instead of
+    waiting in send forever."""
+    from pakt_env.remote.client import RemoteRobot, ServerUnavailable
+
+    link = object.__new__(RemoteRobot)  # the exchange alone, on a socket that never connected
+    link.address, link.timeout, link.session = "tcp://127.0.0.1:1", 0.3, None
+    link.socket = zmq.Context.instance().socket(zmq.REQ)
+    link.socket.setsockopt(zmq.LINGER, 0)
+    outcome = []
+
+    def request():
+        try:
+            link.request({"type": "hello", "client": "probe"})
+        except ServerUnavailable as err:
+            outcome.append(str(err))
+
+    attempt = threading.Thread(target=request, daemon=True)  # a send that waits forever fails the test
+    attempt.start()
+    attempt.join(timeout=5.0)
+    assert not attempt.is_alive(), "the request waited in send"
+    assert len(outcome) == 1 and "took no 'hello' request within 0.3 s" in outcome[0]
+    assert link.socket is None  # and the link is closed
