@@ -145,14 +145,18 @@ def random_crop(images: torch.Tensor, padding: int, generator: torch.Generator) 
     return out.movedim(1, -1).to(images.dtype)
 
 
+def random_crop_views(views: torch.Tensor, padding: int, generator: torch.Generator) -> torch.Tensor:
+    """:func:`random_crop` of every camera view of (B, n_cam, S, S, 3), each at its own offset."""
+    return random_crop(views.flatten(0, 1), padding, generator).view_as(views)
+
+
 def stored_maps(encoder: FrozenEncoder, pixels: torch.Tensor, crops: int, padding: int,
                 generator: torch.Generator) -> torch.Tensor:
     """The stored form of frames (B, n_cam, S, S, 3) uint8: their float16 maps (B, n_cam, C, h,
     w), or with ``crops`` K > 1 those of the frame and of K - 1 random crops of it (B, K, n_cam,
     C, h, w), the frame first (offsets from ``generator``); contiguous on the CPU, as a replay
     buffer stores them."""
-    variants = [pixels] + [random_crop(pixels.flatten(0, 1), padding, generator).view_as(pixels)
-                           for _ in range(crops - 1)]
+    variants = [pixels] + [random_crop_views(pixels, padding, generator) for _ in range(crops - 1)]
     maps = torch.stack([encoder.maps(v) for v in variants], dim=1) if crops > 1 else encoder.maps(pixels)
     return maps.to(torch.float16).cpu().contiguous()
 

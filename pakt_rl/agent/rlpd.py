@@ -34,7 +34,7 @@ import torch
 from tensordict import TensorDict
 
 from pakt_env.config import build_with_overrides, load_config
-from pakt_rl.agent.encoders import FrozenEncoder, batch_last, random_crop, stored_maps
+from pakt_rl.agent.encoders import FrozenEncoder, batch_last, random_crop_views, stored_maps
 from pakt_rl.agent.networks import (
     CriticEnsemble,
     Observation,
@@ -195,7 +195,7 @@ class RLPDAgent(torch.nn.Module):
 
     def _crop(self, pixels: torch.Tensor) -> torch.Tensor:
         """One random crop per image of (B, n_cam, S, S, 3), offsets from the agent's generator."""
-        return random_crop(pixels.flatten(0, 1), self.config.crop_padding, self.generator).view_as(pixels)
+        return random_crop_views(pixels, self.config.crop_padding, self.generator)
 
     def observation(self, batch: TensorDict, next_: bool = False, augment: bool = False) -> Observation:
         """Network input from a stored batch (its ``next`` observation with ``next_``);
