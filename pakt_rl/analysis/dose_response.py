@@ -130,22 +130,29 @@ def best_scale(curve: dict) -> float | None:
     return max(curve, key=lambda s: curve[s]["final_success_rate"]["mean"])
 
 
-def plot(task: str, curves: dict, out: Path) -> None:
+def plot(task: str, curves: dict, out: Path, protocol_scales: list[float] = ()) -> None:
+    """One panel per metric, one line per condition, the seeds' range as a band; a vertical line
+    at each scale of the protocol's own runs (the paper's scale)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharex=True)
+    # Distinct markers and dashes: conditions with equal values (e.g. all at 1.00) stay visible.
+    styles = dict(zip(CONDITIONS, (("o", "-"), ("s", "--"), ("^", ":"))))
     for ax, (key, label, _) in zip(axes.flat, METRICS):
         for c, curve in curves.items():
             scales = [s for s in curve if curve[s][key] is not None]
             if not scales:
                 continue
             stats = [curve[s][key] for s in scales]
-            line, = ax.plot(scales, [v["mean"] for v in stats], "o-", label=LETTERS[c])
+            marker, dashes = styles.get(c, ("o", "-"))
+            line, = ax.plot(scales, [v["mean"] for v in stats], marker=marker, linestyle=dashes, label=LETTERS[c])
             ax.fill_between(scales, [v["min"] for v in stats], [v["max"] for v in stats],
                             color=line.get_color(), alpha=0.2)
+        for i, s in enumerate(protocol_scales):
+            ax.axvline(s, color="0.5", linewidth=0.8, linestyle="-.", label=None if i else "protocol (paper) scale")
         ax.set_title(label)
         ax.grid(alpha=0.3)
     for ax in axes[-1]:
@@ -217,7 +224,8 @@ def main(argv: list[str] | None = None) -> None:
     atomic_write_json(args.out / "dose_response.json", {"task": args.task, "runs": rows,
                                                         "curves": {c: {str(s): e for s, e in v.items()}
                                                                    for c, v in curves.items()}, **best})
-    plot(args.task, curves, args.out / "dose_response.png")
+    protocol = sorted({r["scale_mm"] for r in rows if r["folder"] == str(args.runs[0])})
+    plot(args.task, curves, args.out / "dose_response.png", protocol)
     print(f"{args.task}: {len(rows)} runs at scales {sorted({r['scale_mm'] for r in rows})} mm -> {args.out}")
 
 
