@@ -19,8 +19,10 @@ tasks=("$@")
 declare -A env_steps=([peg]=27000 [ram]=18000 [limit_fixture]=40000 [busbar]=40000)  # the protocol's caps
 rotation=0.02  # rad per unit action: every task's paper value (conf/task/*.yaml)
 # Earlier runs at a study scale that match the protocol (issue 12's one-factor diagnostic, same wheel).
-declare -A reused=([busbar]=results/experiment_ablation/busbar_translation_scale_3.5mm
-                   [limit_fixture]=results/experiment_ablation/limit_fixture_translation_scale_3.5mm)
+# Not the limit fixture's (results/experiment_ablation/limit_fixture_translation_scale_3.5mm): they
+# ran 20,000 env steps, half the protocol's cap, so their interventions and final policies are not
+# the protocol's. A reused run must also have been trained to the cap (checked below).
+declare -A reused=([busbar]=results/experiment_ablation/busbar_translation_scale_3.5mm)
 declare -A bias=([peg]=results/diagnostics/critic_bias/peg.json [ram]=results/diagnostics/critic_bias/ram.json
                  [limit_fixture]=results/diagnostics/critic_bias/limit_fixture.json
                  [busbar]=results/diagnostics/critic_bias/busbar.json)
@@ -42,7 +44,10 @@ for task in "${tasks[@]}"; do
     seeds=${cell#*:}
     for s in ${seeds//,/ }; do
         for condition in baseline hybrid pakt; do
-          if [ -n "${reused[$task]:-}" ] && [ "$scale" = 3.5 ] && [ -f "$repo/${reused[$task]}/${condition}_seed$s/summary.json" ]; then
+          earlier=$repo/${reused[$task]:-none}/${condition}_seed$s
+          if [ -n "${reused[$task]:-}" ] && [ "$scale" = 3.5 ] && [ -f "$earlier/summary.json" ]; then
+            trained=$(python3 -c "import json; print(json.load(open('$earlier/config.json'))['max_env_steps'])")
+            [ "$trained" = "${env_steps[$task]}" ] || { echo "$earlier: $trained env steps, not the cap ${env_steps[$task]}"; exit 1; }
             continue  # an issue-12 diagnostic run of this cell (reused, see the docs page)
           fi
           (cd /tmp && OMP_NUM_THREADS=1 "$exp/bin/pakt-experiment" --task "$task" --seeds "$s" \
