@@ -5,15 +5,17 @@
 # frozen wheel's venv of the protocol runs (95be1e9, docs/experiments/comparison.md), from /tmp
 # so that no checkout shadows it. Resumable: pakt-experiment skips finished runs and resumes an
 # unfinished one from its checkpoint (on the machine that wrote it). After each run the critic
-# report adds it while its checkpoint exists, and the task's tables and figure are rebuilt.
+# report adds it while its checkpoint exists, and the task's tables and figure and the summary
+# across tasks (results/action_scale/scale_summary.md) are rebuilt.
 #   tools/action_scale_study.sh [TASK ...]      (default: ram peg limit_fixture busbar)
 # Environment: PAKT_EXP_VENV (default /work/exp-venv), PAKT_ANALYSIS_PYTHON (default the
-# checkout's .venv), STUDY_CELLS (default "3.5:0,1,2 6:0,1").
+# checkout's .venv), STUDY_CELLS (default: the plan below).
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 exp=${PAKT_EXP_VENV:-/work/exp-venv}
 analysis=${PAKT_ANALYSIS_PYTHON:-$repo/.venv/bin/python}
-cells=${STUDY_CELLS:-"3.5:0,1,2 6:0,1"}
+plan="3.5:0,1,2 6:0,1"  # the study's cells (scale [mm]:seeds); STUDY_CELLS runs a part of them
+cells=${STUDY_CELLS:-$plan}
 tasks=("$@")
 [ ${#tasks[@]} -gt 0 ] || tasks=(ram peg limit_fixture busbar)
 declare -A env_steps=([peg]=27000 [ram]=18000 [limit_fixture]=40000 [busbar]=40000)  # the protocol's caps
@@ -32,7 +34,9 @@ aggregate() {  # aggregate TASK: the dose-response table and figure from every f
   [ -n "${reused[$task]:-}" ] && folders+=("${reused[$task]}")
   for d in "$repo/results/action_scale/$task"/*mm; do [ -d "$d" ] && folders+=("results/action_scale/$task/${d##*/}"); done
   (cd "$repo" && "$analysis" -m pakt_rl.analysis.dose_response --task "$task" --runs "${folders[@]}" \
-      --critic-bias "${bias[$task]}" --out "results/action_scale/$task")
+      --critic-bias "${bias[$task]}" --out "results/action_scale/$task" \
+    && "$analysis" -m pakt_rl.analysis.scale_summary --root results/action_scale --cells "$plan" \
+      --motion results/action_scale/*/motion_*mm.json results/diagnostics/motion/*.json --out results/action_scale)
 }
 
 for task in "${tasks[@]}"; do

@@ -1,0 +1,162 @@
+"""The action-scale study across tasks (issue 22): each condition's best scale on every task, in
+commanded and in realized motion, and the paper-shaped table at those scales.
+
+Reads each task's ``dose_response.json`` (:mod:`pakt_rl.analysis.dose_response`) and the motion
+probes (:mod:`pakt_rl.analysis.motion_report`) of that task at any scale: TCP translation per
+10 Hz step of a saturated action, summarized as the median of steps 2-6 (step 1 accelerates from
+rest; a later step may end at the workspace box). Writes ``scale_summary.md`` and
+``scale_summary.json``; a task whose planned cells (``--cells``, the study script's
+``STUDY_CELLS`` syntax) are not all finished is marked incomplete. Usage::
+
+    python -m pakt_rl.analysis.scale_summary --root results/action_scale \\
+        --motion results/action_scale/*/motion_*mm.json results/diagnostics/motion/*.json \\
+        --out results/action_scale
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pakt_env.io import atomic_write_json, atomic_write_text
+from pakt_rl.analysis.experiment import LETTERS, PAPER
+from pakt_rl.config import CONDITIONS
+
+TASKS = ("peg", "ram", "limit_fixture", "busbar")
+#: Which controller a condition acts through (conf/condition): the realized motion depends on it alone.
+STACK = {"baseline": "C5", "hybrid": "PAKT", "pakt": "PAKT"}
+
+
+def parse_cells(cells: str) -> dict[float, list[int]]:
+    """``"3.5:0,1,2 6:0,1"`` -> ``{3.5: [0, 1, 2], 6.0: [0, 1]}`` (scale [mm] -> seeds)."""
+    out = {}
+    for cell in cells.split():
+        scale, _, seeds = cell.partition(":")
+        if not seeds:
+            raise ValueError(f"cell {cell!r}: expected SCALE:SEED[,SEED...], e.g. 3.5:0,1,2")
+        out[float(scale)] = [int(s) for s in seeds.split(",")]
+    return out
+
+
+def realized_mm(motion_files: list[Path]) -> dict[tuple[str, float], dict[str, float]]:
+    """``(task, commanded scale [mm]) -> condition -> realized translation [mm per step]`` (median
+    of probe steps 2-6)."""
+    out = {}
+    for path in motion_files:
+        report = json.loads(path.read_text())
+        key = (report["task"], round(float(report["action_scale_mm"]), 3))
+        out[key] = {c: float(np.median(steps[1:6])) for c, steps in report["probe_mm_per_step"].items()}
+    return out
+
+
+def missing_cells(curves: dict, planned: dict[float, list[int]]) -> list[str]:
+    """The planned ``condition scale seed`` cells without a finished run, e.g. ``"H 6 mm seed 1"``."""
+    missing = []
+    for c in CONDITIONS:
+        for scale, seeds in planned.items():
+            done = set(curves.get(c, {}).get(str(scale), {}).get("seeds", []))
+            missing += [f"{LETTERS[c]} {scale:g} mm seed {s}" for s in seeds if s not in done]
+    return missing
+
+
+def summarize(reports: dict[str, dict], motion: dict, planned: dict[float, list[int]]) -> dict:
+    """Per task: ``complete``, ``missing``, and per condition the best scale, the realized motion
+    there, the success over seeds and the mean cycle time at it, and the least success of a seed at
+    the protocol's (paper's) scale, the one scale not planned; per task the relative changes."""
+    out = {}
+    for task, report in reports.items():
+        curves = report["curves"]
+        missing = missing_cells(curves, planned)
+        conditions = {}
+        for c, scale in report["best_scale"].items():
+            protocol = [float(s) for s in curves[c] if float(s) not in planned]
+            if len(protocol) > 1:
+                raise ValueError(f"{task} {c}: several scales outside the study's cells ({protocol}); "
+                                 "expected the protocol's one")
+            best = curves[c][str(scale)]
+            cycle = best["final_cycle_time_s"]
+            conditions[c] = {
+                "best_scale_mm": scale, "seeds": best["seeds"],
+                "realized_mm_per_step": motion.get((task, scale), {}).get(c),
+                "success_min": best["final_success_rate"]["min"], "success_mean": best["final_success_rate"]["mean"],
+                "cycle_time_s": cycle["mean"] if cycle else None,
+                "paper_scale_mm": protocol[0] if protocol else None,
+                "paper_scale_success_min": (curves[c][str(protocol[0])]["final_success_rate"]["min"]
+                                            if protocol else None)}
+        out[task] = {"complete": not missing, "missing": missing, "conditions": conditions,
+                     "table": report["table"], "relative_changes": report["relative_changes"]}
+    return out
+
+
+def markdown(summary: dict) -> str:
+    fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
+    md = ["# The action-scale study across tasks", "",
+          "Each condition at its best scale (the rule fixed before the study: every seed >= 95/100, then the "
+          "smallest mean cycle time; otherwise the highest mean success), from each task's "
+          "`dose_response.json`. Realized: TCP translation per 10 Hz step of a saturated action through the "
+          "condition's controller at that scale (motion probe, median of steps 2-6).", "",
+          "| Task | Condition | Controller | Best scale [mm] | Realized [mm/step] | Success (min / mean over seeds) | "
+          "Cycle time [s] | Paper's scale [mm]: min success |", "|---|---|---|---|---|---|---|---|"]
+    for task, s in summary.items():
+        for c, e in s["conditions"].items():
+            success = "–" if e["success_min"] is None else f"{e['success_min']:.2f} / {e['success_mean']:.2f}"
+            md.append(f"| {task}{'' if s['complete'] else ' (incomplete)'} | {LETTERS[c]} | {STACK[c]} | "
+                      f"{fmt(e['best_scale_mm'], '{:g}')} | {fmt(e['realized_mm_per_step'], '{:.1f}')} | {success} | "
+                      f"{fmt(e['cycle_time_s'], '{:.2f}')} | {fmt(e['paper_scale_mm'], '{:g}')}: "
+                      f"{fmt(e['paper_scale_success_min'], '{:.2f}')} |")
+    md += ["", "## The paper-shaped table at each condition's best scale", "",
+           "| Task | Success rate (B / H / P) | Average cycle time [s] (B / H / P) | "
+           "Cumulative interventions (B / H / P) |", "|---|---|---|---|"]
+    for task, s in summary.items():
+        t = s["table"]
+        cells = [" / ".join(fmt(t.get(c, {}).get(k), f) for c in CONDITIONS) for k, f in (
+            ("final_success_rate", "{:.2f}"), ("final_cycle_time_s", "{:.2f}"), ("cumulative_interventions", "{:.0f}"))]
+        md.append(f"| {task} (ours{'' if s['complete'] else ', incomplete'}) | " + " | ".join(cells) + " |")
+        if task in PAPER:
+            p = PAPER[task]
+            cells = [" / ".join(fmt(p[k].get(c), f) for c in CONDITIONS) for k, f in (
+                ("success_rate", "{:.2f}"), ("cycle_time_s", "{:.2f}"), ("cumulative_interventions", "{:.0f}"))]
+            md.append(f"| {task} (paper) | " + " | ".join(cells) + " |")
+    columns = list(dict.fromkeys((ch["quantity"], ch["comparison"]) for s in summary.values()
+                                 for ch in s["relative_changes"]))
+    md += ["", "Relative changes at the best scales (ours / paper):", "",
+           "| Task | " + " | ".join(f"{q}, {c}" for q, c in columns) + " |", "|---|" + "---|" * len(columns)]
+    for task, s in summary.items():
+        found = {(ch["quantity"], ch["comparison"]): ch for ch in s["relative_changes"]}
+        md.append(f"| {task} | " + " | ".join(
+            f"{fmt(found[k]['ours'], '{:+.0%}')} / {fmt(found[k]['paper'], '{:+.0%}')}" if k in found else "–"
+            for k in columns) + " |")
+    md += ["", "Cells not finished: " + ("; ".join(f"{task}: {', '.join(s['missing'])}" for task, s in summary.items()
+                                                if s["missing"]) or "none"), ""]
+    return "\n".join(md)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--root", required=True, type=Path, help="folder of <task>/dose_response.json")
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS))
+    parser.add_argument("--motion", nargs="*", default=[], type=Path, help="motion_report JSON files")
+    parser.add_argument("--cells", default="3.5:0,1,2 6:0,1", help="the study's planned scale:seeds cells")
+    parser.add_argument("--out", required=True, type=Path)
+    args = parser.parse_args(argv)
+    reports = {}
+    for task in args.tasks:
+        path = args.root / task / "dose_response.json"
+        if path.is_file():
+            reports[task] = json.loads(path.read_text())
+    if not reports:
+        parser.error(f"no <task>/dose_response.json under {args.root} for {', '.join(args.tasks)}")
+    summary = summarize(reports, realized_mm(args.motion), parse_cells(args.cells))
+    args.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(args.out / "scale_summary.json", summary)
+    atomic_write_text(args.out / "scale_summary.md", markdown(summary))
+    print(f"{len(summary)} tasks ({', '.join(t for t, s in summary.items() if s['complete']) or 'none'} complete) "
+          f"-> {args.out / 'scale_summary.md'}")
+
+
+if __name__ == "__main__":
+    main()
