@@ -24,8 +24,10 @@ def test_the_summary_reads_best_scales_realized_motion_and_names_missing_cells(t
         make_run(study, "pakt", seed, 0.0035, 1.0, 0.9)
     make_run(study, "baseline", 0, 0.0035, 1.0, 2.5)  # baseline seed 1 and hybrid at 3.5 mm missing
     dose_response.main(["--task", "ram", "--runs", str(protocol), str(study), "--out", str(tmp_path / "ram")])
-    motion = [write_motion(tmp_path / "m35.json", "ram", 3.5, [0.5, 1.1, 1.2, 1.3, 1.2, 1.2], [2, 3.6, 3.5, 3.7, 3.6, 0.4]),
-              write_motion(tmp_path / "m5.json", "ram", 5.0, [0.7, 1.6, 1.7, 1.7, 1.6, 1.7], [3, 4.6, 4.5, 4.6, 4.6, 4.6])]
+    motion = [write_motion(tmp_path / "m35.json", "ram", 3.5, [0.5, 1.1, 1.2, 1.3, 1.2, 1.2],
+                           [2, 3.6, 3.5, 3.7, 3.6, 0.4]),  # the last step cut by the box
+              write_motion(tmp_path / "m5.json", "ram", 5.0, [0.7, 1.6, 1.7, 1.7, 1.6, 1.7],
+                           [3, 4.6, 4.5, 4.6, 4.6, 4.6])]
     scale_summary.main(["--root", str(tmp_path), "--tasks", "ram", "--motion", *map(str, motion),
                         "--cells", "3.5:0,1", "--out", str(tmp_path / "out")])
     summary = json.loads((tmp_path / "out" / "scale_summary.json").read_text())["ram"]
