@@ -24,7 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
-from pakt_rl.analysis.experiment import LETTERS, finished_runs, markdown, relative_changes, run_row, summary_table
+from pakt_rl.analysis.experiment import LETTERS, finished_runs, fmt, markdown, relative_changes, run_row, summary_table
 from pakt_rl.config import CONDITIONS
 
 #: (key, label, format): what the study reports per run, against scale.
@@ -166,7 +166,6 @@ def plot(task: str, curves: dict, out: Path, protocol_scales: list[float] = ()) 
 
 def report(task: str, rows: list[dict], curves: dict, trials: int) -> tuple[str, dict]:
     """The markdown page and the best-scale part of the JSON."""
-    fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
     md = [f"# {task}: dose-response of the translation action scale", "",
           "Mean over seeds (range in brackets) per condition and scale; critic bias = mean(Q - G) "
           "over the later half of each run's policy steps (`pakt_rl.analysis.critic_report`).", ""]

@@ -269,26 +269,47 @@ def _by_reason(counts: dict | None) -> str:
     return "–" if counts is None else " / ".join(str(counts.get(r, 0)) for r in TAKEOVER_REASONS)
 
 
+def fmt(value, spec: str) -> str:
+    """``spec.format(value)``, or a dash for a figure that does not exist (``None``)."""
+    return "–" if value is None else spec.format(value)
+
+
+#: The paper-shaped table: (our key, the paper's key in conf/paper/results.yaml or None where the
+#: paper has no such column, heading, our format, the paper's format).
+PAPER_COLUMNS = (
+    ("initial_demo_time_s", "initial_demo_time_s", "Initial demonstration time [s]", "{:.1f}", "{:.0f}"),
+    ("final_success_rate", "success_rate", "Success rate", "{:.2f}", "{:.2f}"),
+    ("final_cycle_time_s", "cycle_time_s", "Average cycle time [s]", "{:.2f}", "{:.2f}"),
+    ("cumulative_interventions", "cumulative_interventions", "Cumulative interventions", "{:.0f}", "{:.0f}"),
+    ("intervention_events", None, "Intervention events", "{:.0f}", None))
+
+
+def paper_shaped_header(conditions: list[str]) -> list[str]:
+    """The heading lines of the paper-shaped table (one ``B / H / P`` cell per quantity)."""
+    head = " / ".join(LETTERS[c] for c in conditions)
+    return ["| Task | " + " | ".join(f"{column[2]} ({head})" for column in PAPER_COLUMNS) + " |",
+            "|---|" + "---|" * len(PAPER_COLUMNS)]
+
+
+def paper_shaped_rows(task: str, table: dict, conditions: list[str], label: str = "ours") -> list[str]:
+    """Our row of the paper-shaped table (means over seeds, :func:`summary_table`) and, where the
+    paper has the task, the paper's row beneath it."""
+    rows = [f"| {task} ({label}) | " + " | ".join(" / ".join(fmt(table.get(c, {}).get(key), ours) for c in conditions)
+                                                 for key, _, _, ours, _ in PAPER_COLUMNS) + " |"]
+    paper = PAPER.get(task)
+    if paper:
+        rows.append(f"| {task} (paper) | " + " | ".join(
+            " / ".join(fmt(paper[key].get(c), theirs) for c in conditions) if key else "–"
+            for _, key, _, _, theirs in PAPER_COLUMNS) + " |")
+    return rows
+
+
 def markdown(task: str, args, rows: list[dict], table: dict, changes: list[dict]) -> str:
     conditions = list(table)
-    fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
-    head = " / ".join(LETTERS[c] for c in conditions)
-    paper = PAPER.get(task)
     seeds = sorted({r["seed"] for r in rows})
     md = [f"Task {task}, seeds {seeds}, final evaluation over {args.trials} trials per run (table: means over "
           "seeds; success interval: 95 % Clopper-Pearson over all seeds' trials).", "",
-          f"| Task | Initial demonstration time [s] ({head}) | Success rate ({head}) | "
-          f"Average cycle time [s] ({head}) | Cumulative interventions ({head}) | Intervention events ({head}) |",
-          "|---|---|---|---|---|---|"]
-    cells = [" / ".join(fmt(table[c][k], f) for c in conditions) for k, f in (
-        ("initial_demo_time_s", "{:.1f}"), ("final_success_rate", "{:.2f}"), ("final_cycle_time_s", "{:.2f}"),
-        ("cumulative_interventions", "{:.0f}"), ("intervention_events", "{:.0f}"))]
-    md.append(f"| {task} (ours) | " + " | ".join(cells) + " |")
-    if paper:
-        cells = [" / ".join(fmt(paper[k].get(c), f) for c in conditions) for k, f in (
-            ("initial_demo_time_s", "{:.0f}"), ("success_rate", "{:.2f}"), ("cycle_time_s", "{:.2f}"),
-            ("cumulative_interventions", "{:.0f}"))]
-        md.append(f"| {task} (paper) | " + " | ".join(cells) + " | – |")
+          *paper_shaped_header(conditions), *paper_shaped_rows(task, table, conditions)]
     md += ["", "Success rate, 95 % Clopper-Pearson: " + "; ".join(
         f"{LETTERS[c]} {table[c]['success_ci95'][0]:.2f}-{table[c]['success_ci95'][1]:.2f}"
         for c in conditions if "success_ci95" in table[c]), ""]
@@ -318,7 +339,6 @@ def markdown(task: str, args, rows: list[dict], table: dict, changes: list[dict]
 def learned_reward_table(rows: list[dict]) -> list[str]:
     """Markdown lines: per run with a learned reward, its per-step verdicts against the ground
     truth over all training steps and over the final evaluation's rollouts (none: no lines)."""
-    fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
     learned = [r for r in rows if r.get("reward_confusion")]
     if not learned:
         return []

@@ -22,12 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from pakt_env.io import atomic_write_json, atomic_write_text
-from pakt_rl.analysis.experiment import LETTERS, PAPER
-from pakt_rl.config import CONDITIONS
-
-TASKS = ("peg", "ram", "limit_fixture", "busbar")
-#: Which controller a condition acts through (conf/condition): the realized motion depends on it alone.
-STACK = {"baseline": "C5", "hybrid": "PAKT", "pakt": "PAKT"}
+from pakt_env.tasks import TASKS
+from pakt_rl.analysis.experiment import LETTERS, fmt, paper_shaped_header, paper_shaped_rows
+from pakt_rl.config import CONDITIONS, TrainConfig
 
 
 def parse_cells(cells: str) -> dict[float, list[int]]:
@@ -62,10 +59,18 @@ def missing_cells(curves: dict, planned: dict[float, list[int]]) -> list[str]:
     return missing
 
 
-def summarize(reports: dict[str, dict], motion: dict, planned: dict[float, list[int]]) -> dict:
-    """Per task: ``complete``, ``missing``, and per condition the best scale, the realized motion
-    there, the success over seeds and the mean cycle time at it, and the least success of a seed at
-    the protocol's (paper's) scale, the one scale not planned; per task the relative changes."""
+def controllers() -> dict[str, str]:
+    """``condition -> controller name`` (conf/condition): the realized motion depends on it alone."""
+    return {c: TrainConfig.compose(next(iter(TASKS)), [f"condition={c}", "obs=state"], out_dir="unused")
+            .controller["name"] for c in CONDITIONS}
+
+
+def summarize(reports: dict[str, dict], motion: dict, planned: dict[float, list[int]],
+              controller: dict[str, str]) -> dict:
+    """Per task: ``complete``, ``missing``, and per condition its ``controller`` (name), the best
+    scale, the realized motion there, the success over seeds and the mean cycle time at it, and the
+    least success of a seed at the protocol's (paper's) scale, the one scale not planned; per task
+    the relative changes."""
     out = {}
     for task, report in reports.items():
         curves = report["curves"]
@@ -79,7 +84,7 @@ def summarize(reports: dict[str, dict], motion: dict, planned: dict[float, list[
             best = curves[c][str(scale)]
             cycle = best["final_cycle_time_s"]
             conditions[c] = {
-                "best_scale_mm": scale, "seeds": best["seeds"],
+                "controller": controller[c], "best_scale_mm": scale, "seeds": best["seeds"],
                 "realized_mm_per_step": motion.get((task, scale), {}).get(c),
                 "success_min": best["final_success_rate"]["min"], "success_mean": best["final_success_rate"]["mean"],
                 "cycle_time_s": cycle["mean"] if cycle else None,
@@ -92,7 +97,6 @@ def summarize(reports: dict[str, dict], motion: dict, planned: dict[float, list[
 
 
 def markdown(summary: dict) -> str:
-    fmt = lambda v, f: "–" if v is None else f.format(v)  # noqa: E731
     md = ["# The action-scale study across tasks", "",
           "Each condition at its best scale (the rule fixed before the study: every seed >= 95/100, then the "
           "smallest mean cycle time; otherwise the highest mean success), from each task's "
@@ -103,23 +107,13 @@ def markdown(summary: dict) -> str:
     for task, s in summary.items():
         for c, e in s["conditions"].items():
             success = "–" if e["success_min"] is None else f"{e['success_min']:.2f} / {e['success_mean']:.2f}"
-            md.append(f"| {task}{'' if s['complete'] else ' (incomplete)'} | {LETTERS[c]} | {STACK[c]} | "
-                      f"{fmt(e['best_scale_mm'], '{:g}')} | {fmt(e['realized_mm_per_step'], '{:.1f}')} | {success} | "
-                      f"{fmt(e['cycle_time_s'], '{:.2f}')} | {fmt(e['paper_scale_mm'], '{:g}')}: "
-                      f"{fmt(e['paper_scale_success_min'], '{:.2f}')} |")
-    md += ["", "## The paper-shaped table at each condition's best scale", "",
-           "| Task | Success rate (B / H / P) | Average cycle time [s] (B / H / P) | "
-           "Cumulative interventions (B / H / P) |", "|---|---|---|---|"]
+            cells = [LETTERS[c], e["controller"].upper(), fmt(e["best_scale_mm"], "{:g}"),
+                     fmt(e["realized_mm_per_step"], "{:.1f}"), success, fmt(e["cycle_time_s"], "{:.2f}"),
+                     f"{fmt(e['paper_scale_mm'], '{:g}')}: {fmt(e['paper_scale_success_min'], '{:.2f}')}"]
+            md.append(f"| {task}{'' if s['complete'] else ' (incomplete)'} | " + " | ".join(cells) + " |")
+    md += ["", "## The paper-shaped table at each condition's best scale", "", *paper_shaped_header(list(CONDITIONS))]
     for task, s in summary.items():
-        t = s["table"]
-        cells = [" / ".join(fmt(t.get(c, {}).get(k), f) for c in CONDITIONS) for k, f in (
-            ("final_success_rate", "{:.2f}"), ("final_cycle_time_s", "{:.2f}"), ("cumulative_interventions", "{:.0f}"))]
-        md.append(f"| {task} (ours{'' if s['complete'] else ', incomplete'}) | " + " | ".join(cells) + " |")
-        if task in PAPER:
-            p = PAPER[task]
-            cells = [" / ".join(fmt(p[k].get(c), f) for c in CONDITIONS) for k, f in (
-                ("success_rate", "{:.2f}"), ("cycle_time_s", "{:.2f}"), ("cumulative_interventions", "{:.0f}"))]
-            md.append(f"| {task} (paper) | " + " | ".join(cells) + " |")
+        md += paper_shaped_rows(task, s["table"], list(CONDITIONS), "ours" if s["complete"] else "ours, incomplete")
     columns = list(dict.fromkeys((ch["quantity"], ch["comparison"]) for s in summary.values()
                                  for ch in s["relative_changes"]))
     md += ["", "Relative changes at the best scales (ours / paper):", "",
@@ -150,7 +144,7 @@ def main(argv: list[str] | None = None) -> None:
             reports[task] = json.loads(path.read_text())
     if not reports:
         parser.error(f"no <task>/dose_response.json under {args.root} for {', '.join(args.tasks)}")
-    summary = summarize(reports, realized_mm(args.motion), parse_cells(args.cells))
+    summary = summarize(reports, realized_mm(args.motion), parse_cells(args.cells), controllers())
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(args.out / "scale_summary.json", summary)
     atomic_write_text(args.out / "scale_summary.md", markdown(summary))
