@@ -48,6 +48,7 @@ import datetime
 import gc
 import logging
 import math
+import os
 import secrets
 import socket
 import subprocess
@@ -167,6 +168,22 @@ REAL_TIME_ONLY = ("fr3", "panda")  # a robot's clock does not wait for commands
 SIMULATED = ("mujoco",)  # backends that report the simulator's ground truth (contact, task success)
 
 
+def raise_to_realtime_priority() -> str:
+    """Run the calling thread under ``SCHED_FIFO`` at its highest priority, as libfranka's own
+    control loop does (``setCurrentThreadToHighestSchedulerPriority``), so that other processes
+    cannot delay a tick; returns the policy it runs under (logged, reported in ``info``). Needs
+    root or an ``rtprio`` limit (``/etc/security/limits.conf``); without them the thread keeps
+    the normal policy and a loaded machine can make the robot drop commands."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(os.sched_get_priority_max(os.SCHED_FIFO)))
+    except (AttributeError, OSError) as err:  # not Linux, or not permitted
+        log.warning("the 1 kHz loop keeps the normal scheduler (%s): give the user an rtprio limit "
+                    "(a real-time kernel's set-up) so that no other process can delay a tick", err)
+        return "normal"
+    log.info("the 1 kHz loop runs under SCHED_FIFO at priority %d", os.sched_getparam(0).sched_priority)
+    return "fifo"
+
+
 class ControlServer:
     """Serves one robot link at ``address`` (``tcp://127.0.0.1:5555``; bind another interface
     only on a robot network). ``realtime`` selects the clock (module docstring); ``lease_s`` [s]
@@ -209,6 +226,7 @@ class ControlServer:
         self.holds = 0
         self.late_ticks = self.missed_ticks = 0
         self.max_late = 0.0
+        self.scheduler = "normal"  # the 1 kHz loop's scheduling policy (raise_to_realtime_priority)
         self.intervals: deque = deque(maxlen=10_000)
         self.last_command = time.perf_counter()  # the last step's reply (or another command)
         self.stepping = False
@@ -220,6 +238,8 @@ class ControlServer:
         robot = self.link.stack.robot
         dt, timeout = robot.control_dt, self.heartbeat_periods * robot.policy_dt
         paced = self.link.backend.paced_by_robot  # the robot's readOnce keeps time
+        if paced:  # a robot drops a command that misses its 1 ms cycle and stops after 20 in a row
+            self.scheduler = raise_to_realtime_priority()
         deadline = last_start = time.perf_counter()
         while not self._stop.is_set():
             if self.fault is not None:  # stopped: nothing is commanded until an explicit recover
@@ -286,7 +306,7 @@ class ControlServer:
         robot_missed = self.link.backend.missed_ticks if self.link is not None else 0
         info = {"mode": "realtime" if self.realtime else "lockstep", "holding": self.holding, "holds": self.holds,
                 "ticks": self.ticks, "late_ticks": self.late_ticks, "missed_ticks": self.missed_ticks + robot_missed,
-                "max_late_ms": 1e3 * self.max_late, "fault": self.fault}
+                "max_late_ms": 1e3 * self.max_late, "fault": self.fault, "scheduler": self.scheduler}
         if self.realtime and self.intervals:  # tick-to-tick periods of the last 10,000 ticks
             ms = 1e3 * np.array(self.intervals)
             info.update({f"tick_period_{name}_ms": float(np.percentile(ms, q))

@@ -16,6 +16,7 @@ import os
 import re
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -53,6 +54,12 @@ def wait_for(proc: subprocess.Popen, stream, text: str, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while text not in stream.readline():
         assert proc.poll() is None and time.monotonic() < deadline, f"no {text!r} within {timeout} s"
+
+
+def fifo_permitted() -> bool:
+    """Whether a process of this user may run a thread under SCHED_FIFO (root, an rtprio limit)."""
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
 
 
 @pytest.fixture(scope="module")
@@ -95,6 +102,7 @@ def test_reset_hold_and_a_2_mm_action_on_the_fr3(env):
     assert start.success is None and start.contact_wrench is None  # a robot has no ground truth
     assert start.server["reset_error"][0] < 2e-3 and start.server["fault"] is None
     assert np.linalg.norm(start.wrench_estimate[:3]) < 1.0  # N at rest: the FR3 model fits the FR3
+    assert start.server["scheduler"] == ("fifo" if fifo_permitted() else "normal")
     for _ in range(10):  # zero actions: hold
         env.step(np.zeros(6))
     drift = np.linalg.norm(env.state.tcp_p - start.tcp_p)
