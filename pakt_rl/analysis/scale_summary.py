@@ -96,7 +96,8 @@ def summarize(reports: dict[str, dict], motion: dict, planned: dict[float, list[
     return out
 
 
-def markdown(summary: dict) -> str:
+def markdown(summary: dict, absent: list[str] = ()) -> str:
+    """The page; ``absent``: the tasks asked for that have no dose-response yet."""
     md = ["# The action-scale study across tasks", "",
           "Each condition at its best scale (the rule fixed before the study: every seed >= 95/100, then the "
           "smallest mean cycle time; otherwise the highest mean success), from each task's "
@@ -125,6 +126,8 @@ def markdown(summary: dict) -> str:
             for k in columns) + " |")
     md += ["", "Cells not finished: " + ("; ".join(f"{task}: {', '.join(s['missing'])}" for task, s in summary.items()
                                                 if s["missing"]) or "none"), ""]
+    if absent:
+        md[-1:] = ["", f"Tasks without a dose-response yet (no study run finished): {', '.join(absent)}", ""]
     return "\n".join(md)
 
 
@@ -147,9 +150,10 @@ def main(argv: list[str] | None = None) -> None:
     summary = summarize(reports, realized_mm(args.motion), parse_cells(args.cells), controllers())
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_json(args.out / "scale_summary.json", summary)
-    atomic_write_text(args.out / "scale_summary.md", markdown(summary))
-    print(f"{len(summary)} tasks ({', '.join(t for t, s in summary.items() if s['complete']) or 'none'} complete) "
-          f"-> {args.out / 'scale_summary.md'}")
+    absent = [task for task in args.tasks if task not in reports]
+    atomic_write_text(args.out / "scale_summary.md", markdown(summary, absent))
+    print(f"{len(summary)} tasks ({', '.join(t for t, s in summary.items() if s['complete']) or 'none'} complete"
+          f"{'; none yet: ' + ', '.join(absent) if absent else ''}) -> {args.out / 'scale_summary.md'}")
 
 
 if __name__ == "__main__":

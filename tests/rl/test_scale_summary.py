@@ -28,7 +28,7 @@ def test_the_summary_reads_best_scales_realized_motion_and_names_missing_cells(t
                            [2, 3.6, 3.5, 3.7, 3.6, 0.4]),  # the last step cut by the box
               write_motion(tmp_path / "m5.json", "ram", 5.0, [0.7, 1.6, 1.7, 1.7, 1.6, 1.7],
                            [3, 4.6, 4.5, 4.6, 4.6, 4.6])]
-    scale_summary.main(["--root", str(tmp_path), "--tasks", "ram", "--motion", *map(str, motion),
+    scale_summary.main(["--root", str(tmp_path), "--tasks", "ram", "busbar", "--motion", *map(str, motion),
                         "--cells", "3.5:0,1", "--out", str(tmp_path / "out")])
     summary = json.loads((tmp_path / "out" / "scale_summary.json").read_text())["ram"]
     assert not summary["complete"]
@@ -39,8 +39,9 @@ def test_the_summary_reads_best_scales_realized_motion_and_names_missing_cells(t
     assert pakt["paper_scale_mm"] == 5.0 and pakt["paper_scale_success_min"] == pytest.approx(0.4)
     baseline = summary["conditions"]["baseline"]
     assert baseline["best_scale_mm"] == 5.0 and baseline["realized_mm_per_step"] == pytest.approx(1.7)
-    assert "| ram (incomplete) | P | PAKT | 3.5 | 3.6 | 1.00 / 1.00 | 0.90 | 5: 0.40 |" in (
-        tmp_path / "out" / "scale_summary.md").read_text()
+    page = (tmp_path / "out" / "scale_summary.md").read_text()
+    assert "| ram (incomplete) | P | PAKT | 3.5 | 3.6 | 1.00 / 1.00 | 0.90 | 5: 0.40 |" in page
+    assert "Tasks without a dose-response yet (no study run finished): busbar" in page  # asked for, no runs
 
 
 def test_cells_are_parsed_as_the_study_script_writes_them():
