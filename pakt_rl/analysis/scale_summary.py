@@ -125,9 +125,10 @@ def markdown(summary: dict, absent: list[str] = ()) -> str:
             f"{fmt(found[k]['ours'], '{:+.0%}')} / {fmt(found[k]['paper'], '{:+.0%}')}" if k in found else "–"
             for k in columns) + " |")
     md += ["", "Cells not finished: " + ("; ".join(f"{task}: {', '.join(s['missing'])}" for task, s in summary.items()
-                                                if s["missing"]) or "none"), ""]
+                                                if s["missing"]) or "none")]
     if absent:
-        md[-1:] = ["", f"Tasks without a dose-response yet (no study run finished): {', '.join(absent)}", ""]
+        md += ["", f"Tasks without a dose-response yet (no study run finished): {', '.join(absent)}"]
+    md.append("")
     return "\n".join(md)
 
 
