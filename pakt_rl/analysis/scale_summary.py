@@ -1,11 +1,13 @@
 """The action-scale study across tasks (issue 22): each condition's best scale on every task, in
-commanded and in realized motion, and the paper-shaped table at those scales.
+commanded and in realized motion, the paper-shaped table at those scales, and each controller's
+default scale per task by the rule fixed before the limit fixture and busbar runs
+(:func:`controller_default`, :func:`defaults_decision`).
 
 Reads each task's ``dose_response.json`` (:mod:`pakt_rl.analysis.dose_response`) and the motion
 probes (:mod:`pakt_rl.analysis.motion_report`) of that task at any scale: TCP translation per
 10 Hz step of a saturated action, summarized as the median of steps 2-6 (step 1 accelerates from
 rest; a later step may end at the workspace box). Writes ``scale_summary.md`` and
-``scale_summary.json``; a task whose planned cells (``--cells``, the study script's
+``scale_summary.json`` (``tasks``: per task; ``decision``); a task whose planned cells (``--cells``, the study script's
 ``STUDY_CELLS`` syntax) are not all finished is marked incomplete. Usage::
 
     python -m pakt_rl.analysis.scale_summary --root results/action_scale \\
@@ -23,6 +25,7 @@ import numpy as np
 
 from pakt_env.io import atomic_write_json, atomic_write_text
 from pakt_env.tasks import TASKS
+from pakt_rl.analysis.dose_response import MIN_SUCCESS
 from pakt_rl.analysis.experiment import LETTERS, fmt, paper_shaped_header, paper_shaped_rows
 from pakt_rl.config import CONDITIONS, TrainConfig
 
@@ -65,12 +68,58 @@ def controllers() -> dict[str, str]:
             .controller["name"] for c in CONDITIONS}
 
 
+CYCLE_TIE = 0.05  # default rule: cycle times within 5 % of the fastest tie, and the smaller scale wins
+#: Default rule: per-controller scales are shipped if the PAKT stack's default is below the
+#: paper's scale on at least this many tasks.
+TASKS_FOR_PER_CONTROLLER = 2
+
+
+def controller_default(curves: dict, conditions: list[str]) -> dict | None:
+    """The default scale of one controller on one task (docs/experiments/action-scale.md, "How
+    the defaults will be chosen"): over the runs of every condition in ``conditions`` (those
+    using the controller) at each scale all of them have, the smallest scale whose mean cycle
+    time (over all those seeds) is within ``CYCLE_TIE`` of the fastest among the scales where
+    every seed reached ``MIN_SUCCESS``; where no scale does, the one with the highest minimum
+    success. Returns ``default_mm`` and per scale ``success_min``, ``cycle_time_s`` and
+    ``seeds`` (runs pooled); None without a scale common to the conditions."""
+    common = set.intersection(*(set(curves.get(c, {})) for c in conditions))
+    pooled = {}
+    for scale in sorted(common, key=float):
+        entries = [curves[c][scale] for c in conditions]
+        cycles = [e["final_cycle_time_s"] for e in entries if e["final_cycle_time_s"]]
+        n = sum(v["n"] for v in cycles)
+        pooled[float(scale)] = {"success_min": min(e["final_success_rate"]["min"] for e in entries),
+                                "cycle_time_s": sum(v["mean"] * v["n"] for v in cycles) / n if n else None,
+                                "seeds": sum(len(e["seeds"]) for e in entries)}
+    if not pooled:
+        return None
+    reliable = {s: e["cycle_time_s"] for s, e in pooled.items()
+                if e["success_min"] >= MIN_SUCCESS and e["cycle_time_s"] is not None}
+    if reliable:
+        fastest = min(reliable.values())
+        default = min(s for s, cycle in reliable.items() if cycle <= (1 + CYCLE_TIE) * fastest)
+    else:
+        default = max(pooled, key=lambda s: (pooled[s]["success_min"], -s))
+    return {"default_mm": default, "reliable": bool(reliable), "scales": pooled}
+
+
+def defaults_decision(summary: dict) -> dict:
+    """Whether the shipped configuration gets per-controller scales: the tasks where the PAKT
+    stack's default lies below the paper's scale, against ``TASKS_FOR_PER_CONTROLLER``; ``final``
+    only when every task of the study is complete."""
+    below = [task for task, s in summary.items()
+             if (d := s["defaults"].get("pakt")) and s["paper_scale_mm"] and d["default_mm"] < s["paper_scale_mm"]]
+    return {"pakt_below_paper": below, "per_controller": len(below) >= TASKS_FOR_PER_CONTROLLER,
+            "final": len(summary) == len(TASKS) and all(s["complete"] for s in summary.values())}
+
+
 def summarize(reports: dict[str, dict], motion: dict, planned: dict[float, list[int]],
               controller: dict[str, str]) -> dict:
     """Per task: ``complete``, ``missing``, and per condition its ``controller`` (name), the best
     scale, the realized motion there, the success over seeds and the mean cycle time at it, and the
     least success of a seed at the protocol's (paper's) scale, the one scale not planned; per task
-    the relative changes."""
+    the relative changes, the ``paper_scale_mm`` and each controller's ``defaults``
+    (:func:`controller_default`)."""
     out = {}
     for task, report in reports.items():
         curves = report["curves"]
@@ -91,8 +140,14 @@ def summarize(reports: dict[str, dict], motion: dict, planned: dict[float, list[
                 "paper_scale_mm": protocol[0] if protocol else None,
                 "paper_scale_success_min": (curves[c][str(protocol[0])]["final_success_rate"]["min"]
                                             if protocol else None)}
+        users = {name: [c for c in CONDITIONS if controller[c] == name and c in curves]
+                 for name in dict.fromkeys(controller.values())}
+        defaults = {name: controller_default(curves, cs) for name, cs in users.items() if cs}
+        paper = {e["paper_scale_mm"] for e in conditions.values()} - {None}
         out[task] = {"complete": not missing, "missing": missing, "conditions": conditions,
-                     "table": report["table"], "relative_changes": report["relative_changes"]}
+                     "table": report["table"], "relative_changes": report["relative_changes"],
+                     "paper_scale_mm": paper.pop() if len(paper) == 1 else None,
+                     "defaults": {k: v for k, v in defaults.items() if v is not None}}
     return out
 
 
@@ -124,6 +179,25 @@ def markdown(summary: dict, absent: list[str] = ()) -> str:
         md.append(f"| {task} | " + " | ".join(
             f"{fmt(found[k]['ours'], '{:+.0%}')} / {fmt(found[k]['paper'], '{:+.0%}')}" if k in found else "–"
             for k in columns) + " |")
+    decision = defaults_decision(summary)
+    md += ["", "## Each controller's default scale", "",
+           f"The rule fixed before the limit fixture and busbar runs: over all runs of the conditions using the "
+           f"controller (C5: B; PAKT: H and P), the smallest scale within {CYCLE_TIE:.0%} of the fastest mean cycle "
+           f"time among the scales where every seed reached {MIN_SUCCESS:.0%} success; otherwise the highest "
+           "minimum success. Per scale: minimum success over the pooled seeds, mean cycle time [s], seeds.", "",
+           "| Task | Controller | Default [mm] | Paper's scale [mm] | Per scale: min success, cycle time (seeds) |",
+           "|---|---|---|---|---|"]
+    for task, s in summary.items():
+        for name, d in s["defaults"].items():
+            scales = "; ".join(f"{k:g} mm: {e['success_min']:.2f}, {fmt(e['cycle_time_s'], '{:.2f}')} ({e['seeds']})"
+                               for k, e in d["scales"].items())
+            md.append(f"| {task}{'' if s['complete'] else ' (incomplete)'} | {name.upper()} | {d['default_mm']:g}"
+                      f"{'' if d['reliable'] else ' (no scale reliable)'} | {fmt(s['paper_scale_mm'], '{:g}')} | "
+                      f"{scales} |")
+    md += ["", f"The PAKT stack's default lies below the paper's scale on {len(decision['pakt_below_paper'])} "
+           f"task(s) ({', '.join(decision['pakt_below_paper']) or 'none'}); at least {TASKS_FOR_PER_CONTROLLER} "
+           f"ship per-controller scales: {'yes' if decision['per_controller'] else 'no'}"
+           f"{'' if decision['final'] else ' (provisional: the study is not complete)'}."]
     md += ["", "Cells not finished: " + ("; ".join(f"{task}: {', '.join(s['missing'])}" for task, s in summary.items()
                                                 if s["missing"]) or "none")]
     if absent:
@@ -150,7 +224,7 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"no <task>/dose_response.json under {args.root} for {', '.join(args.tasks)}")
     summary = summarize(reports, realized_mm(args.motion), parse_cells(args.cells), controllers())
     args.out.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(args.out / "scale_summary.json", summary)
+    atomic_write_json(args.out / "scale_summary.json", {"tasks": summary, "decision": defaults_decision(summary)})
     absent = [task for task in args.tasks if task not in reports]
     atomic_write_text(args.out / "scale_summary.md", markdown(summary, absent))
     print(f"{len(summary)} tasks ({', '.join(t for t, s in summary.items() if s['complete']) or 'none'} complete"

@@ -30,7 +30,7 @@ def test_the_summary_reads_best_scales_realized_motion_and_names_missing_cells(t
                            [3, 4.6, 4.5, 4.6, 4.6, 4.6])]
     scale_summary.main(["--root", str(tmp_path), "--tasks", "ram", "busbar", "--motion", *map(str, motion),
                         "--cells", "3.5:0,1", "--out", str(tmp_path / "out")])
-    summary = json.loads((tmp_path / "out" / "scale_summary.json").read_text())["ram"]
+    summary = json.loads((tmp_path / "out" / "scale_summary.json").read_text())["tasks"]["ram"]
     assert not summary["complete"]
     assert summary["missing"] == ["B 3.5 mm seed 1", "H 3.5 mm seed 0", "H 3.5 mm seed 1"]
     pakt = summary["conditions"]["pakt"]
@@ -48,3 +48,37 @@ def test_cells_are_parsed_as_the_study_script_writes_them():
     assert scale_summary.parse_cells("3.5:0,1,2 6:0,1") == {3.5: [0, 1, 2], 6.0: [0, 1]}
     with pytest.raises(ValueError, match="expected SCALE:SEED"):
         scale_summary.parse_cells("3.5")
+
+
+def curve_entry(success_min, cycle, seeds):
+    return {"seeds": list(range(seeds)), "final_success_rate": {"min": success_min},
+            "final_cycle_time_s": {"mean": cycle, "n": seeds}}
+
+
+def test_a_controllers_default_pools_its_conditions_and_ties_go_to_the_smaller_scale():
+    curves = {"hybrid": {"3.5": curve_entry(1.0, 1.20, 3), "6.0": curve_entry(1.0, 0.80, 2),
+                         "10.0": curve_entry(0.03, 1.0, 5)},
+              "pakt": {"3.5": curve_entry(1.0, 1.22, 3), "6.0": curve_entry(0.96, 0.84, 2),
+                       "10.0": curve_entry(1.0, 0.64, 5)}}
+    default = scale_summary.controller_default(curves, ["hybrid", "pakt"])
+    assert default["scales"][6.0]["cycle_time_s"] == pytest.approx(0.82)  # mean over the 4 pooled seeds
+    assert default["scales"][10.0]["success_min"] == pytest.approx(0.03)  # one failed seed rules 10 mm out
+    assert default["default_mm"] == 6.0
+    curves["hybrid"]["3.5"] = curve_entry(1.0, 0.84, 3)  # 3.5 mm now within 5 % of 6 mm's 0.82 s
+    curves["pakt"]["3.5"] = curve_entry(1.0, 0.86, 3)
+    assert scale_summary.controller_default(curves, ["hybrid", "pakt"])["default_mm"] == 3.5
+    curves["pakt"]["3.5"] = curve_entry(1.0, 0.90, 3)  # pooled 0.87 s: 6 % slower, 6 mm again
+    assert scale_summary.controller_default(curves, ["hybrid", "pakt"])["default_mm"] == 6.0
+    failing = {"baseline": {"3.5": curve_entry(0.5, 2.0, 3), "10.0": curve_entry(0.7, 1.0, 3)}}
+    default = scale_summary.controller_default(failing, ["baseline"])
+    assert default["default_mm"] == 10.0 and not default["reliable"]  # the highest minimum success
+
+
+def test_per_controller_scales_are_shipped_when_the_pakt_default_is_below_the_papers_on_two_tasks():
+    def task(pakt_mm, complete=True):
+        return {"complete": complete, "paper_scale_mm": 10.0,
+                "defaults": {"c5": {"default_mm": 10.0}, "pakt": {"default_mm": pakt_mm}}}
+    decision = scale_summary.defaults_decision({"peg": task(6.0), "ram": task(10.0),
+                                                "limit_fixture": task(10.0), "busbar": task(3.5, complete=False)})
+    assert decision == {"pakt_below_paper": ["peg", "busbar"], "per_controller": True, "final": False}
+    assert not scale_summary.defaults_decision({"peg": task(6.0), "ram": task(10.0)})["per_controller"]
