@@ -71,6 +71,37 @@ def test_task_overrides_change_episode_length_action_scale_and_limits():
     assert 0.008 < max(speeds) < 0.0105  # the lowered velocity limit binds (default: 0.10 m/s)
 
 
+def _one_action_mm(env: PaktEnv) -> float:
+    """TCP travel along base x [mm] after one action +1 in x and three zero actions."""
+    env.reset(seed=0)
+    p0 = env.plant.tcp_pose()[0].copy()
+    for action in [np.r_[1.0, np.zeros(5)]] + [np.zeros(6)] * 3:
+        env.step(action)
+    return 1e3 * float(env.plant.tcp_pose()[0][0] - p0[0])
+
+
+def test_the_action_scale_is_chosen_per_controller_and_paper_restores_the_tables():
+    per_controller = "task.action_scale={pakt:[0.003,0.02]}"
+    pakt, c5 = (env_of(compose(per_controller, f"condition={c}")) for c in ("pakt", "baseline"))
+    np.testing.assert_allclose(pakt.action_scale, [0.003] * 3 + [0.02] * 3)
+    np.testing.assert_allclose(c5.action_scale, [0.01] * 3 + [0.02] * 3)  # not named: the paper's peg scale
+    assert _one_action_mm(pakt) == pytest.approx(3.0, abs=0.2)  # through the reference generator: all of it
+    paper = env_of(compose("task.action_scale=paper"))
+    np.testing.assert_allclose(paper.action_scale, [0.01] * 3 + [0.02] * 3)
+    # 10 mm: the first step ends near the velocity limit and the next (zero) action's target, the
+    # measured pose, is passed while the reference decelerates: about 0.6 mm more (body x is base x to 0.05 rad)
+    assert _one_action_mm(paper) == pytest.approx(10.0, rel=0.1)
+    ram = env_of(compose(per_controller, "task.action_scale=paper", task="ram"))  # the last override wins
+    np.testing.assert_allclose(ram.action_scale, [0.005] * 3 + [0.02] * 3)
+    for bad, message in (("task.action_scale={PAKT:[0.003,0.02]}", "unknown controller 'PAKT'"),
+                         ("task.action_scale=papers", "or 'paper'"),
+                         ("task.action_scale={pakt:[0.003,-0.02]}", r"task.action_scale.pakt must be two positive"),
+                         ("task.action_scale=[0.003,nan]", "two positive numbers"),
+                         ("task.action_scale=[0.003,fast]", "two positive numbers")):
+        with pytest.raises(ValueError, match=message):
+            compose(bad)
+
+
 def test_robot_override_moves_the_tcp_frame():
     env = env_of(compose("robot.tcp_offset=[0,0,0.05]"))
     ref = env_of(compose())

@@ -1,7 +1,8 @@
 # Paper appendix tables "Task-specific configuration" and "Task-specific reference-generator limits".
 name: ram                   # the task's name (+task=, the env id's task)
 episode_length: 200            # [steps at 10 Hz]
-action_scale: [0.005, 0.02]     # [m, rad] per unit action (translation, rotation)
+paper_action_scale: [0.005, 0.02]  # [m, rad] per unit action (translation, rotation), the paper's table
+action_scale: paper            # in use: [m, rad] for every controller, {controller: [m, rad]}, or paper
 reset_xy_range: 0.02           # [m], uniform +-
 reset_yaw_range: 0.05          # [rad], uniform +-
 reference_limits:              # signed [min, max] per axis group, base axes

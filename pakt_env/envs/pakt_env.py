@@ -4,13 +4,14 @@ One ``step`` = one 10 Hz policy action = exactly 100 ticks of the 1 kHz control 
 (reference generator + impedance, or a baseline controller) on the MuJoCo plant.
 
 Action ``Box(-1, 1, (6,))``: body-frame (TCP-frame) delta pose, scaled by the task's action
-scale (paper table "Task-specific configuration"):
+scale for this env's controller (``env.action_scale``, from ``task.action_scale``; the paper's
+table "Task-specific configuration" unless configured otherwise):
 
 =====  ===========================  ====================
 index  component                    unit after scaling
 =====  ===========================  ====================
-0-2    translation dx, dy, dz        m  (x ``action_scale[0]``)
-3-5    rotation vector rx, ry, rz    rad (x ``action_scale[1]``)
+0-2    translation dx, dy, dz        m  (x ``action_scale[0:3]``)
+3-5    rotation vector rx, ry, rz    rad (x ``action_scale[3:6]``)
 =====  ===========================  ====================
 
 Observation ``Dict``:
@@ -143,7 +144,7 @@ class PaktEnv(gym.Env):
                 "physics_timestep": physics_timestep})
         if reward_fn is None and not self.link.ground_truth:
             raise ValueError("this robot link reports no ground-truth success: pass reward_fn (a learned classifier)")
-        self.action_scale = self.task.action_scale
+        self.action_scale = self.task.action_scale_for(controller)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
         spaces = {
             "tcp_pose": gym.spaces.Box(-np.inf, np.inf, (6,), np.float32),

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pakt_env.config import build_with_overrides, load_config
+from pakt_env.config import available, build_with_overrides, load_config
 from pakt_env.control.lie import exp3
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.workspace import WorkspaceBox
@@ -54,18 +54,33 @@ class TaskStatus:
         return self.label == "success"
 
 
+def _scale_pair(where: str, value: Any) -> tuple[float, float]:
+    """``value`` as ``(m, rad)``: two finite positive numbers."""
+    try:
+        scale = np.asarray(value, dtype=float) if not isinstance(value, (str, Mapping)) else np.empty(0)
+    except (TypeError, ValueError):
+        scale = np.empty(0)
+    if scale.shape != (2,) or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+        raise ValueError(f"{where} must be two positive numbers [m, rad], got {value!r}")
+    return float(scale[0]), float(scale[1])
+
+
 @dataclass(frozen=True)
 class TaskParams:
     """The paper's per-task parameters (``conf/task/<name>.yaml``, tables "Task-specific
     configuration" and "Task-specific reference-generator limits"): ``episode_length`` [10 Hz
-    steps], ``action_scale`` ``(m, rad)`` per unit action, ``reset_xy_range`` [m] and
-    ``reset_yaw_range`` [rad] (uniform +-), ``reference_limits`` (see
-    :meth:`MotionLimits.from_groups`), ``workspace`` (``low``, ``high``: the safety box about the
-    goal TCP pose, see :mod:`pakt_env.control.workspace`)."""
+    steps], ``paper_action_scale`` ``(m, rad)`` per unit action (translation, rotation) as the
+    paper's table gives it, ``action_scale`` the scale in use: a pair for every controller, a
+    mapping ``controller name -> pair`` (controllers it does not name use the paper's), or
+    ``"paper"`` (see :meth:`action_scale_for`), ``reset_xy_range`` [m] and ``reset_yaw_range``
+    [rad] (uniform +-), ``reference_limits`` (see :meth:`MotionLimits.from_groups`),
+    ``workspace`` (``low``, ``high``: the safety box about the goal TCP pose, see
+    :mod:`pakt_env.control.workspace`)."""
 
     name: str
     episode_length: int
-    action_scale: tuple[float, float]
+    paper_action_scale: tuple[float, float]
+    action_scale: tuple[float, float] | Mapping[str, tuple[float, float]] | str
     reset_xy_range: float
     reset_yaw_range: float
     reference_limits: dict[str, Any]
@@ -74,10 +89,22 @@ class TaskParams:
     def __post_init__(self):
         if self.episode_length < 1:
             raise ValueError(f"task.episode_length must be >= 1, got {self.episode_length}")
-        scale = np.asarray(self.action_scale, dtype=float)
-        if scale.shape != (2,) or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
-            raise ValueError(f"task.action_scale must be two positive numbers [m, rad], got {self.action_scale}")
-        object.__setattr__(self, "action_scale", (float(scale[0]), float(scale[1])))
+        object.__setattr__(self, "paper_action_scale", _scale_pair("task.paper_action_scale", self.paper_action_scale))
+        scale = self.action_scale
+        if isinstance(scale, str):
+            if scale != "paper":
+                raise ValueError(f"task.action_scale must be [m, rad], a mapping per controller or 'paper', "
+                                 f"got {scale!r}")
+        elif isinstance(scale, Mapping):
+            controllers = available("controller")
+            unknown = sorted(set(scale) - set(controllers))
+            if unknown:
+                raise ValueError(f"task.action_scale names unknown controller {unknown[0]!r}; "
+                                 f"controllers: {', '.join(controllers)}")
+            object.__setattr__(self, "action_scale", {name: _scale_pair(f"task.action_scale.{name}", pair)
+                                                      for name, pair in scale.items()})
+        else:
+            object.__setattr__(self, "action_scale", _scale_pair("task.action_scale", scale))
         for key in ("reset_xy_range", "reset_yaw_range"):
             if not 0.0 <= getattr(self, key) < np.inf:
                 raise ValueError(f"task.{key} must be finite and >= 0, got {getattr(self, key)}")
@@ -85,6 +112,13 @@ class TaskParams:
         if set(self.workspace) != {"low", "high"}:
             raise ValueError(f"task.workspace needs exactly the keys low and high, got {sorted(self.workspace)}")
         WorkspaceBox(np.zeros(3), np.eye(3), self.workspace["low"], self.workspace["high"])  # validates
+
+    def action_scale_for(self, controller: str) -> tuple[float, float]:
+        """``(m, rad)`` per unit action for the controller called ``controller`` (a
+        ``conf/controller`` name): ``action_scale``'s entry for it, else the paper's scale."""
+        if isinstance(self.action_scale, Mapping):
+            return self.action_scale.get(controller, self.paper_action_scale)
+        return self.paper_action_scale if self.action_scale == "paper" else self.action_scale
 
     @property
     def motion_limits(self) -> MotionLimits:
@@ -135,10 +169,10 @@ class InsertionTask:
     def episode_length(self) -> int:
         return self.params.episode_length
 
-    @property
-    def action_scale(self) -> np.ndarray:
-        """Per-component scale (6,) of a unit action: ``[m] * 3 + [rad] * 3``."""
-        t, r = self.params.action_scale
+    def action_scale_for(self, controller: str) -> np.ndarray:
+        """Per-component scale (6,) of a unit action through ``controller`` (a
+        ``conf/controller`` name): ``[m] * 3 + [rad] * 3``."""
+        t, r = self.params.action_scale_for(controller)
         return np.array([t] * 3 + [r] * 3, dtype=float)
 
     @property

@@ -24,6 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
+from pakt_env.tasks import TaskParams
 from pakt_rl.analysis.experiment import LETTERS, finished_runs, fmt, markdown, relative_changes, run_row, summary_table
 from pakt_rl.config import CONDITIONS
 
@@ -40,14 +41,16 @@ MIN_SUCCESS = 0.95  # best-scale rule: every seed at least this
 
 
 def translation_scale_mm(config: dict) -> float:
-    """A run's translation action scale [mm per unit action] from its ``config.json``."""
-    return round(1e3 * float(config["task"]["action_scale"][0]), 3)
+    """A run's translation action scale [mm per unit action] through its controller, from its
+    ``config.json``."""
+    params = TaskParams.load(config["task"]["name"], config["task"])
+    return round(1e3 * params.action_scale_for(config["controller"]["name"])[0], 3)
 
 
 def _without(config: dict) -> dict:
     """The configuration that must match across a condition's runs: without ``VARIES`` and the
-    task's action scale."""
-    task = {k: v for k, v in config["task"].items() if k != "action_scale"}
+    task's action scales."""
+    task = {k: v for k, v in config["task"].items() if k not in ("action_scale", "paper_action_scale")}
     return {**{k: v for k, v in config.items() if k not in VARIES}, "task": task}
 
 

@@ -2,7 +2,8 @@
 
 Two measurements. ``probe``: in the env each condition trains in (``conf/condition``), from the
 task's nominal reset, the same saturated action (+1 in the TCP's x) for a few 10 Hz steps; the
-TCP translation per step [mm] against the commanded ``action_scale`` [mm]. ``buffer_motion``:
+TCP translation per step [mm] against the commanded ``action_scale_mm`` (per condition: its
+controller's scale, :meth:`~pakt_env.tasks.TaskParams.action_scale_for`). ``buffer_motion``:
 over a finished run's saved online buffer, the mean norm of the stored translational action
 (normalized) and of the TCP translation that followed (``|p' - p| / action_scale``), separately
 for policy and intervened steps. Usage::
@@ -50,7 +51,7 @@ def buffer_motion(checkpoint: str | Path) -> dict:
     online = saved_online_buffer(checkpoint)
     moved = np.linalg.norm(encoder.decode(online["next", "observation"].numpy())[:, :3]
                            - encoder.decode(online["observation"].numpy())[:, :3], axis=1)
-    moved /= task.params.action_scale[0]
+    moved /= task.params.action_scale_for(cfg.controller["name"])[0]
     commanded = np.linalg.norm(online["action"].numpy()[:, :3], axis=1)
     intervened = online["intervention"].numpy().reshape(-1).astype(bool)
     out = {}
@@ -69,13 +70,14 @@ def main(argv: list[str] | None = None) -> None:
                         help="Hydra overrides of the probed envs, e.g. task.action_scale=[0.0035,0.02]")
     parser.add_argument("--out", required=True, help="JSON file")
     args = parser.parse_args(argv)
-    report = {"task": args.task, "overrides": args.override, "probe_mm_per_step": {}, "runs": {}}
+    report = {"task": args.task, "overrides": args.override, "action_scale_mm": {}, "probe_mm_per_step": {},
+              "runs": {}}
     for condition in CONDITIONS:
         cfg = TrainConfig.compose(args.task, [f"condition={condition}", "obs=state", *args.override],
                                   out_dir="unused")
         env = PaktEnv(**cfg.env_kwargs())
         moved = report["probe_mm_per_step"][condition] = probe(env)
-        report["action_scale_mm"] = scale_mm = 1e3 * env.action_scale[0]
+        report["action_scale_mm"][condition] = scale_mm = 1e3 * env.action_scale[0]
         print(f"probe {condition:8s} ({cfg.controller['name']}): " + " ".join(f"{m:4.1f}" for m in moved)
               + f" mm per step (commanded {scale_mm:.1f})")
     if args.runs:

@@ -44,11 +44,12 @@ def parse_cells(cells: str) -> dict[float, list[int]]:
 def realized_mm(motion_files: list[Path]) -> dict[tuple[str, float], dict[str, float]]:
     """``(task, commanded scale [mm]) -> condition -> realized translation [mm per step]`` (median
     of probe steps 2-6)."""
-    out = {}
+    out: dict = {}
     for path in motion_files:
         report = json.loads(path.read_text())
-        key = (report["task"], round(float(report["action_scale_mm"]), 3))
-        out[key] = {c: float(np.median(steps[1:6])) for c, steps in report["probe_mm_per_step"].items()}
+        for c, steps in report["probe_mm_per_step"].items():
+            key = (report["task"], round(float(report["action_scale_mm"][c]), 3))
+            out.setdefault(key, {})[c] = float(np.median(steps[1:6]))
     return out
 
 

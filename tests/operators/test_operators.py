@@ -41,13 +41,13 @@ def test_the_spacemouse_operator_pushes_harder_while_a_visible_error_persists():
     task = get_task("peg")
     p_goal, R_goal = task.goal_tcp_pose()
     stuck = p_goal + [0.0, 0.0, 0.003]  # aligned, stalled 3 mm short of the goal (body +z is down)
-    env = SimpleNamespace(task=task, action_scale=task.action_scale,
+    env = SimpleNamespace(task=task, action_scale=task.action_scale_for("c5"),
                           state=SimpleNamespace(tcp_p=stuck, tcp_R=R_goal))
     env.unwrapped = env
     model = SpaceMouseModel.load({"noise": 0.0, "reaction_delay_steps": 0})
     op = SpaceMouseOperator(env, model)
     op.reset()
-    error = 0.003 / task.action_scale[0]
+    error = 0.003 / env.action_scale[0]
     pushes = np.array([op.read()[2] for _ in range(80)])
     deflection = np.minimum(model.gain * error + np.minimum((np.arange(80) + 1) * model.integral_gain * error,
                                                              model.integral_limit), 1.0)

@@ -10,8 +10,9 @@ from tests.rl.test_dose_response import make_run
 
 
 def write_motion(path, task, scale_mm, c5_steps, pakt_steps):
-    path.write_text(json.dumps({"task": task, "action_scale_mm": scale_mm, "probe_mm_per_step": {
-        "baseline": c5_steps, "hybrid": pakt_steps, "pakt": pakt_steps}}))
+    conditions = ("baseline", "hybrid", "pakt")
+    path.write_text(json.dumps({"task": task, "action_scale_mm": dict.fromkeys(conditions, scale_mm),
+                                "probe_mm_per_step": dict(zip(conditions, (c5_steps, pakt_steps, pakt_steps)))}))
     return path
 
 
