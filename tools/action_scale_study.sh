@@ -9,13 +9,16 @@
 # across tasks (results/action_scale/scale_summary.md) are rebuilt.
 #   tools/action_scale_study.sh [TASK ...]      (default: ram peg limit_fixture busbar)
 # Environment: PAKT_EXP_VENV (default /work/exp-venv), PAKT_ANALYSIS_PYTHON (default the
-# checkout's .venv), STUDY_CELLS (default: the plan below).
+# checkout's .venv), STUDY_CELLS (default: the plan below), STUDY_STOP_FILE (default
+# /tmp/action_scale_study.stop): while it exists no new run starts; the run in progress finishes
+# with its reports, so a session can end without cutting a run.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 exp=${PAKT_EXP_VENV:-/work/exp-venv}
 analysis=${PAKT_ANALYSIS_PYTHON:-$repo/.venv/bin/python}
 plan="3.5:0,1,2 6:0,1"  # the study's cells (scale [mm]:seeds); STUDY_CELLS runs a part of them
 cells=${STUDY_CELLS:-$plan}
+stop=${STUDY_STOP_FILE:-/tmp/action_scale_study.stop}
 tasks=("$@")
 [ ${#tasks[@]} -gt 0 ] || tasks=(ram peg limit_fixture busbar)
 declare -A env_steps=([peg]=27000 [ram]=18000 [limit_fixture]=40000 [busbar]=40000)  # the protocol's caps
@@ -53,6 +56,9 @@ for task in "${tasks[@]}"; do
             trained=$(python3 -c "import json; print(json.load(open('$earlier/config.json'))['max_env_steps'])")
             [ "$trained" = "${env_steps[$task]}" ] || { echo "$earlier: $trained env steps, not the cap ${env_steps[$task]}"; exit 1; }
             continue  # an issue-12 diagnostic run of this cell (reused, see the docs page)
+          fi
+          if [ -e "$stop" ] && [ ! -f "$out/${condition}_seed$s/summary.json" ]; then
+            echo "$stop exists: no new run"; exit 0
           fi
           (cd /tmp && OMP_NUM_THREADS=1 "$exp/bin/pakt-experiment" --task "$task" --seeds "$s" \
               --conditions "$condition" --env-steps "${env_steps[$task]}" --trials 100 \
