@@ -152,8 +152,9 @@ def summarize(reports: dict[str, dict], motion: dict, planned: dict[float, list[
     return out
 
 
-def markdown(summary: dict, absent: list[str] = ()) -> str:
-    """The page; ``absent``: the tasks asked for that have no dose-response yet."""
+def markdown(summary: dict, decision: dict, absent: list[str] = ()) -> str:
+    """The page; ``decision``: :func:`defaults_decision` of ``summary``; ``absent``: the tasks
+    asked for that have no dose-response yet."""
     md = ["# The action-scale study across tasks", "",
           "Each condition at its best scale (the rule fixed before the study: every seed >= 95/100, then the "
           "smallest mean cycle time; otherwise the highest mean success), from each task's "
@@ -180,7 +181,6 @@ def markdown(summary: dict, absent: list[str] = ()) -> str:
         md.append(f"| {task} | " + " | ".join(
             f"{fmt(found[k]['ours'], '{:+.0%}')} / {fmt(found[k]['paper'], '{:+.0%}')}" if k in found else "–"
             for k in columns) + " |")
-    decision = defaults_decision(summary)
     md += ["", "## Each controller's default scale", "",
            f"The rule fixed before the limit fixture and busbar runs: over all runs of the conditions using the "
            f"controller (C5: B; PAKT: H and P), the smallest scale within {CYCLE_TIE:.0%} of the fastest mean cycle "
@@ -225,9 +225,10 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"no <task>/dose_response.json under {args.root} for {', '.join(args.tasks)}")
     summary = summarize(reports, realized_mm(args.motion), parse_cells(args.cells), controllers())
     args.out.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(args.out / "scale_summary.json", {"tasks": summary, "decision": defaults_decision(summary)})
+    decision = defaults_decision(summary)
+    atomic_write_json(args.out / "scale_summary.json", {"tasks": summary, "decision": decision})
     absent = [task for task in args.tasks if task not in reports]
-    atomic_write_text(args.out / "scale_summary.md", markdown(summary, absent))
+    atomic_write_text(args.out / "scale_summary.md", markdown(summary, decision, absent))
     print(f"{len(summary)} tasks ({', '.join(t for t, s in summary.items() if s['complete']) or 'none'} complete"
           f"{'; none yet: ' + ', '.join(absent) if absent else ''}) -> {args.out / 'scale_summary.md'}")
 
