@@ -104,8 +104,15 @@ def main(argv: list[str] | None = None) -> None:
         cells = "  ".join(f"{k} n={c['steps']} Q {c['q']:.3f} G {c['return']:.3f} bias {c['bias']:+.3f}"
                           for k, c in ((k, row[k]) for k in ("policy", "intervened")) if c["steps"])
         print(f"{run.name:16s} alpha {row['alpha']:.4f}  entropy term {row['entropy_term']:+.4f}  {cells}")
-    atomic_write_json(Path(args.out), {"runs": args.runs, "later_fraction": args.later_fraction,
+    atomic_write_json(Path(args.out), {"runs": _portable(args.runs), "later_fraction": args.later_fraction,
                                        "table": dict(sorted(table.items()))})
+
+
+def _portable(folder: str) -> str:
+    """The folder relative to the working directory when it lies under it: a committed report
+    names no machine's absolute paths."""
+    path, here = Path(folder).resolve(), Path.cwd().resolve()
+    return str(path.relative_to(here)) if path.is_relative_to(here) else folder
 
 
 if __name__ == "__main__":
