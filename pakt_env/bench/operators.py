@@ -4,9 +4,13 @@ For each task and operator (kinesthetic through GuideMode, SpaceMouse through
 SpaceMouseIntervention), ``--episodes`` demonstrations from the env's seeded random resets;
 a demonstration ends at success or at the task's episode limit. Demonstration time is the
 simulated time to success. Also replays every kinesthetic demonstration's logged guide
-actions as policy actions from the same reset and reports the TCP trajectory error. Usage::
+actions as policy actions from the same reset and reports the TCP trajectory error, and the
+share of guided steps whose stored action is clipped (some ``|a_i| = 1``: the hand moved farther
+along an axis in that step than one action can command, so the policy cannot reproduce it).
+``--action-scale M RAD`` runs every task at that scale instead of its configured one. Usage::
 
     pakt-bench-operators --out results/operators --episodes 20
+    pakt-bench-operators --tasks peg --action-scale 0.0035 0.02 --out results/operators/peg_3.5mm
 """
 
 from __future__ import annotations
@@ -26,20 +30,22 @@ from pakt_env.wrappers import GuideMode, SpaceMouseIntervention
 
 def kinesthetic_demo(task: str, seed: int, **env_kwargs):
     """One kinesthetic demonstration through GuideMode. Returns the wrapped env, the TCP
-    positions (steps + 1, 3), the stored ``intervene_action``s (steps, 6) and the last info."""
+    positions (steps + 1, 3), the stored ``intervene_action``s (steps, 6), each step's
+    ``info["guide_clipped"]`` (steps,) and the last info."""
     env = GuideMode(PaktEnv(task, obs_mode="state", **env_kwargs))
     op = KinestheticOperator(env, seed=seed)
     env.reset(seed=seed)
     op.engage(env)
-    poses, actions = [env.unwrapped.plant.tcp_pose()[0]], []
+    poses, actions, clipped = [env.unwrapped.plant.tcp_pose()[0]], [], []
     for _ in range(env.unwrapped.task.episode_length):
         _, _, terminated, truncated, info = env.step(np.zeros(6))
         poses.append(env.unwrapped.plant.tcp_pose()[0])
         actions.append(info["intervene_action"])
+        clipped.append(info["guide_clipped"])
         if terminated or truncated:
             break
     op.release(env)
-    return env, np.array(poses), np.array(actions), info
+    return env, np.array(poses), np.array(actions), np.array(clipped), info
 
 
 def replay(env, seed: int, actions: np.ndarray):
@@ -66,9 +72,11 @@ def spacemouse_demo(task: str, seed: int, **env_kwargs):
     return env, info
 
 
-def kinesthetic_episode(task: str, seed: int) -> dict:
-    env, guided, actions, info = kinesthetic_demo(task, seed)
-    result = {"success": bool(info["success"]), "steps": len(actions), "status": info["status"]}
+def kinesthetic_episode(task: str, seed: int, **env_kwargs) -> dict:
+    env, guided, actions, clipped, info = kinesthetic_demo(task, seed, **env_kwargs)
+    result = {"success": bool(info["success"]), "steps": len(actions), "status": info["status"],
+              "action_scale_mm": 1e3 * env.unwrapped.action_scale[0],
+              "clipped_steps": float(np.mean(clipped > 0))}
     replayed, info = replay(env, seed, actions)
     err = np.linalg.norm(replayed - guided, axis=1)
     result.update(replay_mean_error_mm=float(err.mean() * 1e3), replay_max_error_mm=float(err.max() * 1e3),
@@ -76,21 +84,24 @@ def kinesthetic_episode(task: str, seed: int) -> dict:
     return result
 
 
-def spacemouse_episode(task: str, seed: int) -> dict:
-    env, info = spacemouse_demo(task, seed)
-    return {"success": bool(info["success"]), "steps": env.unwrapped.steps, "status": info["status"]}
+def spacemouse_episode(task: str, seed: int, **env_kwargs) -> dict:
+    env, info = spacemouse_demo(task, seed, **env_kwargs)
+    return {"success": bool(info["success"]), "steps": env.unwrapped.steps, "status": info["status"],
+            "action_scale_mm": 1e3 * env.unwrapped.action_scale[0]}
 
 
 def summarize(episodes: list[dict], dt: float) -> dict:
     ok = [e for e in episodes if e["success"]]
     out = {
         "episodes": len(episodes),
+        "action_scale_mm": episodes[0]["action_scale_mm"],
         "success_rate": len(ok) / len(episodes),
         "mean_demo_time_s": float(np.mean([e["steps"] for e in ok]) * dt) if ok else None,
         "total_demo_time_s": float(np.sum([e["steps"] for e in episodes]) * dt),
         "failures": sorted({e["status"] for e in episodes if not e["success"]}),
     }
     if "replay_mean_error_mm" in episodes[0]:
+        out["clipped_guide_steps"] = float(np.mean([e["clipped_steps"] for e in episodes]))
         out["replay_mean_error_mm"] = float(np.mean([e["replay_mean_error_mm"] for e in episodes]))
         out["replay_max_error_mm"] = float(np.max([e["replay_max_error_mm"] for e in episodes]))
         out["replay_success_rate"] = float(np.mean([e["replay_success"] for e in episodes]))
@@ -102,21 +113,28 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default="results/operators")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
+    parser.add_argument("--action-scale", nargs=2, type=float, metavar=("M", "RAD"),
+                        help="translation [m] and rotation [rad] per unit action for every task and "
+                             "operator (default: each task's configured scale, conf/task)")
     args = parser.parse_args(argv)
+    env_kwargs = {"task_params": {"action_scale": args.action_scale}} if args.action_scale else {}
     report, lines = {}, [
-        "| task | operator | success | mean demo time [s] | replay error mean / max [mm] | replay success |",
-        "|---|---|---|---|---|---|",
+        "| task | operator | action scale [mm] | success | mean demo time [s] | clipped guide steps "
+        "| replay error mean / max [mm] | replay success |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for task in args.tasks:
         dt = 0.1
         for name, run in (("kinesthetic", kinesthetic_episode), ("spacemouse", spacemouse_episode)):
             t0 = time.perf_counter()
-            s = summarize([run(task, seed) for seed in range(args.episodes)], dt)
+            s = summarize([run(task, seed, **env_kwargs) for seed in range(args.episodes)], dt)
             report.setdefault(task, {})[name] = s
-            replay = (f"{s['replay_mean_error_mm']:.2f} / {s['replay_max_error_mm']:.2f} | "
-                      f"{s['replay_success_rate']:.2f}") if "replay_mean_error_mm" in s else "– | –"
+            replay = (f"{100 * s['clipped_guide_steps']:.1f} % | {s['replay_mean_error_mm']:.2f} / "
+                      f"{s['replay_max_error_mm']:.2f} | {s['replay_success_rate']:.2f}"
+                      ) if "replay_mean_error_mm" in s else "– | – | –"
             demo = f"{s['mean_demo_time_s']:.2f}" if s["mean_demo_time_s"] is not None else "–"
-            lines.append(f"| {task} | {name} | {s['success_rate']:.2f} | {demo} | {replay} |")
+            lines.append(f"| {task} | {name} | {s['action_scale_mm']:g} | {s['success_rate']:.2f} | {demo} "
+                         f"| {replay} |")
             print(lines[-1], f"({time.perf_counter() - t0:.0f} s)")
     out = Path(args.out)
     atomic_write_json(out / "operators.json", report)

@@ -33,7 +33,10 @@ robot without one, the ``reward_fn``'s decision), ``status`` (near-miss
 label), ``intervention``, ``intervene_action``, ``ext_wrench_estimate`` (observer, TCP),
 ``contact_wrench`` (ground truth, part/robot vs environment, moments about the TCP),
 ``saturation`` (ticks of this step on the reference velocity / acceleration / jerk limit),
-``action_clipped`` (components of the action outside [-1, 1], clipped), ``workspace_clipped``
+``action_clipped`` (components of the action outside [-1, 1], clipped), ``guide_clipped`` (while
+guiding: components of the guided step larger than one action, clipped in ``intervene_action``,
+so the policy cannot reproduce that step in full; 0 at scales >= the velocity limit x 0.1 s),
+``workspace_clipped``
 (policy targets, or guide-mode ticks, of this step clipped to the task's workspace safety box).
 
 Configuration: ``task``, ``controller`` and the robot are the names of ``conf/`` files
@@ -225,7 +228,8 @@ class PaktEnv(gym.Env):
         the step, ``T_EE,start^-1 T_EE,end``, divided by the action scale and clipped to [-1, 1].
 
         The motion has already passed the execution limits (admittance -> reference generator ->
-        impedance), so the stored action is one the policy can reproduce. The paper's literal
+        impedance), so the stored action is one the policy can reproduce, as long as the step is
+        within one action (``info["guide_clipped"]``). The paper's literal
         ``T_EE^-1 T_ad`` stores how far the admittance pose *leads* the TCP instead; replayed as
         policy actions from the same reset, that reproduces a kinesthetic peg demonstration with
         8.6 mm mean TCP error, the realized delta with 0.5 mm (``tests/envs/test_replay.py``)."""
@@ -255,6 +259,7 @@ class PaktEnv(gym.Env):
             "saturation": {"velocity": int(state.saturation[0]), "acceleration": int(state.saturation[1]),
                            "jerk": int(state.saturation[2])},
             "action_clipped": clipped,
+            "guide_clipped": 0 if guide_action is None else int(np.count_nonzero(np.abs(guide_action) >= 1.0)),
             "workspace_clipped": state.workspace_clipped,
         }
         if state.server:

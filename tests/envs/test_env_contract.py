@@ -112,7 +112,7 @@ def test_info_contract_and_episode_limit():
         assert reward == 0.0 and not terminated
         assert truncated == (k + 1 == env.task.episode_length)
     assert set(info) >= {"success", "intervention", "intervene_action", "ext_wrench_estimate",
-                         "contact_wrench", "saturation", "action_clipped", "status"}
+                         "contact_wrench", "saturation", "action_clipped", "guide_clipped", "status"}
     assert info["intervene_action"].shape == (6,) and info["ext_wrench_estimate"].shape == (6,)
     assert set(info["saturation"]) == {"velocity", "acceleration", "jerk"}
 

@@ -8,7 +8,7 @@ from pakt_env.bench.operators import kinesthetic_demo, spacemouse_demo
 
 @pytest.mark.parametrize("task", ["peg", "busbar"])
 def test_kinesthetic_operator_inserts(task):
-    env, poses, actions, info = kinesthetic_demo(task, seed=3)
+    env, poses, actions, _, info = kinesthetic_demo(task, seed=3)
     assert info["success"]
     assert np.abs(actions).max() <= 1.0
 
@@ -20,8 +20,8 @@ def test_spacemouse_operator_inserts(task):
 
 
 def test_operators_are_deterministic_under_a_seed():
-    _, poses_a, actions_a, _ = kinesthetic_demo("peg", seed=5)
-    _, poses_b, actions_b, _ = kinesthetic_demo("peg", seed=5)
+    _, poses_a, actions_a, _, _ = kinesthetic_demo("peg", seed=5)
+    _, poses_b, actions_b, _, _ = kinesthetic_demo("peg", seed=5)
     np.testing.assert_array_equal(poses_a, poses_b)
     np.testing.assert_array_equal(actions_a, actions_b)
 
