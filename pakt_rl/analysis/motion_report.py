@@ -65,7 +65,8 @@ def buffer_motion(checkpoint: str | Path) -> dict:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", required=True)
-    parser.add_argument("--runs", help="a comparison's folder of <condition>_seed<seed>/ runs (optional)")
+    parser.add_argument("--runs", help="a comparison's folder of <condition>_seed<seed>/ runs (optional; "
+                                           "runs without a checkpoint are left out)")
     parser.add_argument("--override", nargs="*", default=[], metavar="KEY=VALUE",
                         help="Hydra overrides of the probed envs, e.g. task.action_scale=[0.0035,0.02]")
     parser.add_argument("--out", required=True, help="JSON file")
@@ -84,6 +85,9 @@ def main(argv: list[str] | None = None) -> None:
         from pakt_rl.analysis.experiment import finished_runs
 
         for run in finished_runs(args.runs):
+            if not (run / "checkpoint").is_dir():  # not kept in git; gone with the machine that wrote it
+                print(f"{run.name:16s} no checkpoint: not reported")
+                continue
             row = report["runs"][run.name] = buffer_motion(run / "checkpoint")
             print(f"{run.name:16s} " + "  ".join(f"{k} n={v['steps']} |a| {v['commanded']:.2f} moved {v['moved']:.2f}"
                                                  for k, v in row.items() if v["steps"]))

@@ -10,7 +10,7 @@ def test_logged_guide_actions_replay_the_guided_trajectory():
     assert info["success"]
     replayed, _ = replay(env, 3, actions)
     error = np.linalg.norm(replayed - guided, axis=1)
-    # Figures over 20 demonstrations per task: README, "Simulated operators".
+    # Figures over 20 demonstrations per task: docs/benchmarks.md, "Simulated operators".
     assert error.mean() < 1.5e-3 and error.max() < 4e-3
     travelled = np.linalg.norm(guided[-1] - guided[0])
     assert travelled > 0.02  # the demonstration really moved
