@@ -81,21 +81,33 @@ def _one_action_mm(env: PaktEnv) -> float:
 
 
 def test_the_action_scale_is_chosen_per_controller_and_paper_restores_the_tables():
-    per_controller = "task.action_scale={pakt:[0.003,0.02]}"
+    from dataclasses import replace
+
+    from pakt_env.tasks import TaskParams
+
+    per_controller = "task.controller_action_scale.pakt=[0.003,0.02]"
     pakt, c5 = (env_of(compose(per_controller, f"condition={c}")) for c in ("pakt", "baseline"))
     np.testing.assert_allclose(pakt.action_scale, [0.003] * 3 + [0.02] * 3)
-    np.testing.assert_allclose(c5.action_scale, [0.01] * 3 + [0.02] * 3)  # not named: the paper's peg scale
+    shipped_c5 = TaskParams.load("peg").controller_action_scale["c5"]  # untouched by the pakt entry
+    np.testing.assert_allclose(c5.action_scale, [shipped_c5[0]] * 3 + [shipped_c5[1]] * 3)
     assert _one_action_mm(pakt) == pytest.approx(3.0, abs=0.2)  # through the reference generator: all of it
-    paper = env_of(compose("task.action_scale=paper"))
+    paper = env_of(compose(per_controller, "task.action_scale=paper"))  # paper ignores the per-controller scales
     np.testing.assert_allclose(paper.action_scale, [0.01] * 3 + [0.02] * 3)
     # 10 mm: the first step ends near the velocity limit and the next (zero) action's target, the
     # measured pose, is passed while the reference decelerates: about 0.6 mm more (body x is base x to 0.05 rad)
     assert _one_action_mm(paper) == pytest.approx(10.0, rel=0.1)
-    ram = env_of(compose(per_controller, "task.action_scale=paper", task="ram"))  # the last override wins
+    ram = env_of(compose(per_controller, "task.action_scale=paper", task="ram"))
     np.testing.assert_allclose(ram.action_scale, [0.005] * 3 + [0.02] * 3)
-    for bad, message in (("task.action_scale={PAKT:[0.003,0.02]}", "unknown controller 'PAKT'"),
-                         ("task.action_scale=papers", "or 'paper'"),
-                         ("task.action_scale={pakt:[0.003,-0.02]}", r"task.action_scale.pakt must be two positive"),
+    unnamed = TaskParams.load("peg", {"controller_action_scale": {"pakt": [0.003, 0.02]}}).action_scale_for("c3")
+    assert unnamed == (0.01, 0.02)  # a controller without an entry: the paper's
+    with pytest.raises(ValueError, match="names unknown controller 'PAKT'"):  # e.g. a typo in conf/task
+        replace(TaskParams.load("peg"), controller_action_scale={"PAKT": [0.003, 0.02]})
+    for bad, message in (("+task.controller_action_scale.PAKT=[0.003,0.02]",
+                          "unknown key task.controller_action_scale.PAKT; valid: c5, pakt"),
+                         ("task.action_scale={pakt:[0.003,0.02]}", "per controller set task.controller_action_scale"),
+                         ("task.action_scale=papers", "one of per_controller, paper"),
+                         ("task.controller_action_scale.pakt=[0.003,-0.02]",
+                          r"task.controller_action_scale.pakt must be two positive"),
                          ("task.action_scale=[0.003,nan]", "two positive numbers"),
                          ("task.action_scale=[0.003,fast]", "two positive numbers")):
         with pytest.raises(ValueError, match=message):

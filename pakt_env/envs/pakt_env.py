@@ -4,8 +4,8 @@ One ``step`` = one 10 Hz policy action = exactly 100 ticks of the 1 kHz control 
 (reference generator + impedance, or a baseline controller) on the MuJoCo plant.
 
 Action ``Box(-1, 1, (6,))``: body-frame (TCP-frame) delta pose, scaled by the task's action
-scale for this env's controller (``env.action_scale``, from ``task.action_scale``; the paper's
-table "Task-specific configuration" unless configured otherwise):
+scale for this env's controller (``env.action_scale``, from ``task.action_scale`` and
+``task.controller_action_scale``; see docs/configuration.md):
 
 =====  ===========================  ====================
 index  component                    unit after scaling

@@ -65,14 +65,19 @@ def _scale_pair(where: str, value: Any) -> tuple[float, float]:
     return float(scale[0]), float(scale[1])
 
 
+ACTION_SCALE_CHOICES = ("per_controller", "paper")  # task.action_scale's named values
+
+
 @dataclass(frozen=True)
 class TaskParams:
     """The paper's per-task parameters (``conf/task/<name>.yaml``, tables "Task-specific
     configuration" and "Task-specific reference-generator limits"): ``episode_length`` [10 Hz
     steps], ``paper_action_scale`` ``(m, rad)`` per unit action (translation, rotation) as the
-    paper's table gives it, ``action_scale`` the scale in use: a pair for every controller, a
-    mapping ``controller name -> pair`` (controllers it does not name use the paper's), or
-    ``"paper"`` (see :meth:`action_scale_for`), ``reset_xy_range`` [m] and ``reset_yaw_range``
+    paper's table gives it, ``controller_action_scale`` such a pair per ``conf/controller`` name
+    (the shipped defaults), ``action_scale`` the scale in use: ``"per_controller"`` (the env's
+    controller's entry of ``controller_action_scale``, the paper's for a controller it does not
+    name), ``"paper"``, or a pair for every controller (see :meth:`action_scale_for`),
+    ``reset_xy_range`` [m] and ``reset_yaw_range``
     [rad] (uniform +-), ``reference_limits`` (see :meth:`MotionLimits.from_groups`),
     ``workspace`` (``low``, ``high``: the safety box about the goal TCP pose, see
     :mod:`pakt_env.control.workspace`)."""
@@ -80,7 +85,8 @@ class TaskParams:
     name: str
     episode_length: int
     paper_action_scale: tuple[float, float]
-    action_scale: tuple[float, float] | Mapping[str, tuple[float, float]] | str
+    controller_action_scale: Mapping[str, tuple[float, float]]
+    action_scale: tuple[float, float] | str
     reset_xy_range: float
     reset_yaw_range: float
     reference_limits: dict[str, Any]
@@ -90,21 +96,26 @@ class TaskParams:
         if self.episode_length < 1:
             raise ValueError(f"task.episode_length must be >= 1, got {self.episode_length}")
         object.__setattr__(self, "paper_action_scale", _scale_pair("task.paper_action_scale", self.paper_action_scale))
-        scale = self.action_scale
-        if isinstance(scale, str):
-            if scale != "paper":
-                raise ValueError(f"task.action_scale must be [m, rad], a mapping per controller or 'paper', "
-                                 f"got {scale!r}")
-        elif isinstance(scale, Mapping):
-            controllers = available("controller")
-            unknown = sorted(set(scale) - set(controllers))
-            if unknown:
-                raise ValueError(f"task.action_scale names unknown controller {unknown[0]!r}; "
-                                 f"controllers: {', '.join(controllers)}")
-            object.__setattr__(self, "action_scale", {name: _scale_pair(f"task.action_scale.{name}", pair)
-                                                      for name, pair in scale.items()})
+        per_controller = self.controller_action_scale
+        if not isinstance(per_controller, Mapping):
+            raise ValueError(f"task.controller_action_scale must map controller names to [m, rad], "
+                             f"got {per_controller!r}")
+        controllers = available("controller")
+        unknown = sorted(set(per_controller) - set(controllers))
+        if unknown:
+            raise ValueError(f"task.controller_action_scale names unknown controller {unknown[0]!r}; "
+                             f"controllers: {', '.join(controllers)}")
+        object.__setattr__(self, "controller_action_scale", {
+            name: _scale_pair(f"task.controller_action_scale.{name}", pair) for name, pair in per_controller.items()})
+        if isinstance(self.action_scale, str):
+            if self.action_scale not in ACTION_SCALE_CHOICES:
+                raise ValueError(f"task.action_scale must be [m, rad] or one of {', '.join(ACTION_SCALE_CHOICES)}, "
+                                 f"got {self.action_scale!r}")
+        elif isinstance(self.action_scale, Mapping):
+            raise ValueError("task.action_scale takes [m, rad] for every controller; per controller set "
+                             f"task.controller_action_scale.<controller> (got {self.action_scale!r})")
         else:
-            object.__setattr__(self, "action_scale", _scale_pair("task.action_scale", scale))
+            object.__setattr__(self, "action_scale", _scale_pair("task.action_scale", self.action_scale))
         for key in ("reset_xy_range", "reset_yaw_range"):
             if not 0.0 <= getattr(self, key) < np.inf:
                 raise ValueError(f"task.{key} must be finite and >= 0, got {getattr(self, key)}")
@@ -115,9 +126,9 @@ class TaskParams:
 
     def action_scale_for(self, controller: str) -> tuple[float, float]:
         """``(m, rad)`` per unit action for the controller called ``controller`` (a
-        ``conf/controller`` name): ``action_scale``'s entry for it, else the paper's scale."""
-        if isinstance(self.action_scale, Mapping):
-            return self.action_scale.get(controller, self.paper_action_scale)
+        ``conf/controller`` name) under ``action_scale``."""
+        if self.action_scale == "per_controller":
+            return self.controller_action_scale.get(controller, self.paper_action_scale)
         return self.paper_action_scale if self.action_scale == "paper" else self.action_scale
 
     @property

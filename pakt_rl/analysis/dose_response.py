@@ -50,7 +50,8 @@ def translation_scale_mm(config: dict) -> float:
 def _without(config: dict) -> dict:
     """The configuration that must match across a condition's runs: without ``VARIES`` and the
     task's action scales."""
-    task = {k: v for k, v in config["task"].items() if k not in ("action_scale", "paper_action_scale")}
+    scales = ("action_scale", "paper_action_scale", "controller_action_scale")
+    task = {k: v for k, v in config["task"].items() if k not in scales}
     return {**{k: v for k, v in config.items() if k not in VARIES}, "task": task}
 
 

@@ -12,8 +12,11 @@ from pakt_rl.analysis.dose_response import best_scale, collect, dose_response, m
 def make_run(folder, condition, seed, scale_m, success, cycle, interventions=100, first=2000, **config):
     run = folder / f"{condition}_seed{seed}"
     run.mkdir(parents=True)
-    scale = scale_m if isinstance(scale_m, (dict, str)) else [scale_m, 0.02]
-    cfg = {"task": {"name": "ram", "action_scale": scale, "episode_length": 150},
+    if isinstance(scale_m, dict):  # a run's saved task section with per-controller scales
+        task = {"action_scale": "per_controller", "controller_action_scale": scale_m}
+    else:
+        task = {"action_scale": scale_m if isinstance(scale_m, str) else [scale_m, 0.02]}
+    cfg = {"task": {"name": "ram", **task, "episode_length": 150},
            "controller": {"name": "c5" if condition == "baseline" else "pakt"},
            "robot": {"policy_rate_hz": 10}, "supervisor": {"time_budget_factor": 2.0}, "num_demos": 20,
            "seed": seed, "out_dir": str(run), "progress": False, "agent": {"gamma": 0.97}, **config}
@@ -46,12 +49,12 @@ def test_runs_are_grouped_by_the_scale_in_their_config_not_their_folder(tmp_path
 
 
 def test_a_runs_scale_is_its_controllers_in_a_per_controller_configuration(tmp_path):
-    per_controller = {"pakt": [0.006, 0.02]}  # C5 not named: RAM's paper scale, 5 mm
+    per_controller = {"c5": [0.004, 0.02], "pakt": [0.006, 0.02]}
     for condition in ("baseline", "pakt"):
         make_run(tmp_path / "defaults", condition, 0, per_controller, 1.0, 1.0)
-    make_run(tmp_path / "defaults", "hybrid", 0, "paper", 1.0, 1.0)
+    make_run(tmp_path / "defaults", "hybrid", 0, "paper", 1.0, 1.0)  # RAM's paper scale, 5 mm
     rows = {r["condition"]: r["scale_mm"] for r in collect("ram", [tmp_path / "defaults"], [])}
-    assert rows == {"baseline": 5.0, "hybrid": 5.0, "pakt": 6.0}
+    assert rows == {"baseline": 4.0, "hybrid": 5.0, "pakt": 6.0}
 
 
 def test_the_best_scale_is_the_fastest_where_every_seed_is_reliable():

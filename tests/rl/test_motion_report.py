@@ -43,7 +43,7 @@ def test_buffer_motion_splits_policy_and_intervened_steps(tiny_run):
 
 
 def test_the_override_reaches_the_probed_env(tmp_path):
-    """``--override task.action_scale=...`` probes the env a comparison with that override ran in,
+    """``--override task.controller_action_scale.pakt=...`` probes the env a comparison with that override ran in,
     here 3.5 mm per unit action for the PAKT stack alone: under its 10 mm-per-step velocity limit,
     so after the first step the TCP moves the commanded 3.5 mm; C5 keeps the paper's 10 mm and
     realizes far less of it."""
@@ -52,7 +52,7 @@ def test_the_override_reaches_the_probed_env(tmp_path):
     from pakt_rl.analysis.motion_report import main
 
     out = tmp_path / "motion.json"
-    override = "task.action_scale={pakt:[0.0035,0.02]}"
+    override = "task.controller_action_scale.pakt=[0.0035,0.02]"
     main(["--task", "peg", "--override", override, "--out", str(out)])
     report = json.loads(out.read_text())
     assert report["action_scale_mm"] == pytest.approx({"baseline": 10.0, "hybrid": 3.5, "pakt": 3.5})
