@@ -161,7 +161,7 @@ class Trainer:
                                    frame_once=cfg.pixels)
         self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "cumulative_takeovers": 0,
                          "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0), "wall_s": 0.0,
-                         "reward_confusion": RewardConfusion().counts}
+                         "reward_confusion": RewardConfusion().counts, "intervened_at_action_bound": 0}
         self.last = {}
         self.demo_time_s = None
         self.demo_mean_steps: float | None = None  # the operator's mean demonstration length: supervisor budget
@@ -210,7 +210,8 @@ class Trainer:
         self.acting_actor.load_state_dict(state.get("acting_actor", self.agent.actor.state_dict()))
         self.counters = {"wall_s": 0.0, "cumulative_takeovers": 0,
                          "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0),
-                         "reward_confusion": RewardConfusion().counts, **state["counters"]}
+                         "reward_confusion": RewardConfusion().counts, "intervened_at_action_bound": 0,
+                         **state["counters"]}
         self.demo_time_s = state["demo_time_s"]
         self._set_demo_time(state.get("demo_mean_steps"))
         torch.set_rng_state(state["torch_rng"])
@@ -436,6 +437,10 @@ class Trainer:
                 episode["steps"] += 1
                 episode["interventions"] += int(intervened)
                 self.counters["cumulative_interventions"] += int(intervened)
+                # A stored intervention at the action's bound: a guided step larger than one action
+                # (not reproducible in full, info["guide_clipped"]) or a saturated SpaceMouse command.
+                at_bound = intervened and bool((step["action"].abs() >= 1.0).any())
+                self.counters["intervened_at_action_bound"] += int(at_bound)
                 episode["takeovers"] += int(takeover)
                 self.counters["cumulative_takeovers"] += int(takeover)
                 if reason:
@@ -507,6 +512,7 @@ class Trainer:
                    "cumulative_interventions": self.counters["cumulative_interventions"],
                    "cumulative_takeovers": self.counters["cumulative_takeovers"],
                    "takeovers_by_reason": self.counters["takeovers_by_reason"],
+                   "intervened_steps_at_action_bound": self.counters["intervened_at_action_bound"],
                    "wall_s": round(self.counters["wall_s"], 1)}
         if cfg.classifier:
             summary["reward_confusion"] = confusion.report()

@@ -70,6 +70,26 @@ def test_a_crashed_run_resumes_from_its_checkpoint(tmp_path):
     assert summary["env_steps"] == 160 and summary["gradient_steps"] > grads
 
 
+def test_stored_corrections_larger_than_one_action_are_counted(tmp_path):
+    """At 3.5 mm per unit action the simulated hand outruns one action on peg (its velocity limit
+    allows 10 mm per step): the run counts the stored interventions at the action's bound, exactly
+    the guided steps the env reported clipped (``info["guide_clipped"]``)."""
+    trainer = Trainer(tiny(tmp_path, task__action_scale=[0.0035, 0.02]))
+    guided = []  # (intervened, guide_clipped) per env step
+    session_step = trainer.session.step
+
+    def recording_step(action):
+        out = session_step(action)
+        guided.append((out[4]["intervention"], out[4]["guide_clipped"]))
+        return out
+
+    trainer.session.step = recording_step
+    summary = trainer.run()
+    clipped = sum(1 for intervened, components in guided if intervened and components > 0)
+    assert summary["intervened_steps_at_action_bound"] == clipped > 0
+    assert clipped < summary["cumulative_interventions"]
+
+
 def test_evaluations_fall_on_env_step_multiples_and_the_run_stops_at_the_success_threshold(tmp_path, monkeypatch):
     import pakt_rl.training.trainer as trainer_module
 
