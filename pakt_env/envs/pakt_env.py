@@ -215,17 +215,18 @@ class PaktEnv(gym.Env):
         self.steps += 1
         obs = self._observation()
         reward_success = bool(self.reward_fn(obs)) if self.reward_fn is not None else self.state.success
-        guide_action = self._guide_action(start, self.state) if self.guiding else None
-        info = self._info(clipped, guide_action)
+        guide = self._guide_action(start, self.state) if self.guiding else None
+        info = self._info(clipped, guide)
         if self.state.success is None:  # a real robot: success is what the classifier says
             info["success"] = reward_success
         if self.render_mode == "human":
             self.render()
         return obs, float(reward_success), reward_success, self.steps >= self.task.episode_length, info
 
-    def _guide_action(self, start: LinkState, end: LinkState) -> np.ndarray:
+    def _guide_action(self, start: LinkState, end: LinkState) -> tuple[np.ndarray, int]:
         """The guided step as a normalized policy action: the body-frame delta of the TCP over
-        the step, ``T_EE,start^-1 T_EE,end``, divided by the action scale and clipped to [-1, 1].
+        the step, ``T_EE,start^-1 T_EE,end``, divided by the action scale and clipped to [-1, 1],
+        and how many of its components were clipped (larger than one action).
 
         The motion has already passed the execution limits (admittance -> reference generator ->
         impedance), so the stored action is one the policy can reproduce, as long as the step is
@@ -233,8 +234,8 @@ class PaktEnv(gym.Env):
         ``T_EE^-1 T_ad`` stores how far the admittance pose *leads* the TCP instead; replayed as
         policy actions from the same reset, that reproduces a kinesthetic peg demonstration with
         8.6 mm mean TCP error, the realized delta with 0.5 mm (``tests/envs/test_replay.py``)."""
-        delta = body_delta(start.ctrl_p, start.ctrl_R, end.ctrl_p, end.ctrl_R)
-        return np.clip(delta / self.action_scale, -1.0, 1.0).astype(np.float32)
+        normalized = body_delta(start.ctrl_p, start.ctrl_R, end.ctrl_p, end.ctrl_R) / self.action_scale
+        return np.clip(normalized, -1.0, 1.0).astype(np.float32), int(np.count_nonzero(np.abs(normalized) > 1.0))
 
     def _observation(self) -> dict:
         state = self.state
@@ -247,8 +248,9 @@ class PaktEnv(gym.Env):
                 obs[cam] = self.camera_image(cam, self.image_size)
         return obs
 
-    def _info(self, clipped, guide_action) -> dict:
+    def _info(self, clipped: int, guide: tuple[np.ndarray, int] | None) -> dict:
         state = self.state
+        guide_action, guide_clipped = (None, 0) if guide is None else guide
         info = {
             "success": bool(state.success) if state.success is not None else False,
             "status": state.status,
@@ -259,7 +261,7 @@ class PaktEnv(gym.Env):
             "saturation": {"velocity": int(state.saturation[0]), "acceleration": int(state.saturation[1]),
                            "jerk": int(state.saturation[2])},
             "action_clipped": clipped,
-            "guide_clipped": 0 if guide_action is None else int(np.count_nonzero(np.abs(guide_action) >= 1.0)),
+            "guide_clipped": guide_clipped,
             "workspace_clipped": state.workspace_clipped,
         }
         if state.server:

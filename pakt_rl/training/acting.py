@@ -36,7 +36,8 @@ from pakt_rl.agent.transitions import ObservationFields
 from pakt_rl.config import TrainConfig
 from pakt_rl.training.setup import make_session, make_training_env
 
-INFO_KEYS = ("success", "intervention", "takeover", "executed_action", "actor", "takeover_reason", "status")
+INFO_KEYS = ("success", "intervention", "takeover", "executed_action", "actor", "takeover_reason", "status",
+             "guide_clipped")
 
 
 class MapEncoding:
@@ -87,7 +88,8 @@ class FieldsObservation(gym.Wrapper):
                 "executed_action": np.asarray(info.get("executed_action", np.zeros(6)), np.float32),
                 "actor": np.asarray(self.actor, np.int64),
                 "takeover_reason": np.asarray(reason_code(info.get("takeover_reason", "")), np.int64),
-                "status": np.asarray(status_code(info.get("status")), np.int64)}
+                "status": np.asarray(status_code(info.get("status")), np.int64),
+                "guide_clipped": np.asarray(int(info.get("guide_clipped", 0)), np.int64)}
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
@@ -119,7 +121,8 @@ def make_acting_env(config: dict, seed: int, demo_mean_steps: float | None = Non
                      executed_action=Unbounded(shape=(6,), dtype=torch.float32),
                      actor=Unbounded(shape=(), dtype=torch.int64),
                      takeover_reason=Unbounded(shape=(), dtype=torch.int64),
-                     status=Unbounded(shape=(), dtype=torch.int64))
+                     status=Unbounded(shape=(), dtype=torch.int64),
+                     guide_clipped=Unbounded(shape=(), dtype=torch.int64))
     wrapped.set_info_dict_reader(default_info_dict_reader(list(INFO_KEYS), spec=spec))
     wrapped.set_seed(seed)
     return wrapped
@@ -188,8 +191,9 @@ def status_code(status: str | None) -> int:
 
 def episode_flags(data: TensorDict) -> tuple[np.ndarray, ...]:
     """Per collected step: episode done, success, whether an intervention event began, the
-    acting process that made it, the take-over reason's code (:func:`reason_code`) and the
-    ground-truth label's index into :data:`~pakt_env.tasks.base.NEAR_MISS_LABELS`."""
+    acting process that made it, the take-over reason's code (:func:`reason_code`), the
+    ground-truth label's index into :data:`~pakt_env.tasks.base.NEAR_MISS_LABELS` and the guided
+    step's components larger than one action (``info["guide_clipped"]``)."""
     nxt = data["next"]
-    keys = ("done", "success", "takeover", "actor", "takeover_reason", "status")
+    keys = ("done", "success", "takeover", "actor", "takeover_reason", "status", "guide_clipped")
     return tuple(nxt[k].reshape(-1).numpy() for k in keys)

@@ -70,13 +70,22 @@ class LinkLost(ConnectionError):
     transition up to the last completed step."""
 
 
+def fresh_counters() -> dict:
+    """A run's counters before its first step (checkpointed, summed over resumes)."""
+    return {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "cumulative_takeovers": 0,
+            "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0), "wall_s": 0.0,
+            "reward_confusion": RewardConfusion().counts, "guided_steps_clipped": 0}
+
+
 class ActedStep(NamedTuple):
     """One env step as the learner receives it: the transition [1], the ground-truth success
     test and the state's label (``status``, one of :data:`~pakt_env.tasks.base.NEAR_MISS_LABELS`)
     after the step, the episode's end, whether an intervention event (``takeover``) began and by
-    which supervisor rule (``reason``, ``""`` for none or a person), and the acting process
-    (``actor``) that made it. The transition's reward is the reward source's verdict (the learned
-    classifier's with ``classifier``), never replaced by the ground truth."""
+    which supervisor rule (``reason``, ``""`` for none or a person), the acting process
+    (``actor``) that made it, and whether a guided step was larger than one action, so that its
+    stored action (clipped) does not reproduce it in full (``guide_clipped``, the env's
+    ``info["guide_clipped"] > 0``). The transition's reward is the reward source's verdict (the
+    learned classifier's with ``classifier``), never replaced by the ground truth."""
 
     transition: TensorDict
     success: bool
@@ -85,6 +94,7 @@ class ActedStep(NamedTuple):
     actor: int
     reason: str
     status: str
+    guide_clipped: bool
 
 CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "reward_success", "cycle_time_s", "interventions",
               "cumulative_interventions", "intervention_rate", "takeovers", "takeover_reasons", "cumulative_takeovers",
@@ -159,9 +169,7 @@ class Trainer:
         self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction,
                                    scratch_dir=str(self.out / "replay") if cfg.pixels else None,
                                    frame_once=cfg.pixels)
-        self.counters = {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "cumulative_takeovers": 0,
-                         "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0), "wall_s": 0.0,
-                         "reward_confusion": RewardConfusion().counts, "intervened_at_action_bound": 0}
+        self.counters = fresh_counters()
         self.last = {}
         self.demo_time_s = None
         self.demo_mean_steps: float | None = None  # the operator's mean demonstration length: supervisor budget
@@ -208,10 +216,7 @@ class Trainer:
         self.agent.load_state_dict_full(state["agent"])
         # The weights last published to the acting side (a checkpoint before it was kept: the actor's).
         self.acting_actor.load_state_dict(state.get("acting_actor", self.agent.actor.state_dict()))
-        self.counters = {"wall_s": 0.0, "cumulative_takeovers": 0,
-                         "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0),
-                         "reward_confusion": RewardConfusion().counts, "intervened_at_action_bound": 0,
-                         **state["counters"]}
+        self.counters = {**fresh_counters(), **state["counters"]}  # a counter added since: from zero
         self.demo_time_s = state["demo_time_s"]
         self._set_demo_time(state.get("demo_mean_steps"))
         torch.set_rng_state(state["torch_rng"])
@@ -296,7 +301,7 @@ class Trainer:
             step = transition(observed, info["executed_action"], reward, terminated, truncated,
                               info["intervention"], next_observed)
             yield ActedStep(torch.stack([step]), info["success"], terminated or truncated, info["takeover"], 0,
-                            info["takeover_reason"], info["status"] or "")
+                            info["takeover_reason"], info["status"] or "", info.get("guide_clipped", 0) > 0)
             observed = next_observed
             if terminated or truncated:
                 obs, _ = self.session.reset(seed=self._episode_seed())
@@ -363,12 +368,12 @@ class Trainer:
         """A collector's batches as single :class:`ActedStep` s."""
 
         for data in collector:
-            done, success, takeover, actor, reason, status = episode_flags(data)
+            done, success, takeover, actor, reason, status, guide_clipped = episode_flags(data)
             steps = collected_transitions(data)
             for i in range(len(steps)):
                 yield ActedStep(steps[i:i + 1], bool(success[i]), bool(done[i]), bool(takeover[i]), int(actor[i]),
                                 TAKEOVER_REASONS[reason[i]] if reason[i] >= 0 else "",
-                                NEAR_MISS_LABELS[status[i]] if status[i] >= 0 else "")
+                                NEAR_MISS_LABELS[status[i]] if status[i] >= 0 else "", bool(guide_clipped[i] > 0))
 
     # -- loop -----------------------------------------------------------------------------
     def _open_log(self, resumed: bool):
@@ -427,7 +432,7 @@ class Trainer:
         try:
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
                    and self._stop_signal is None and reached is None):
-                step, success, done, takeover, actor, reason, status = next(steps)
+                step, success, done, takeover, actor, reason, status, guide_clipped = next(steps)
                 intervened = bool(step["intervention"][0])
                 rewarded = bool(step["reward"][0] > 0)
                 confusion.add(rewarded, success, status)
@@ -437,10 +442,7 @@ class Trainer:
                 episode["steps"] += 1
                 episode["interventions"] += int(intervened)
                 self.counters["cumulative_interventions"] += int(intervened)
-                # A stored intervention at the action's bound: a guided step larger than one action
-                # (not reproducible in full, info["guide_clipped"]) or a saturated SpaceMouse command.
-                at_bound = intervened and bool((step["action"].abs() >= 1.0).any())
-                self.counters["intervened_at_action_bound"] += int(at_bound)
+                self.counters["guided_steps_clipped"] += int(guide_clipped)
                 episode["takeovers"] += int(takeover)
                 self.counters["cumulative_takeovers"] += int(takeover)
                 if reason:
@@ -512,7 +514,7 @@ class Trainer:
                    "cumulative_interventions": self.counters["cumulative_interventions"],
                    "cumulative_takeovers": self.counters["cumulative_takeovers"],
                    "takeovers_by_reason": self.counters["takeovers_by_reason"],
-                   "intervened_steps_at_action_bound": self.counters["intervened_at_action_bound"],
+                   "guided_steps_clipped": self.counters["guided_steps_clipped"],
                    "wall_s": round(self.counters["wall_s"], 1)}
         if cfg.classifier:
             summary["reward_confusion"] = confusion.report()

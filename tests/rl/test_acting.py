@@ -34,7 +34,9 @@ def test_the_acting_process_switches_to_published_weights(tmp_path):
 
 
 def test_async_training_stores_interventions_in_both_buffers(tmp_path):
-    trainer = Trainer(async_config(tmp_path))
+    # 3.5 mm per unit action: the simulated hand outruns one action on some guided steps (the
+    # env's info["guide_clipped"]), which the run counts across the process boundary.
+    trainer = Trainer(async_config(tmp_path, task__action_scale=[0.0035, 0.02]))
     summary = trainer.run()
     online = trainer.buffers.online[:]
     corrective = online["intervention"]
@@ -44,6 +46,8 @@ def test_async_training_stores_interventions_in_both_buffers(tmp_path):
     demos = len(load_demos(tmp_path / "demos.safetensors")["transitions"])
     assert len(trainer.buffers.demo) == demos + int(corrective.sum())
     assert online["action"].abs().max() <= 1.0
+    at_bound = int((corrective & (online["action"].abs() == 1.0).any(-1)).sum())
+    assert summary["guided_steps_clipped"] == at_bound > 0
     # Consecutive stored steps chain: next observation of one step is the observation of the next.
     same = (online["next", "observation"][:-1] == online["observation"][1:]).all(-1)
     ends = online["terminated"][:-1] | online["truncated"][:-1]

@@ -72,22 +72,23 @@ def test_a_crashed_run_resumes_from_its_checkpoint(tmp_path):
 
 def test_stored_corrections_larger_than_one_action_are_counted(tmp_path):
     """At 3.5 mm per unit action the simulated hand outruns one action on peg (its velocity limit
-    allows 10 mm per step): the run counts the stored interventions at the action's bound, exactly
-    the guided steps the env reported clipped (``info["guide_clipped"]``)."""
+    allows 10 mm per step): the run counts exactly the guided steps the env reported clipped
+    (``info["guide_clipped"]``), and each of them is stored with a component at the action's bound."""
     trainer = Trainer(tiny(tmp_path, task__action_scale=[0.0035, 0.02]))
-    guided = []  # (intervened, guide_clipped) per env step
+    guided = []  # (intervened, guide_clipped, executed action) per env step
     session_step = trainer.session.step
 
     def recording_step(action):
         out = session_step(action)
-        guided.append((out[4]["intervention"], out[4]["guide_clipped"]))
+        guided.append((out[4]["intervention"], out[4]["guide_clipped"], out[4]["executed_action"]))
         return out
 
     trainer.session.step = recording_step
     summary = trainer.run()
-    clipped = sum(1 for intervened, components in guided if intervened and components > 0)
-    assert summary["intervened_steps_at_action_bound"] == clipped > 0
+    clipped = sum(1 for intervened, components, _ in guided if intervened and components > 0)
+    assert summary["guided_steps_clipped"] == clipped > 0
     assert clipped < summary["cumulative_interventions"]
+    assert all(np.abs(action).max() == 1.0 for intervened, components, action in guided if components > 0)
 
 
 def test_evaluations_fall_on_env_step_multiples_and_the_run_stops_at_the_success_threshold(tmp_path, monkeypatch):
