@@ -55,6 +55,32 @@ def test_operator_benchmark_runs(tmp_path):
     assert report["kinesthetic"]["success_rate"] == 1.0 and report["spacemouse"]["success_rate"] == 1.0
 
 
+def test_operator_benchmark_task_params_reach_the_env_and_bad_keys_fail_before_any_demo(tmp_path):
+    """``--task-param`` builds the nested override the env merges into conf/task: the reference
+    generator the demonstrations run through has the overridden limit and keeps the others;
+    a key conf/task does not have, or an item without ``=``, is a usage error naming it."""
+    from pakt_env.bench.operators import task_overrides
+    from pakt_env.envs import PaktEnv
+
+    overrides = task_overrides(["reference_limits.translation_velocity=[-0.03,0.03]", "episode_length=40"])
+    assert overrides == {"reference_limits": {"translation_velocity": [-0.03, 0.03]}, "episode_length": 40}
+    env = PaktEnv("peg", obs_mode="state", task_params=overrides)
+    limits = env.task.params.motion_limits
+    np.testing.assert_allclose(limits.vel_min[:3], -0.03)
+    np.testing.assert_allclose(limits.vel_max[:3], 0.03)
+    np.testing.assert_allclose(limits.vel_max[3:], 0.20)  # rotation: peg's table, untouched
+    assert env.task.params.episode_length == 40
+    env.close()
+    for bad, message in (("reference_limits.translation_speed=[-0.03,0.03]",
+                          "unknown key task.reference_limits.translation_speed"),
+                         ("episode_length", "expected KEY=VALUE"), ("reference_limits.=1", "expected KEY=VALUE")):
+        result = subprocess.run([sys.executable, "-m", "pakt_env.bench.operators", "--out", str(tmp_path),
+                                 "--tasks", "peg", "--task-param", bad], cwd=ROOT, capture_output=True,
+                                text=True, timeout=120)
+        assert result.returncode == 2 and message in result.stderr, (bad, result.stderr[-500:])
+    assert not (tmp_path / "operators.json").exists()
+
+
 @pytest.mark.parametrize("script, args", [
     ("examples/02_kinesthetic_demo.py", ["--task", "peg"]),
     ("examples/03_spacemouse_demo.py", ["--task", "peg"]),

@@ -7,10 +7,14 @@ simulated time to success. Also replays every kinesthetic demonstration's logged
 actions as policy actions from the same reset and reports the TCP trajectory error, and the
 share of guided steps whose stored action is clipped (some ``|a_i| = 1``: the hand moved farther
 along an axis in that step than one action can command, so the policy cannot reproduce it).
-``--action-scale M RAD`` runs every task at that scale instead of its configured one. Usage::
+``--action-scale M RAD`` runs every task at that scale instead of its configured one;
+``--task-param KEY=VALUE`` overrides any other key of ``conf/task`` (dotted for nested keys,
+VALUE parsed as YAML), e.g. the reference generator's limits. Usage::
 
     pakt-bench-operators --out results/operators --episodes 20
     pakt-bench-operators --tasks peg --action-scale 0.0035 0.02 --out results/operators/peg_3.5mm
+    pakt-bench-operators --tasks peg --action-scale 0.006 0.02 \
+        --task-param "reference_limits.translation_velocity=[-0.054,0.06]" --out results/operators/peg_6mm_v006
 """
 
 from __future__ import annotations
@@ -20,11 +24,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from pakt_env.envs import PaktEnv
 from pakt_env.io import atomic_write_json, atomic_write_text
 from pakt_env.operators import KinestheticOperator, SpaceMouseOperator
-from pakt_env.tasks import TASKS
+from pakt_env.tasks import TASKS, TaskParams
 from pakt_env.wrappers import GuideMode, SpaceMouseIntervention
 
 
@@ -108,6 +113,24 @@ def summarize(episodes: list[dict], dt: float) -> dict:
     return out
 
 
+def task_overrides(items: list[str]) -> dict:
+    """``["a.b=VALUE", ...]`` as the nested mapping ``{"a": {"b": VALUE}}`` (VALUE parsed as YAML)
+    that ``PaktEnv(task_params=...)`` merges into ``conf/task`` (unknown keys are its errors)."""
+    out: dict = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key or any(not part for part in key.split(".")):
+            raise ValueError(f"--task-param {item!r}: expected KEY=VALUE (KEY dotted for nested keys)")
+        *parents, leaf = key.split(".")
+        node = out
+        for part in parents:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ValueError(f"--task-param {item!r}: {part} is set to a value elsewhere")
+        node[leaf] = yaml.safe_load(text)
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/operators")
@@ -116,8 +139,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--action-scale", nargs=2, type=float, metavar=("M", "RAD"),
                         help="translation [m] and rotation [rad] per unit action for every task and "
                              "operator (default: each task's configured scale, conf/task)")
+    parser.add_argument("--task-param", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a conf/task key for every task, dotted for nested keys, VALUE as "
+                             "YAML (repeatable), e.g. reference_limits.translation_velocity=[-0.054,0.06]")
     args = parser.parse_args(argv)
-    env_kwargs = {"task_params": {"action_scale": args.action_scale}} if args.action_scale else {}
+    try:
+        task_params = task_overrides(args.task_param)
+        if args.action_scale:
+            task_params["action_scale"] = args.action_scale
+        for task in args.tasks:  # a bad key or value fails here, before any demonstration runs
+            TaskParams.load(task, task_params)
+    except ValueError as err:
+        parser.error(str(err))
+    env_kwargs = {"task_params": task_params} if task_params else {}
     report, lines = {}, [
         "| task | operator | action scale [mm] | success | mean demo time [s] | clipped guide steps "
         "| replay error mean / max [mm] | replay success |",
