@@ -147,8 +147,8 @@ def main(argv: list[str] | None = None) -> None:
         task_params = task_overrides(args.task_param)
         if args.action_scale:
             task_params["action_scale"] = args.action_scale
-        for task in args.tasks:  # a bad key or value fails here, before any demonstration runs
-            TaskParams.load(task, task_params)
+        for task in args.tasks:  # a bad key, or a value the task's checks reject, fails before any demo
+            _ = TaskParams.load(task, task_params).motion_limits  # the limits are checked when built
     except ValueError as err:
         parser.error(str(err))
     env_kwargs = {"task_params": task_params} if task_params else {}
