@@ -12,7 +12,10 @@ from pakt_env.config import load_config
 
 
 def _group(lo_hi, name: str) -> tuple[float, float]:
-    lo, hi = (float(x) for x in lo_hi)
+    try:
+        lo, hi = (float(x) for x in lo_hi)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be two numbers [min, max], got {lo_hi!r}") from None
     if not (lo < 0.0 < hi):
         raise ValueError(f"{name} must be [min < 0, max > 0], got {[lo, hi]}")
     return lo, hi

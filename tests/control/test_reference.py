@@ -124,5 +124,8 @@ def test_reset_clears_state_and_counters():
 def test_limits_validation():
     with pytest.raises(ValueError, match="translation_velocity"):
         MotionLimits.from_groups([0.1, 0.2], [-1, 1], [-1, 1], [-1, 1], 1, 1)
+    for malformed in ([0.1], [-0.1, 0.1, 0.2], 0.1, ["slow", 0.1]):  # wrong length, a scalar, not a number
+        with pytest.raises(ValueError, match=r"rotation_velocity must be two numbers \[min, max\]"):
+            MotionLimits.from_groups([-0.1, 0.1], [-1, 1], malformed, [-1, 1], 1, 1)
     with pytest.raises(ValueError, match="unknown task config 'nope'.*peg"):
         MotionLimits.for_task("nope")
