@@ -3,8 +3,8 @@ name: limit_fixture         # the task's name (+task=, the env id's task)
 episode_length: 150            # [steps at 10 Hz]
 paper_action_scale: [0.01, 0.02]  # [m, rad] per unit action (translation, rotation), the paper's table
 controller_action_scale:       # [m, rad] per conf/controller name, for action_scale: per_controller
-  c5: [0.01, 0.02]             # (unnamed controllers: the paper's); the paper's until the
-  pakt: [0.01, 0.02]           # action-scale study decides (docs/experiments/action-scale.md)
+  c5: [0.01, 0.02]             # the action-scale study's per-controller defaults
+  pakt: [0.006, 0.02]          # (docs/experiments/action-scale.md); unnamed: the paper's
 action_scale: per_controller   # in use: per_controller, paper, or [m, rad] for every controller
 reset_xy_range: 0.02           # [m], uniform +-
 reset_yaw_range: 0.05          # [rad], uniform +-

@@ -122,8 +122,10 @@ def test_info_contract_and_episode_limit():
 def test_full_scale_actions_hit_and_report_the_reference_limits(axis, sign):
     """Full-scale actions along each body axis, both signs: on every 1 ms tick the reference
     twist and acceleration stay inside the task's signed limits (base axes), the motion reaches
-    its velocity limit, and the step's ``saturation`` counts report the limits it hit."""
-    env = PaktEnv("peg", obs_mode="state")
+    its velocity limit, and the step's ``saturation`` counts report the limits it hit. At the
+    paper's scale, where one action asks for the velocity limit times the policy period (the
+    shipped PAKT scale on peg, 6 mm, asks for less)."""
+    env = PaktEnv("peg", obs_mode="state", task_params={"action_scale": "paper"})
     env.reset(seed=0)
     reference, limits = env.stack.reference, env.stack.reference.limits
     ticks = []  # (v, a) of the reference after every tick; the hand's wrench stays zero

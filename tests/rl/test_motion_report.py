@@ -8,7 +8,9 @@ from pakt_rl.analysis.motion_report import buffer_motion, probe
 
 
 def test_a_saturated_action_moves_the_pakt_stack_at_its_limits_and_c5_less():
-    pakt = PaktEnv(task="peg", obs_mode="state", controller="pakt")
+    # At the paper's scale one action asks for the velocity limit times the policy period.
+    paper = {"action_scale": "paper"}
+    pakt = PaktEnv(task="peg", obs_mode="state", controller="pakt", task_params=paper)
     limits = pakt.task.motion_limits
     v_max, a_max, dt = limits.vel_max[0], limits.acc_max[0], pakt.robot.policy_dt
     moved = np.array(probe(pakt, steps=4)) * 1e-3
@@ -16,7 +18,7 @@ def test_a_saturated_action_moves_the_pakt_stack_at_its_limits_and_c5_less():
     # cruises at v_max: 0.5 a dt^2 in the first step, v dt after; the TCP tracks it to < 1 mm.
     assert moved[0] == pytest.approx(min(0.5 * a_max * dt**2, v_max * dt), abs=1e-3)
     assert np.all(moved[1:] <= v_max * dt + 1e-3) and np.all(moved[1:] >= 0.8 * v_max * dt)
-    c5 = np.array(probe(PaktEnv(task="peg", obs_mode="state", controller="c5"), steps=4)) * 1e-3
+    c5 = np.array(probe(PaktEnv(task="peg", obs_mode="state", controller="c5", task_params=paper), steps=4)) * 1e-3
     assert np.all(c5 < 0.6 * moved[1:].min())  # C5's filtered, clipped target: well under half the motion
     assert np.all(moved <= pakt.action_scale[0] + 1e-3) and np.all(c5 <= pakt.action_scale[0])
 
