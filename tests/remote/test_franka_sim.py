@@ -109,7 +109,7 @@ def test_reset_hold_and_a_2_mm_action_on_the_fr3(env):
     assert drift < 2e-4, f"drifted {drift * 1e3:.3f} mm holding"
     before = env.state
     action = np.zeros(6)
-    action[0] = 0.2  # 2 mm along the TCP's x axis
+    action[0] = 2e-3 / env.action_scale[0]  # 2 mm along the TCP's x axis, whatever the shipped scale
     t0 = time.monotonic()
     env.step(action)
     for _ in range(4):
