@@ -1,12 +1,11 @@
-"""The acting side in processes of its own: the environment, the simulated or human operator
-and the policy. ``mode=async``: one acting process through TorchRL's
-:class:`~torchrl.collectors.AsyncCollector`, weights pushed with
-:class:`~torchrl.weight_update.MultiProcessWeightSyncScheme`; ``mode=distributed``: ``actors``
-acting processes on Ray through :class:`~torchrl.collectors.distributed.RayCollector` (local, or
-on the machines of a Ray cluster), weights pushed through Ray's object store. Both push every
-``publish_interval`` env steps. Results are not reproducible step for step (the learner and the
-actors race), which is why the default ``mode=sync`` runs both in one process. Every step says
-which acting process (``actor``) made it, so that episodes of several actors stay apart.
+"""``mode=distributed``: ``actors`` acting processes on Ray through TorchRL's
+:class:`~torchrl.collectors.distributed.RayCollector` (local, or on the machines of a Ray
+cluster), weights pushed through Ray's object store every ``publish_interval`` env steps
+(:class:`RayActing`, the learner's view of them, with the interface of
+:mod:`pakt_rl.training.actor`'s acting sides; ``mode=sync`` and ``mode=async`` act through
+:class:`~pakt_rl.training.actor.Actor`). Results are not reproducible step for step (the learner
+and the actors race). Every step says which acting process (``actor``) made it, so that episodes
+of several actors stay apart; the evaluations run in the learner's process on an env of its own.
 
 The acting env emits the stored observation fields directly (``observation``, and ``pixels``, or
 with cached image features their ``maps`` encoded on the acting side by the learner's frozen
@@ -34,6 +33,7 @@ from pakt_rl.agent.encoders import FrozenEncoder, batch_last, stored_maps
 from pakt_rl.agent.networks import pixel_observation
 from pakt_rl.agent.transitions import ObservationFields
 from pakt_rl.config import TrainConfig
+from pakt_rl.training.evaluation import evaluate
 from pakt_rl.training.setup import make_session, make_training_env
 
 INFO_KEYS = ("success", "intervention", "takeover", "executed_action", "actor", "takeover_reason", "status",
@@ -197,3 +197,70 @@ def episode_flags(data: TensorDict) -> tuple[np.ndarray, ...]:
     nxt = data["next"]
     keys = ("done", "success", "takeover", "actor", "takeover_reason", "status", "guide_clipped")
     return tuple(nxt[k].reshape(-1).numpy() for k in keys)
+
+
+class RayActing:
+    """The learner's view of ``cfg.actors`` Ray acting processes (each with its own env,
+    operator and seed, ``episode_seed`` + 100,003 x actor), acting with ``acting_actor``'s
+    weights (``publish`` pushes them); evaluations on an env of the learner's own."""
+
+    def __init__(self, cfg: TrainConfig, agent, acting_actor: nn.Module, episode_seed: int,
+                 demo_mean_steps: float | None, encoder_state: dict | None):
+        from functools import partial
+
+        from torchrl.collectors.distributed import RayCollector
+
+        from pakt_rl.agent.policy import Policy
+
+        makers = [partial(make_acting_env, cfg.as_dict(), episode_seed + 100_003 * actor, demo_mean_steps,
+                          actor, encoder_state) for actor in range(cfg.actors)]
+        ray_init = ({"address": None, "num_cpus": cfg.actors, "_node_ip_address": "127.0.0.1"}
+                    if cfg.ray_address is None else {"address": cfg.ray_address})
+        self.policy = acting_policy(acting_actor, agent.encoder, encoder_state is not None)
+        self.collector = RayCollector(makers, self.policy, frames_per_batch=cfg.async_frames_per_batch,
+                                      total_frames=2 * cfg.max_env_steps * cfg.actors, sync=False,
+                                      ray_init_config={**ray_init, "include_dashboard": False, "log_to_driver": False},
+                                      remote_configs={"num_cpus": 1, "num_gpus": 0, "memory": None})
+        self.shutdown_ray = cfg.ray_address is None  # a local instance is this run's
+        self.weights = agent.gradient_steps
+        self.publish(None, self.weights)
+        self.eval_env = make_training_env(cfg)
+        self.eval_policy = Policy(agent, ObservationFields(self.eval_env.task, pixels=cfg.pixels), stores=False)
+        self.pending: list = []
+
+    def events(self):
+        from pakt_rl.training.actor import ActedStep
+
+        for data in self.collector:
+            while self.pending:
+                yield self.pending.pop(0)
+            done, success, takeover, actor, reason, status, guide_clipped = episode_flags(data)
+            steps = collected_transitions(data)
+            for i in range(len(steps)):
+                yield ActedStep(steps[i:i + 1], bool(success[i]), bool(done[i]), bool(takeover[i]), int(actor[i]),
+                                TAKEOVER_REASONS[reason[i]] if reason[i] >= 0 else "",
+                                NEAR_MISS_LABELS[status[i]] if status[i] >= 0 else "", bool(guide_clipped[i] > 0),
+                                self.weights)
+                while self.pending:
+                    yield self.pending.pop(0)
+
+    def publish(self, state: dict | None, weights: int) -> None:
+        """Push the acting policy's weights (its module holds the published state already)."""
+        self.weights = weights
+        self.collector.update_policy_weights_(self.policy)
+
+    def request_evaluation(self, trials: int, seed: int, tag) -> None:
+        from pakt_rl.training.actor import Evaluated
+
+        self.pending.append(Evaluated(tag, self.evaluate_now(trials, seed, tag)))
+
+    def evaluate_now(self, trials: int, seed: int, tag) -> dict:
+        return evaluate(self.eval_policy, self.eval_env, trials, seed=seed)
+
+    def pause(self) -> list:
+        pending, self.pending = self.pending, []
+        return pending
+
+    def close(self) -> None:
+        self.collector.shutdown(shutdown_ray=self.shutdown_ray)
+        self.eval_env.close()

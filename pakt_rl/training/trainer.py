@@ -37,8 +37,8 @@ import sys
 import tempfile
 import threading
 import time
+from collections import deque
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -49,18 +49,24 @@ from pakt_env.envs.pakt_env import ACTION_DIM
 from pakt_env.io import atomic_write_bytes, atomic_write_json, existing_dir, replace_dir
 from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_env.remote.client import ServerUnavailable
-from pakt_env.tasks import NEAR_MISS_LABELS
+from pakt_env.tasks import get_task
 from pakt_rl.agent.buffers import RLPDBuffers
 from pakt_rl.agent.classifier import RewardConfusion
-from pakt_rl.agent.policy import Policy
 from pakt_rl.agent.transitions import ObservationFields, transition
 from pakt_rl.config import TrainConfig
 from pakt_rl.data.demos import load_demos, record_demos, save_demos
-from pakt_rl.training.acting import acting_policy, collected_transitions, episode_flags, make_acting_env
+from pakt_rl.training.actor import (
+    ActedStep,
+    Actor,
+    ActorLost,
+    EpisodeCut,
+    LocalActing,
+    ProcessActing,
+    policy_period_stats,
+)
 from pakt_rl.training.curves import plot_curves
-from pakt_rl.training.evaluation import evaluate
 from pakt_rl.training.runtime import keep_freed_memory
-from pakt_rl.training.setup import make_agent, make_session, make_training_env
+from pakt_rl.training.setup import make_agent
 
 log = logging.getLogger(__name__)
 
@@ -77,28 +83,13 @@ def fresh_counters() -> dict:
             "reward_confusion": RewardConfusion().counts, "guided_steps_clipped": 0}
 
 
-class ActedStep(NamedTuple):
-    """One env step as the learner receives it: the transition [1], the ground-truth success
-    test and the state's label (``status``, one of :data:`~pakt_env.tasks.base.NEAR_MISS_LABELS`)
-    after the step, the episode's end, whether an intervention event (``takeover``) began and by
-    which supervisor rule (``reason``, ``""`` for none or a person), the acting process
-    (``actor``) that made it, and whether a guided step was larger than one action, so that its
-    stored action (clipped) does not reproduce it in full (``guide_clipped``, the env's
-    ``info["guide_clipped"] > 0``). The transition's reward is the reward source's verdict (the
-    learned classifier's with ``classifier``), never replaced by the ground truth."""
-
-    transition: TensorDict
-    success: bool
-    done: bool
-    takeover: bool
-    actor: int
-    reason: str
-    status: str
-    guide_clipped: bool
-
 CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "reward_success", "cycle_time_s", "interventions",
               "cumulative_interventions", "intervention_rate", "takeovers", "takeover_reasons", "cumulative_takeovers",
-              "eval_success_rate", "eval_cycle_time_s", "critic_loss", "actor_loss", "temperature", "wall_s")
+              "eval_success_rate", "eval_cycle_time_s", "critic_loss", "actor_loss", "temperature",
+              "weight_staleness", "policy_period_p50_ms", "policy_period_p99_ms", "policy_period_max_ms", "wall_s")
+ACTING_FIELDS = ("weight_staleness", "policy_period_p99_ms")  # TensorBoard's acting/ group
+#: Columns measured on the wall clock: they differ between two otherwise identical runs.
+TIMING_FIELDS = ("policy_period_p50_ms", "policy_period_p99_ms", "policy_period_max_ms", "wall_s")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 FINAL_EVAL_SEED = 999_000  # the same evaluation reset states for every run and condition
 
@@ -156,25 +147,42 @@ class Trainer:
         torch.manual_seed(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
-        self.env = make_training_env(cfg)
-        # One robot cell (a control server, the cell's cameras): the run evaluates on its training env;
-        # in simulation on one of its own, with the same reward (a learned one ends episodes there too).
-        self.eval_env = self.env if cfg.one_cell else make_training_env(cfg)
-        self.session = make_session(cfg, self.env, cfg.seed)
+        self.task = get_task(cfg.task_name, cfg.task)
+        self.policy_dt = cfg.robot_params.policy_dt
         self.agent = make_agent(cfg, self.generator)
-        self.acting_actor = copy.deepcopy(self.agent.actor).requires_grad_(False)
-        fields = ObservationFields(self.env.task, pixels=cfg.pixels)
-        self.policy = Policy(self.agent, fields, actor=self.acting_actor)
-        self.eval_policy = Policy(self.agent, fields, stores=False)
+        self.acting_actor = copy.deepcopy(self.agent.actor).requires_grad_(False)  # the last published weights
+        self.fields = ObservationFields(self.task, pixels=cfg.pixels)
         self.buffers = RLPDBuffers(cfg.buffer_capacity, cfg.batch_size, self.generator, cfg.demo_fraction,
                                    scratch_dir=str(self.out / "replay") if cfg.pixels else None,
                                    frame_once=cfg.pixels)
+        # mode=sync acts here: the actor (env, operator, policy) exists from the start; the other
+        # modes start their acting processes in run(), and this process holds no env (on a robot
+        # cell the acting process is the robot's only client).
+        self.actor = Actor(cfg, self.agent, self.acting_actor, self.agent.actor) if cfg.mode == "sync" else None
+        self.acting = None
         self.counters = fresh_counters()
         self.last = {}
         self.demo_time_s = None
         self.demo_mean_steps: float | None = None  # the operator's mean demonstration length: supervisor budget
         self._stop_signal: int | None = None
-        self._interrupted = False  # set when an evaluation on the training env cut its episode short
+
+    # -- the acting side of mode=sync (tests reach into it) ------------------------------
+    @property
+    def env(self) -> PaktEnv:
+        return self._local().env
+
+    @property
+    def eval_env(self) -> PaktEnv:
+        return self._local().eval_env
+
+    @property
+    def session(self):
+        return self._local().session
+
+    def _local(self) -> Actor:
+        if self.actor is None:
+            raise AttributeError(f"mode={self.cfg.mode} acts in its own processes: this process holds no env")
+        return self.actor
 
     # -- persistence ----------------------------------------------------------------------
     @property
@@ -188,11 +196,12 @@ class Trainer:
         try:
             self.buffers.save(tmp / "buffers")
             state = {"agent": self.agent.state_dict_full(), "acting_actor": self.acting_actor.state_dict(),
+                     "acting_weights": self.acting_weights,
                      "counters": self.counters,
                      "demo_time_s": self.demo_time_s, "demo_mean_steps": self.demo_mean_steps,
                      "torch_rng": torch.get_rng_state(),
                      "generator": self.generator.get_state(), "numpy_rng": self.rng.bit_generator.state,
-                     "operator_rng": self.session.random_state(),
+                     "operator_rng": self.actor.session.random_state() if self.actor is not None else None,
                      "config": self.cfg.as_dict()}
             buf = io.BytesIO()
             torch.save(state, buf)
@@ -222,7 +231,10 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
         self.generator.set_state(state["generator"])
         self.rng.bit_generator.state = state["numpy_rng"]
-        self.session.set_random_state(state.get("operator_rng"))  # absent in checkpoints before it was kept
+        if self.actor is not None:  # acting here: its operator's draws and its episodes' reset seeds go on
+            self.actor.session.set_random_state(state.get("operator_rng"))  # absent in checkpoints before it was kept
+            self.actor.episode = self.counters["episode"]
+            self.actor.weights = int(state.get("acting_weights", self.agent.gradient_steps))
         self.buffers.load(folder / "buffers")
         return True
 
@@ -243,16 +255,19 @@ class Trainer:
         else:
             log.info("recording %d %s demonstrations (%s, %s) -> %s", cfg.num_demos, cfg.operator_name,
                      cfg.task_name, cfg.controller["name"], path)
-            # On one robot cell the demonstrations are recorded on the run's own env; in simulation
-            # on a fresh one (with the ground-truth success, whatever the run's reward).
-            env = self.env if cfg.one_cell else PaktEnv(**cfg.env_kwargs())
-            try:
-                demos = record_demos(env, cfg.operator_name, cfg.num_demos, seed=cfg.seed,
-                                     operator_model=cfg.operator_model)
-            finally:
-                if env is not self.env:
+            # On one robot cell the demonstrations are recorded by the acting side on the robot; in
+            # simulation here, on a fresh env (with the ground-truth success, whatever the run's reward).
+            if cfg.one_cell:
+                self._acting().record_demos(path, cfg.num_demos)
+                demos = load_demos(path)
+            else:
+                env = PaktEnv(**cfg.env_kwargs())
+                try:
+                    demos = record_demos(env, cfg.operator_name, cfg.num_demos, seed=cfg.seed,
+                                         operator_model=cfg.operator_model)
+                finally:
                     env.close()
-            save_demos(demos, path)
+                save_demos(demos, path)
         self.buffers.add_demo(self.agent.storable(demos["transitions"]))
         self.demo_time_s = float(sum(e["demo_time_s"] for e in demos["episodes"]))
         self._set_demo_time(float(np.mean([e["length"] for e in demos["episodes"]])))
@@ -260,14 +275,17 @@ class Trainer:
     def _set_demo_time(self, mean_steps: float | None) -> None:
         """The supervisor's time budget is a multiple of the operator's own mean demonstration."""
         self.demo_mean_steps = mean_steps
-        self.session.set_demo_time(mean_steps)
+        if self.actor is not None:
+            self.actor.session.set_demo_time(mean_steps)
+        elif isinstance(self.acting, ProcessActing):  # started to record on a robot cell
+            self.acting.set_demo_time(mean_steps)
 
     def _check_disk(self) -> None:
         """Pixel runs keep both buffers on disk: refuse to start (before recording anything)
         when the free space under the run folder cannot hold them at ``buffer_capacity``."""
         if not self.cfg.pixels:
             return
-        space = self.policy.fields.space(self.cfg.image_size)
+        space = self.fields.space(self.cfg.image_size)
         fields = TensorDict({k: torch.zeros(v.shape, dtype=getattr(torch, v.dtype.name)) for k, v in space.items()})
         example = self.agent.storable(torch.stack([transition(fields, np.zeros(ACTION_DIM), 0.0, False, False, False,
                                                               fields.clone())]))[0]
@@ -282,126 +300,128 @@ class Trainer:
                              f"set buffer_capacity<={fits} or free disk space")
 
     # -- acting ---------------------------------------------------------------------------
-    def _episode_seed(self) -> int:
+    def _acting(self):
+        """The run's acting side, started on first use: the local actor (``mode=sync``), an
+        acting process (``async``: :class:`~pakt_rl.training.actor.ProcessActing`) or Ray's
+        (``distributed``: :class:`~pakt_rl.training.acting.RayActing`)."""
+        if self.acting is None:
+            cfg = self.cfg
+            if cfg.mode == "sync":
+                self.acting = LocalActing(self.actor)
+            elif cfg.mode == "async":
+                self.acting = ProcessActing(cfg, self.agent, self.acting_actor, self.counters["episode"],
+                                            self.demo_mean_steps, cfg.max_env_steps - self.counters["env_step"],
+                                            self.acting_weights)
+            else:
+                from pakt_rl.training.acting import RayActing
+
+                self.acting = RayActing(cfg, self.agent, self.acting_actor, self.episode_seed(), self.demo_mean_steps,
+                                        self._acting_encoder_state())
+        return self.acting
+
+    @property
+    def acting_weights(self) -> int:
+        """The gradient step of the weights last published to the acting side."""
+        return getattr(self, "_acting_weights", 0)
+
+    def publish(self) -> None:
+        """Publish the actor's weights to the acting side, tagged with the gradient step."""
+        self.acting_actor.load_state_dict(self.agent.actor.state_dict())
+        self._acting_weights = self.agent.gradient_steps
+        if self.acting is not None and self.actor is None:  # the local actor acts with acting_actor itself
+            self.acting.publish(self.acting_actor.state_dict(), self.agent.gradient_steps)
+        elif self.actor is not None:
+            self.actor.weights = self.agent.gradient_steps
+
+    def episode_seed(self) -> int:
+        """The reset seed of the run's next episode (a Ray actor's are offset from it)."""
         return self.cfg.seed * 1_000_003 + self.counters["episode"]
 
-    def _sync_steps(self):
-        """Acting in this process: yields an :class:`ActedStep` per env step (actor 0: the only
-        one); the acting actor is refreshed by :meth:`publish`."""
-        self.publish = lambda: self.acting_actor.load_state_dict(self.agent.actor.state_dict())
-        obs, _ = self.session.reset(seed=self._episode_seed())
-        observed = self.policy.observe(obs)
-        while True:
-            if self._interrupted:  # an evaluation used this env: the next episode starts afresh
-                self._interrupted = False
-                obs, _ = self.session.reset(seed=self._episode_seed())
-                observed = self.policy.observe(obs)
-            next_obs, reward, terminated, truncated, info = self.session.step(self.policy.act(observed))
-            next_observed = self.policy.observe(next_obs)
-            step = transition(observed, info["executed_action"], reward, terminated, truncated,
-                              info["intervention"], next_observed)
-            yield ActedStep(torch.stack([step]), info["success"], terminated or truncated, info["takeover"], 0,
-                            info["takeover_reason"], info["status"] or "", info.get("guide_clipped", 0) > 0)
-            observed = next_observed
-            if terminated or truncated:
-                obs, _ = self.session.reset(seed=self._episode_seed())
-                observed = self.policy.observe(obs)
-
     def _acting_encoder_state(self) -> dict | None:
-        """The frozen encoder's weights (on the CPU) for acting processes that emit stored maps:
-        with cached image features they encode each frame once, beside the learner; None
-        otherwise (state, or raw frames augmented per batch)."""
+        """The frozen encoder's weights (on the CPU) for Ray's acting processes, which emit
+        stored maps: with cached image features they encode each frame once, beside the
+        learner; None otherwise (state, or raw frames augmented per batch)."""
         if not self.cfg.pixels or self.cfg.agent.image_features != "cached":
             return None
         return {k: v.cpu() for k, v in self.agent.encoder.state_dict().items()}
 
-    def _async_steps(self):
-        """Acting in its own process (TorchRL AsyncCollector); :meth:`publish` pushes the
-        actor's weights with the multiprocess weight-sync scheme."""
-        from functools import partial
-
-        from torchrl.collectors import AsyncCollector
-        from torchrl.weight_update import MultiProcessWeightSyncScheme
-
-
-        cfg = self.cfg
-        state = self._acting_encoder_state()
-        make_env = partial(make_acting_env, cfg.as_dict(), self._episode_seed(), self.demo_mean_steps,
-                           encoder_state=state)
-        collector = AsyncCollector(make_env, acting_policy(self.agent.actor, self.agent.encoder, state is not None),
-                                   frames_per_batch=cfg.async_frames_per_batch, total_frames=-1,
-                                   weight_sync_schemes={"policy": MultiProcessWeightSyncScheme()})
-        self.publish = collector.update_policy_weights_
-        try:
-            yield from self._collected(collector)
-        finally:
-            collector.shutdown()
-
-    def _distributed_steps(self):
-        """``actors`` acting processes on Ray (TorchRL RayCollector), each with its own env,
-        operator and seed; :meth:`publish` pushes the actor's weights to all of them."""
-        from functools import partial
-
-        from torchrl.collectors.distributed import RayCollector
-
-
-        cfg = self.cfg
-        state = self._acting_encoder_state()
-        makers = [partial(make_acting_env, cfg.as_dict(), self._episode_seed() + 100_003 * actor, self.demo_mean_steps,
-                          actor, state) for actor in range(cfg.actors)]
-        ray_init = ({"address": None, "num_cpus": cfg.actors, "_node_ip_address": "127.0.0.1"}
-                    if cfg.ray_address is None else {"address": cfg.ray_address})
-        policy = acting_policy(self.agent.actor, self.agent.encoder, state is not None)
-        collector = RayCollector(makers, policy, frames_per_batch=cfg.async_frames_per_batch,
-                                 total_frames=2 * cfg.max_env_steps * cfg.actors, sync=False,
-                                 ray_init_config={**ray_init, "include_dashboard": False, "log_to_driver": False},
-                                 remote_configs={"num_cpus": 1, "num_gpus": 0, "memory": None})
-        self.publish = lambda: collector.update_policy_weights_(policy)
-        self.publish()
-        try:
-            yield from self._collected(collector)
-        finally:
-            collector.shutdown(shutdown_ray=cfg.ray_address is None)  # a local instance is this run's
-
-    @staticmethod
-    def _collected(collector):
-        """A collector's batches as single :class:`ActedStep` s."""
-
-        for data in collector:
-            done, success, takeover, actor, reason, status, guide_clipped = episode_flags(data)
-            steps = collected_transitions(data)
-            for i in range(len(steps)):
-                yield ActedStep(steps[i:i + 1], bool(success[i]), bool(done[i]), bool(takeover[i]), int(actor[i]),
-                                TAKEOVER_REASONS[reason[i]] if reason[i] >= 0 else "",
-                                NEAR_MISS_LABELS[status[i]] if status[i] >= 0 else "", bool(guide_clipped[i] > 0))
-
     # -- loop -----------------------------------------------------------------------------
-    def _open_log(self, resumed: bool):
-        """``progress.csv`` as a writer. On resume the rows written after the checkpoint (by the
-        run that was killed) are dropped, so the file holds one history."""
-        path = self.out / "progress.csv"
-        rows = []
-        if resumed and path.exists():
-            rows = [r for r in csv.DictReader(path.open()) if int(r["env_step"]) <= self.counters["env_step"]]
-        tmp = path.with_name(f".{path.name}.tmp")
-        with tmp.open("w", newline="") as f:
-            writer = csv.DictWriter(f, CSV_FIELDS)
-            writer.writeheader()
-            writer.writerows(rows)
-        tmp.replace(path)
-        csv_file = path.open("a", newline="")
-        return csv_file, csv.DictWriter(csv_file, CSV_FIELDS)
-
     def _on_signal(self, signum, frame) -> None:
         self._stop_signal = signum
+
+    def _record(self, step: ActedStep, log_: RunLog, learn: bool) -> None:
+        """Store one acted step, count it, learn from it (``learn``), publish on schedule,
+        request the scheduled evaluation and close its episode's row at its end."""
+        cfg = self.cfg
+        rewarded = bool(step.transition["reward"][0] > 0)
+        self.confusion.add(rewarded, step.success, step.status)
+        self.buffers.add(self.agent.storable(step.transition))
+        self.counters["env_step"] += 1
+        self.counters["guided_steps_clipped"] += int(step.guide_clipped)
+        self.episodes.add(step, self.counters)
+        log_.acted(step, self.agent.gradient_steps)
+        if learn and len(self.buffers.online) >= cfg.training_starts:
+            for _ in range(cfg.updates_per_step):
+                self.last = self.agent.update(self.buffers.sample)
+        if learn and self.counters["env_step"] % cfg.publish_interval == 0:
+            self.publish()
+        self.counters["wall_s"] = self._wall0 + time.perf_counter() - self._t0
+        if step.done:
+            log_.update(self._episode_row(step.actor, step.success, rewarded))
+        if learn and self.counters["env_step"] % cfg.eval_period == 0:
+            log_.expect_evaluation()
+            self.acting.request_evaluation(cfg.eval_rollouts, 10_000 + self.counters["env_step"],
+                                           self.counters["env_step"])
+        log_.flush(self._row_base())
+        self._checkpoint_due = self._checkpoint_due or self.counters["env_step"] % cfg.checkpoint_period == 0
+        self._between_episodes = step.done
+        if not log_.awaiting_evaluation:
+            self._checkpoint_between_episodes()
+
+    def _checkpoint_between_episodes(self) -> None:
+        """At the first episode end from each multiple of ``checkpoint_period`` on, once its row
+        is written: a checkpoint between episodes holds everything the run's future depends on,
+        so a run resumed from it continues exactly as the uninterrupted one (mode=sync)."""
+        if self._checkpoint_due and self._between_episodes:
+            self.save_checkpoint()
+            self._checkpoint_due = False
+
+    def _episode_row(self, actor: int, success: bool, rewarded: bool) -> dict:
+        self.counters["episode"] += 1
+        episode = self.episodes.end(actor)
+        return {"episode": self.counters["episode"], "success": int(success), "reward_success": int(rewarded),
+                "cycle_time_s": episode["steps"] * self.policy_dt if success else "",
+                "interventions": episode["interventions"],
+                "intervention_rate": episode["interventions"] / episode["steps"],
+                "takeovers": episode["takeovers"], "takeover_reasons": " ".join(episode["reasons"])}
+
+    def _row_base(self) -> dict:
+        return {"env_step": self.counters["env_step"], "gradient_step": self.agent.gradient_steps,
+                "cumulative_interventions": self.counters["cumulative_interventions"],
+                "cumulative_takeovers": self.counters["cumulative_takeovers"],
+                "wall_s": round(self.counters["wall_s"], 1),
+                **{k: self.last.get(k, "") for k in ("critic_loss", "actor_loss", "temperature")}}
+
+    def _handle(self, event, log_: RunLog, learn: bool = True) -> None:
+        if isinstance(event, ActedStep):
+            self._record(event, log_, learn)
+        elif isinstance(event, EpisodeCut):  # an evaluation used the robot: the episode ends unfinished
+            if event.actor in self.episodes.running:
+                log_.update(self._episode_row(event.actor, False, False))
+            self._between_episodes = True
+        else:
+            ev = event.result
+            log_.update({"eval_success_rate": ev["success_rate"], "eval_cycle_time_s": ev["cycle_time_s"] or ""},
+                        evaluation=True)
+            log_.flush(self._row_base())
+            self._checkpoint_between_episodes()
+            if self.cfg.stop_at_eval_success is not None and ev["success_rate"] >= self.cfg.stop_at_eval_success:
+                self._reached = self.counters["env_step"]
 
     def run(self) -> dict:
         """Train until ``max_env_steps`` / ``max_gradient_steps`` (resuming from the run
         folder's checkpoint if there is one). SIGINT / SIGTERM stop at the next env step with a
         checkpoint; the summary then has ``interrupted`` set to the signal's name."""
-        from torch.utils.tensorboard import SummaryWriter
-        from tqdm import tqdm
-
         cfg = self.cfg
         resumed = self.try_resume()
         if resumed:
@@ -410,117 +430,58 @@ class Trainer:
             self._check_disk()
             self.load_demonstrations()
         atomic_write_json(self.out / "config.json", cfg.as_dict())  # the composed configuration of this run
-        log.info("training %s/%s/%s, obs=%s, %d env steps (the first steps compile the controller kernels "
-                 "unless cached)", cfg.task_name, cfg.controller["name"], cfg.operator_name, cfg.obs, cfg.max_env_steps)
-        # purge_step drops TensorBoard events a killed run wrote after its checkpoint.
-        writer = SummaryWriter(str(self.out / "tensorboard"), purge_step=self.counters["env_step"] if resumed else None)
-        csv_file, progress_log = self._open_log(resumed)
+        log.info("training %s/%s/%s, obs=%s, mode=%s, %d env steps (the first steps compile the controller kernels "
+                 "unless cached)", cfg.task_name, cfg.controller["name"], cfg.operator_name, cfg.obs, cfg.mode,
+                 cfg.max_env_steps)
+        run_log = RunLog(self.out, self.counters["env_step"] if resumed else None, cfg.progress,
+                         f"{cfg.task_name}/{cfg.controller['name']}/{cfg.operator_name}", cfg.max_env_steps)
         # Signals reach only the main thread; a run started from another thread is stopped by its caller.
         in_main = threading.current_thread() is threading.main_thread()
         previous = {s: signal.signal(s, self._on_signal) for s in STOP_SIGNALS} if in_main else {}
-        bar = tqdm(total=cfg.max_env_steps, initial=self.counters["env_step"], disable=not cfg.progress,
-                   desc=f"{cfg.task_name}/{cfg.controller['name']}/{cfg.operator_name}")
-        t0, wall0 = time.perf_counter(), self.counters["wall_s"]
-        acting = {"sync": self._sync_steps, "async": self._async_steps, "distributed": self._distributed_steps}
-        steps = acting[cfg.mode]()
-        episodes: dict[int, dict[str, int]] = {}  # per acting process: the running episode's counts
-        reached = None  # env step of the evaluation that met stop_at_eval_success
-        confusion = RewardConfusion(self.counters["reward_confusion"])  # the run's so far (a resumed one's too)
-        self.counters["reward_confusion"] = confusion.counts  # counted into the checkpointed counters
-        lost: ServerUnavailable | None = None  # the control server stopped answering
-        checkpoint_due = False
+        self._t0, self._wall0 = time.perf_counter(), self.counters["wall_s"]
+        self.episodes = EpisodeCounts()
+        self._reached = None  # env step of the evaluation that met stop_at_eval_success
+        self.confusion = RewardConfusion(self.counters["reward_confusion"])  # the run's so far (a resumed one's too)
+        self.counters["reward_confusion"] = self.confusion.counts  # counted into the checkpointed counters
+        self._checkpoint_due = self._between_episodes = False
+        lost: ConnectionError | None = None  # the control server or the acting process stopped answering
         try:
+            acting = self._acting()
+            events = acting.events()
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
-                   and self._stop_signal is None and reached is None):
-                step, success, done, takeover, actor, reason, status, guide_clipped = next(steps)
-                intervened = bool(step["intervention"][0])
-                rewarded = bool(step["reward"][0] > 0)
-                confusion.add(rewarded, success, status)
-                self.buffers.add(self.agent.storable(step))
-                self.counters["env_step"] += 1
-                episode = episodes.setdefault(actor, {"steps": 0, "interventions": 0, "takeovers": 0, "reasons": []})
-                episode["steps"] += 1
-                episode["interventions"] += int(intervened)
-                self.counters["cumulative_interventions"] += int(intervened)
-                self.counters["guided_steps_clipped"] += int(guide_clipped)
-                episode["takeovers"] += int(takeover)
-                self.counters["cumulative_takeovers"] += int(takeover)
-                if reason:
-                    episode["reasons"].append(reason)
-                    self.counters["takeovers_by_reason"][reason] += 1
-                bar.update(1)
-                if len(self.buffers.online) >= cfg.training_starts:
-                    for _ in range(cfg.updates_per_step):
-                        self.last = self.agent.update(self.buffers.sample)
-                if self.counters["env_step"] % cfg.publish_interval == 0:
-                    self.publish()
-                self.counters["wall_s"] = wall0 + time.perf_counter() - t0
-                row = None
-                evaluating = self.counters["env_step"] % cfg.eval_period == 0
-                if evaluating and self.eval_env is self.env and not done:
-                    done = self._interrupted = True  # evaluated on the same robot: the episode ends here
-                if done:
-                    self.counters["episode"] += 1
-                    episode = episodes.pop(actor)
-                    row = {"episode": self.counters["episode"], "success": int(success),
-                           "reward_success": int(rewarded),
-                           "cycle_time_s": episode["steps"] * self.env.robot.policy_dt if success else "",
-                           "interventions": episode["interventions"],
-                           "intervention_rate": episode["interventions"] / episode["steps"],
-                           "takeovers": episode["takeovers"], "takeover_reasons": " ".join(episode["reasons"])}
-                if evaluating:
-                    ev = evaluate(self.eval_policy, self.eval_env, cfg.eval_rollouts,
-                                  seed=10_000 + self.counters["env_step"])
-                    if cfg.stop_at_eval_success is not None and ev["success_rate"] >= cfg.stop_at_eval_success:
-                        reached = self.counters["env_step"]
-                    row = row or {}
-                    row.update(eval_success_rate=ev["success_rate"], eval_cycle_time_s=ev["cycle_time_s"] or "")
-                if row is not None:
-                    row.update(env_step=self.counters["env_step"], gradient_step=self.agent.gradient_steps,
-                               cumulative_interventions=self.counters["cumulative_interventions"],
-                               cumulative_takeovers=self.counters["cumulative_takeovers"],
-                               wall_s=round(self.counters["wall_s"], 1),
-                               **{k: self.last.get(k, "") for k in ("critic_loss", "actor_loss", "temperature")})
-                    progress_log.writerow(row)
-                    csv_file.flush()
-                    for key in ("success", "intervention_rate", "cumulative_interventions", "eval_success_rate",
-                                "eval_cycle_time_s", "critic_loss", "temperature"):
-                        if row.get(key, "") != "":
-                            writer.add_scalar(f"{'eval' if key.startswith('eval') else 'train'}/{key}", row[key],
-                                              self.counters["env_step"])
-                # At the first episode end from each multiple of checkpoint_period on: a checkpoint
-                # between episodes holds everything the run's future depends on, so a run resumed
-                # from it continues exactly as the uninterrupted one (mode=sync).
-                checkpoint_due = checkpoint_due or self.counters["env_step"] % cfg.checkpoint_period == 0
-                if checkpoint_due and done:
-                    self.save_checkpoint()
-                    checkpoint_due = False
-        except ServerUnavailable as err:  # acting or evaluating on a served robot: keep what was collected
+                   and self._stop_signal is None and self._reached is None):
+                event = next(events, None)
+                if event is None:  # the acting process has sent its budget
+                    break
+                self._handle(event, run_log)
+            events.close()
+            for event in acting.pause():  # streamed before the actor stopped: stored, not learned from
+                self._handle(event, run_log, learn=False)
+        except (ServerUnavailable, ActorLost) as err:  # keep what was collected
             lost = err
         finally:
             for s, handler in previous.items():
                 signal.signal(s, handler)
-            steps.close()
-            bar.close()
-            csv_file.close()
-            writer.close()
+            run_log.close()
         self.save_checkpoint()
         if lost is not None:
+            restart = ("restart pakt-control-server, then rerun" if isinstance(lost, ServerUnavailable)
+                       else "rerun")
             raise LinkLost(f"{lost}; checkpoint written at env step {self.counters['env_step']} (every transition "
-                           "up to the last completed step): restart pakt-control-server, then rerun the same command "
-                           "to resume")
+                           f"up to the last completed step): {restart} the same command to resume")
         summary = {"env_steps": self.counters["env_step"], "gradient_steps": self.agent.gradient_steps,
                    "episodes": self.counters["episode"], "initial_demo_time_s": self.demo_time_s,
                    "cumulative_interventions": self.counters["cumulative_interventions"],
                    "cumulative_takeovers": self.counters["cumulative_takeovers"],
                    "takeovers_by_reason": self.counters["takeovers_by_reason"],
                    "guided_steps_clipped": self.counters["guided_steps_clipped"],
+                   "mode": cfg.mode, "acting": run_log.acting_summary(),
                    "wall_s": round(self.counters["wall_s"], 1)}
         if cfg.classifier:
-            summary["reward_confusion"] = confusion.report()
-        if reached is not None:
-            summary["stopped_at_eval_success"] = reached
-            log.info("evaluation success >= %g at step %d: stopping", cfg.stop_at_eval_success, reached)
+            summary["reward_confusion"] = self.confusion.report()
+        if self._reached is not None:
+            summary["stopped_at_eval_success"] = self._reached
+            log.info("evaluation success >= %g at step %d: stopping", cfg.stop_at_eval_success, self._reached)
         if self._stop_signal is not None:
             summary["interrupted"] = signal.Signals(self._stop_signal).name
             log.warning("stopped by %s at step %d; checkpoint written, rerun the same command to resume",
@@ -529,19 +490,147 @@ class Trainer:
         plot_curves(self.out / "progress.csv", self.out / "training_curves.png")
         return summary
 
-
     def close(self) -> None:
-        """Close the run's envs (a control server's robot is released for its next client)."""
-        for env in {id(self.env): self.env, id(self.eval_env): self.eval_env}.values():
-            env.close()
+        """Stop the acting side and close its envs (a control server's robot is released for its
+        next client)."""
+        if self.acting is not None:
+            self.acting.close()
+            self.acting = None
+        elif self.actor is not None:
+            self.actor.close()
 
     def final_evaluation(self, trials: int) -> dict:
         """The run's final evaluation (``trials`` deterministic rollouts without interventions,
-        from the fixed seed :data:`FINAL_EVAL_SEED`), added to ``summary.json``; returns the summary."""
+        from the fixed seed :data:`FINAL_EVAL_SEED`, on the acting side's evaluation env), added
+        to ``summary.json``; returns the summary. ``trials=0``: none (no rates)."""
         path = self.out / "summary.json"
         summary = json.loads(path.read_text())
-        log.info("final evaluation: %d trials without interventions", trials)
-        summary["final_eval"] = {"trials": trials, **evaluate(self.eval_policy, self.eval_env, trials,
-                                                              seed=FINAL_EVAL_SEED)}
+        result = {"success_rate": None, "cycle_time_s": None}
+        if trials > 0:
+            log.info("final evaluation: %d trials without interventions", trials)
+            result = self._acting().evaluate_now(trials, FINAL_EVAL_SEED, "final")
+        summary["final_eval"] = {"trials": trials, **result}
         atomic_write_json(path, summary)
         return summary
+
+
+class EpisodeCounts:
+    """The running episode's counts per acting process, and the run's cumulative counters."""
+
+    def __init__(self):
+        self.running: dict[int, dict] = {}
+
+    def add(self, step: ActedStep, counters: dict) -> None:
+        intervened = bool(step.transition["intervention"][0])
+        episode = self.running.setdefault(step.actor, {"steps": 0, "interventions": 0, "takeovers": 0, "reasons": []})
+        episode["steps"] += 1
+        episode["interventions"] += int(intervened)
+        counters["cumulative_interventions"] += int(intervened)
+        episode["takeovers"] += int(step.takeover)
+        counters["cumulative_takeovers"] += int(step.takeover)
+        if step.reason:
+            episode["reasons"].append(step.reason)
+            counters["takeovers_by_reason"][step.reason] += 1
+
+    def end(self, actor: int) -> dict:
+        return self.running.pop(actor)
+
+
+class RunLog:
+    """``progress.csv`` and TensorBoard of a run, and the acting side's statistics. A row is
+    written at an episode's end and at an evaluation; an evaluation requested at a step holds
+    that step's row open until its result arrives (or the next step does). On resume
+    (``resumed_at``: the checkpoint's env step) the rows and events written after the
+    checkpoint (by the run that was killed) are dropped, so the logs hold one history. Per row:
+    the mean weight staleness (gradient steps between the acting weights and the learner when it
+    took the step) and the policy period's p50 / p99 / max [ms] over the steps since the last row."""
+
+    def __init__(self, out: Path, resumed_at: int | None, progress: bool, desc: str, total: int):
+        from torch.utils.tensorboard import SummaryWriter
+        from tqdm import tqdm
+
+        path = out / "progress.csv"
+        rows = []
+        if resumed_at is not None and path.exists():
+            rows = [r for r in csv.DictReader(path.open()) if int(r["env_step"]) <= resumed_at]
+        tmp = path.with_name(f".{path.name}.tmp")
+        with tmp.open("w", newline="") as f:
+            writer = csv.DictWriter(f, CSV_FIELDS)
+            writer.writeheader()
+            writer.writerows(rows)
+        tmp.replace(path)
+        self.file = path.open("a", newline="")
+        self.csv = csv.DictWriter(self.file, CSV_FIELDS)
+        # purge_step drops TensorBoard events a killed run wrote after its checkpoint.
+        self.tensorboard = SummaryWriter(str(out / "tensorboard"), purge_step=resumed_at)
+        self.bar = tqdm(total=total, initial=resumed_at or 0, disable=not progress, desc=desc)
+        self.row: dict | None = None  # the open row, written by flush with the counters of its step (base)
+        self.base: dict = {}
+        self.awaiting_evaluation = False
+        self.periods: list[float] = []
+        self.staleness: list[int] = []
+        self.all_periods: deque = deque(maxlen=1_000_000)
+        self.max_staleness = 0
+        self.sum_staleness = self.steps = 0
+
+    def acted(self, step: ActedStep, gradient_steps: int) -> None:
+        if self.row is not None and self.awaiting_evaluation:  # its evaluation comes later: the row goes now
+            self.awaiting_evaluation = False
+            self._write()
+        self.bar.update(1)
+        stale = max(0, gradient_steps - step.weights)
+        self.staleness.append(stale)
+        self.max_staleness = max(self.max_staleness, stale)
+        self.sum_staleness += stale
+        self.steps += 1
+        self.periods.append(step.period_s)
+        self.all_periods.append(step.period_s)
+
+    def update(self, values: dict, evaluation: bool = False) -> None:
+        self.row = {**(self.row or {}), **values}
+        if evaluation:
+            self.awaiting_evaluation = False
+
+    def expect_evaluation(self) -> None:
+        self.row = self.row or {}
+        self.awaiting_evaluation = True
+
+    def flush(self, base: dict) -> None:
+        """Write the open row (with ``base``: counters and losses now) unless it waits for an evaluation."""
+        if self.row is None:
+            return
+        self.base = base
+        if not self.awaiting_evaluation:
+            self._write()
+
+    def _write(self) -> None:
+        row, self.row = {**self.base, **self.row}, None
+        periods = policy_period_stats(np.asarray(self.periods, float))
+        if self.staleness:
+            row["weight_staleness"] = round(float(np.mean(self.staleness)), 2)
+        for name in ("p50", "p99", "max"):
+            if name in periods:
+                row[f"policy_period_{name}_ms"] = round(periods[name], 2)
+        self.periods, self.staleness = [], []
+        self.csv.writerow(row)
+        self.file.flush()
+        for key in ("success", "intervention_rate", "cumulative_interventions", "eval_success_rate",
+                    "eval_cycle_time_s", "critic_loss", "temperature", "weight_staleness", "policy_period_p99_ms"):
+            if row.get(key, "") != "":
+                group = "eval" if key.startswith("eval") else "acting" if key in ACTING_FIELDS else "train"
+                self.tensorboard.add_scalar(f"{group}/{key}", row[key], row["env_step"])
+
+    def acting_summary(self) -> dict:
+        """This session's policy period statistics [ms] and weight staleness (gradient steps)."""
+        periods = policy_period_stats(np.asarray(self.all_periods, float))
+        return {"steps": self.steps, **{f"policy_period_{k}_ms": round(v, 2) for k, v in periods.items()},
+                "weight_staleness_mean": round(self.sum_staleness / self.steps, 2) if self.steps else None,
+                "weight_staleness_max": self.max_staleness}
+
+    def close(self) -> None:
+        if self.row is not None:  # an evaluation that never came: the row as it is
+            self.awaiting_evaluation = False
+            self._write()
+        self.bar.close()
+        self.file.close()
+        self.tensorboard.close()

@@ -207,7 +207,7 @@ def test_training_through_a_server_gives_the_embedded_run_history(serve, tmp_pat
     served robot ends the training episode there (the embedded run evaluates on its own copy)."""
     import csv
 
-    from pakt_rl.training.trainer import Trainer
+    from pakt_rl.training.trainer import TIMING_FIELDS, Trainer
     from tests.rl.helpers import TINY, train_config
 
     server = serve()
@@ -220,7 +220,7 @@ def test_training_through_a_server_gives_the_embedded_run_history(serve, tmp_pat
         trainer.run()
         trainer.close()  # releases the served robot for the next run
         rows = list(csv.DictReader((tmp_path / name / "progress.csv").open()))
-        histories.append([{k: v for k, v in r.items() if k != "wall_s"} for r in rows])
+        histories.append([{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in rows])
     assert histories[0] == histories[1] and len(histories[0]) >= 1
     assert server.ticks > 0
     # With an evaluation at step 30, the served run's first episode ends there, unfinished,

@@ -1,5 +1,5 @@
-"""Asynchronous acting (TorchRL AsyncCollector in its own process, weights pushed with the
-multiprocess weight-sync scheme)."""
+"""Asynchronous acting: an Actor in a process of its own (pakt_rl.training.actor.ProcessActing),
+streaming its steps to the learner and taking the weights the learner publishes."""
 
 import subprocess
 import sys
@@ -20,17 +20,27 @@ def async_config(tmp_path, **kw):
 
 def test_the_acting_process_switches_to_published_weights(tmp_path):
     trainer = Trainer(async_config(tmp_path, interventions=False))
-    steps = trainer._async_steps()
+    steps = trainer._acting().events()
     try:
-        first = [next(steps)[0]["action"][0] for _ in range(3)]
-        assert np.std([a.numpy() for a in first]) > 0.05  # the initial stochastic policy
+        first = [next(steps) for _ in range(3)]
+        assert np.std([s.transition["action"][0].numpy() for s in first]) > 0.05  # the initial stochastic policy
+        assert {s.weights for s in first} == {0}
         target = make_deterministic(trainer.agent.actor)
+        trainer.agent.gradient_steps = 7  # the publication's tag
         trainer.publish()
-        actions = [next(steps)[0]["action"][0] for _ in range(15)]
+        after = [next(steps) for _ in range(15)]
     finally:
         steps.close()
-    # Steps already in flight may use the old weights; after them every action is the new one.
-    assert all(torch.allclose(a, target, atol=1e-3) for a in actions[5:])
+        trainer.close()
+    # Steps already in flight may use the old weights and say so; every step acted with the new
+    # ones says so too, and after the steps in flight every action is the new one.
+    assert after[-1].weights == 7
+    for step in after:
+        assert step.weights in (0, 7)
+        assert torch.allclose(step.transition["action"][0], target, atol=1e-3) == (step.weights == 7)
+    # The policy period: the time from one step's start to the next (NaN at an episode's first).
+    periods = np.array([s.period_s for s in first[1:] + after])
+    assert np.isfinite(periods).all() and (periods > 0).all()
 
 
 def test_async_training_stores_interventions_in_both_buffers(tmp_path):
@@ -38,6 +48,7 @@ def test_async_training_stores_interventions_in_both_buffers(tmp_path):
     # env's info["guide_clipped"]), which the run counts across the process boundary.
     trainer = Trainer(async_config(tmp_path, task__action_scale=[0.0035, 0.02]))
     summary = trainer.run()
+    trainer.close()
     online = trainer.buffers.online[:]
     corrective = online["intervention"]
     assert summary["env_steps"] == 80 and len(online) == 80 and summary["gradient_steps"] > 0
@@ -124,6 +135,7 @@ def test_async_cached_pixels_are_encoded_on_the_acting_side_as_the_learner_would
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         trainer.run()
+    trainer.close()
     assert updates and not encoded  # nothing encoded by the learner once training began
     online = trainer.buffers.online[:]
     assert len(online) == 40 and online["maps"].shape[1:3] == (3, 2)

@@ -20,7 +20,7 @@ def distributed_config(tmp_path, **kw):
 
 def test_two_actors_feed_one_learner_and_take_its_weights(tmp_path):
     trainer = Trainer(distributed_config(tmp_path, interventions=False))  # every step is the policy's
-    steps = trainer._distributed_steps()
+    steps = trainer._acting().events()
     try:
         delivered = set()
         for _ in range(400):  # one actor may start faster than the other
@@ -38,6 +38,7 @@ def test_two_actors_feed_one_learner_and_take_its_weights(tmp_path):
                 break
     finally:
         steps.close()
+        trainer.close()
     # Steps in flight may use the old weights; after them every actor acts with the new policy.
     for actions in after.values():
         assert len(actions) >= 15 and all(torch.allclose(a, target, atol=1e-3) for a in actions[-5:])
@@ -45,15 +46,16 @@ def test_two_actors_feed_one_learner_and_take_its_weights(tmp_path):
 
 def test_distributed_training_stores_every_actors_interventions_in_both_buffers(tmp_path):
     trainer = Trainer(distributed_config(tmp_path))
-    source, seen = trainer._distributed_steps, []  # (actor, intervened) of every step the learner took
+    seen = []  # (actor, intervened) of every step the learner took
+    record = trainer._record
 
-    def recorded():
-        for item in source():
-            seen.append((item.actor, bool(item.transition["intervention"][0])))
-            yield item
+    def recorded(step, *args):
+        seen.append((step.actor, bool(step.transition["intervention"][0])))
+        return record(step, *args)
 
-    trainer._distributed_steps = recorded
+    trainer._record = recorded
     summary = trainer.run()
+    trainer.close()
     online = trainer.buffers.online[:]
     corrective = online["intervention"]
     assert {actor for actor, intervened in seen[:120] if intervened} == {0, 1}  # both actors' operators took over

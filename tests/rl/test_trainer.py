@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from pakt_rl.data.demos import load_demos
-from pakt_rl.training.trainer import Trainer
+from pakt_rl.training.trainer import TIMING_FIELDS, Trainer
 from tests.rl.helpers import TINY, train_config
 
 
@@ -92,7 +92,7 @@ def test_stored_corrections_larger_than_one_action_are_counted(tmp_path):
 
 
 def test_evaluations_fall_on_env_step_multiples_and_the_run_stops_at_the_success_threshold(tmp_path, monkeypatch):
-    import pakt_rl.training.trainer as trainer_module
+    import pakt_rl.training.actor as actor_module  # the acting side evaluates (here: in this process)
 
     seen = []  # (env step when evaluated, reset seed, rollouts)
     trainers = []
@@ -102,7 +102,7 @@ def test_evaluations_fall_on_env_step_multiples_and_the_run_stops_at_the_success
         seen.append((trainers[-1].counters["env_step"], seed, rollouts))
         return {"success_rate": next(rates), "cycle_time_s": 3.0}
 
-    monkeypatch.setattr(trainer_module, "evaluate", fake_evaluate)
+    monkeypatch.setattr(actor_module, "evaluate", fake_evaluate)
     trainers.append(Trainer(tiny(tmp_path, eval_period=30, eval_rollouts=3, stop_at_eval_success=0.99)))
     summary = trainers[-1].run()
     # Every 30 env steps (not gradient steps: training starts at 50), seeded by the env step;
@@ -431,7 +431,7 @@ class Crash(Exception):
 
 
 def _history(run_dir):
-    return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader((run_dir / "progress.csv").open())]
+    return [{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in csv.DictReader((run_dir / "progress.csv").open())]
 
 
 def test_a_run_resumed_from_its_periodic_checkpoint_continues_as_the_uninterrupted_run(tmp_path):
