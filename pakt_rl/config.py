@@ -131,9 +131,10 @@ class TrainConfig:
             raise ValueError(f"unknown obs {self.obs!r}; valid: {', '.join(OBS)}")
         if self.mode not in MODES:
             raise ValueError(f"unknown mode {self.mode!r}; valid: {', '.join(MODES)}")
-        if self.one_cell and self.mode != "sync":
-            raise ValueError("a run on one robot cell (server= or cameras=) acts in this process: mode=sync (the "
-                             "async acting process would be a second client of the robot and its cameras)")
+        if self.one_cell and self.mode == "distributed":
+            raise ValueError("a run on one robot cell (server= or cameras=) has one acting process, the robot's and "
+                             "the cameras' only client: mode=async (it acts at the robot's rate while this process "
+                             "learns) or mode=sync")
         if self.actors > 1 and self.mode != "distributed":
             raise ValueError(f"actors={self.actors} needs mode=distributed")
         if self.cameras["name"] not in CAMERA_SOURCES:

@@ -215,5 +215,7 @@ def test_the_hydra_cameras_group_reaches_the_env(monkeypatch, tmp_path, queues):
         env.close()
     with pytest.raises(ValueError, match="cameras=realsense needs obs=pixels"):
         TrainConfig.compose("peg", ["obs=state", *overrides[2:]], out_dir=str(tmp_path))
-    with pytest.raises(ValueError, match="mode=sync"):
-        TrainConfig.compose("peg", ["mode=async", *overrides], out_dir=str(tmp_path))
+    # One cell, one acting process: the cameras' only client acts, several cannot.
+    assert TrainConfig.compose("peg", ["mode=async", *overrides], out_dir=str(tmp_path)).one_cell
+    with pytest.raises(ValueError, match="has one acting process, the robot's and the cameras' only client"):
+        TrainConfig.compose("peg", ["mode=distributed", *overrides], out_dir=str(tmp_path))
