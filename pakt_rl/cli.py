@@ -29,6 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from pakt_env.config import available
 from pakt_env.io import atomic_write_json
+from pakt_env.operators.devices import DeviceUnavailable
 from pakt_rl.config import CONF_DIR, TrainConfig, env_kwargs, operator_model
 from pakt_rl.data.demos import DemonstrationError, DemonstrationsInterrupted, load_demos
 
@@ -71,7 +72,7 @@ def command(name: str):
         def main(cfg: DictConfig) -> None:
             try:
                 fn(cfg)
-            except (UserError, ValueError, FileNotFoundError, DemonstrationError) as err:
+            except (UserError, ValueError, FileNotFoundError, DemonstrationError, DeviceUnavailable) as err:
                 _remove_if_empty(_run_dir())
                 print(f"{name}: error: {err}", file=sys.stderr)
                 sys.exit(2)

@@ -27,7 +27,7 @@ import torch
 from pakt_env.backends.mujoco_plant import PlantFidelity
 from pakt_env.config import available, build_dataclass
 from pakt_env.control.params import ControllerParams
-from pakt_env.operators import HandModel, InterventionRule, PersonSwitches, SpaceMouseModel
+from pakt_env.operators import HandModel, InterventionRule, Person, SpaceMouseModel
 from pakt_env.robot import RobotParams
 from pakt_env.tasks.base import TaskParams
 from pakt_rl.agent.rlpd import RLPDConfig
@@ -39,16 +39,18 @@ MODES = ("sync", "async", "distributed")
 CONDITIONS = tuple(available("condition"))  # conf/condition/*.yaml
 CAMERA_SOURCES = tuple(available("cameras"))  # conf/cameras/*.yaml
 OPERATOR_MODELS = {"kinesthetic": ("hand", HandModel), "spacemouse": ("device", SpaceMouseModel),
-                   "person": ("switches", PersonSwitches)}
+                   "person": (None, Person)}
 
 
-def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel | PersonSwitches:
-    """The simulated operator's model from a composed ``operator`` group
-    (``conf/operator/<name>.yaml``: ``name`` and ``hand`` or ``device``)."""
+def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel | Person:
+    """The operator's model from a composed ``operator`` group (``conf/operator/<name>.yaml``:
+    ``name`` and ``hand`` or ``device`` for a simulated operator; a person's whole group)."""
     name = operator["name"]
     if name not in OPERATOR_MODELS:
         raise ValueError(f"unknown operator {name!r}; valid: {', '.join(OPERATOR_MODELS)}")
     key, cls = OPERATOR_MODELS[name]
+    if key is None:
+        return cls.load({k: v for k, v in operator.items() if k != "name"})
     unknown = sorted(set(operator) - {"name", key})
     if unknown:
         raise ValueError(f"unknown key operator.{unknown[0]}; valid: name, {key}")
@@ -191,7 +193,7 @@ class TrainConfig:
         return self.operator["name"]
 
     @property
-    def operator_model(self) -> HandModel | SpaceMouseModel | PersonSwitches:
+    def operator_model(self) -> HandModel | SpaceMouseModel | Person:
         return operator_model(self.operator)
 
     @property

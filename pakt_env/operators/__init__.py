@@ -1,6 +1,7 @@
 """Input devices, simulated operators and the intervention rule (no Gymnasium import)."""
 
 from pakt_env.operators.devices import (
+    EvdevKeyboardDevice,
     EvdevSwitch,
     InputDevice,
     KeyboardDevice,
@@ -10,7 +11,7 @@ from pakt_env.operators.devices import (
     Switch,
 )
 from pakt_env.operators.intervention import InterventionMonitor, InterventionRule
-from pakt_env.operators.person import PersonSwitches
+from pakt_env.operators.person import Person, PersonSwitches
 from pakt_env.operators.simulated import (
     HandModel,
     InsertionPath,
@@ -20,7 +21,7 @@ from pakt_env.operators.simulated import (
 )
 
 __all__ = [
-    "EvdevSwitch", "HandModel", "InputDevice", "InsertionPath", "InterventionMonitor", "InterventionRule",
-    "KeyboardDevice", "KinestheticOperator", "PersonSwitches", "PySpaceMouseDevice", "ScriptedDevice", "ScriptedSwitch",
-    "SpaceMouseModel", "SpaceMouseOperator", "Switch",
+    "EvdevKeyboardDevice", "EvdevSwitch", "HandModel", "InputDevice", "InsertionPath", "InterventionMonitor",
+    "InterventionRule", "KeyboardDevice", "KinestheticOperator", "Person", "PersonSwitches", "PySpaceMouseDevice",
+    "ScriptedDevice", "ScriptedSwitch", "SpaceMouseModel", "SpaceMouseOperator", "Switch",
 ]

@@ -13,6 +13,10 @@ from typing import Protocol
 import numpy as np
 
 
+class DeviceUnavailable(RuntimeError):
+    """A person's input device cannot be opened (its package, its system library, the device)."""
+
+
 class InputDevice(Protocol):
     def read(self) -> np.ndarray:
         """Current deflection (6,) in [-1, 1]; zeros when released."""
@@ -66,25 +70,52 @@ class KeyboardDevice:
 
 
 class PySpaceMouseDevice:
-    """A real 3Dconnexion SpaceMouse through ``pyspacemouse`` (optional: ``pip install
-    pyspacemouse``, imported on first use). ``axis_signs`` maps the device axes (x, y, z, roll,
-    pitch, yaw) onto the TCP frame for the way the operator faces the robot."""
+    """A real 3Dconnexion SpaceMouse through ``pyspacemouse`` (extra ``spacemouse``, imported on
+    first use; it reads the HID device through hidapi: ``apt-get install libhidapi-hidraw0`` and
+    read access to ``/dev/hidraw*``). ``axis_signs`` maps the device axes (x, y, z, roll, pitch,
+    yaw) onto the TCP frame for the way the operator faces the robot. ``device``: an opened
+    pyspacemouse ``DeviceSpec`` (tests feed one a recorded or synthetic HID report stream);
+    None opens the first SpaceMouse found."""
 
-    def __init__(self, deadzone: float = 0.05, axis_signs=(1, 1, 1, 1, 1, 1)):
-        try:
-            import pyspacemouse
-        except ImportError as err:
-            raise ImportError("PySpaceMouseDevice needs `pip install pyspacemouse`") from err
-        if not pyspacemouse.open():
-            raise RuntimeError("no SpaceMouse found (pyspacemouse.open() failed)")
-        self._pyspacemouse = pyspacemouse
+    def __init__(self, deadzone: float = 0.05, axis_signs=(1, 1, 1, 1, 1, 1), device=None):
+        if device is None:
+            try:
+                import pyspacemouse
+            except ImportError as err:
+                raise DeviceUnavailable('a SpaceMouse needs the spacemouse extra: pip install "pakt[spacemouse]"') \
+                    from err
+            try:
+                device = pyspacemouse.open()
+            except Exception as err:  # hidapi missing, no permission on /dev/hidraw*
+                raise DeviceUnavailable(f"the SpaceMouse could not be opened ({type(err).__name__}: {err}); is hidapi "
+                                   "installed (apt-get install libhidapi-hidraw0) and /dev/hidraw* readable?") from err
+            if not device:
+                raise DeviceUnavailable("no SpaceMouse found (pyspacemouse.open() found no 3Dconnexion device)")
+        self.device = device
         self.deadzone = deadzone
         self.axis_signs = np.asarray(axis_signs, dtype=float)
 
     def read(self) -> np.ndarray:
-        s = self._pyspacemouse.read()
+        """The newest HID report's deflection (6,) after the deadzone; the cap at rest reads zero."""
+        s = self.device.read()
         raw = np.array([s.x, s.y, s.z, s.roll, s.pitch, s.yaw]) * self.axis_signs
         return apply_deadzone(raw, self.deadzone)
+
+
+class EvdevKeyboardDevice(KeyboardDevice):
+    """:class:`KeyboardDevice` on the keys held on a Linux input device (``evdev``, extra
+    ``teaching``): the default layout's letters (``KEY_W`` ... ``KEY_O``), read at every step."""
+
+    def __init__(self, path: str, gain: float = 0.5):
+        super().__init__(gain)
+        import evdev
+
+        self.input = evdev.InputDevice(path)
+        self.codes = {evdev.ecodes.ecodes[f"KEY_{key.upper()}"]: key for key in self.layout}
+
+    def read(self) -> np.ndarray:
+        self.held = {self.codes[c] for c in self.input.active_keys() if c in self.codes}
+        return super().read()
 
 
 class Switch(Protocol):

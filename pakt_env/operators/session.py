@@ -1,13 +1,16 @@
 """OperatorSession: an operator attached to a PaktEnv through its real interface.
 
 Guide mode for ``kinesthetic`` (the simulated hand pushes the robot), the SpaceMouse wrapper for
-``spacemouse``, the dead-man switch for ``person`` (a person at a real cell guides the robot by
-hand while holding it; the person, not a rule, decides when, and ``take_over``/``hand_back`` do
-nothing). ``take_over()`` and ``hand_back()`` toggle who acts; with an intervention rule
-every step first asks the :class:`~pakt_env.operators.InterventionMonitor` and toggles
-accordingly, from task state only (TCP pose and the ground-truth contact force, never the
-controller's estimate). While a SpaceMouse operator has taken over, a zero device reading holds
-the robot (a zero action) and still counts as an intervention step. ``step`` adds
+``spacemouse``, and for a ``person`` at a real cell (:class:`~pakt_env.operators.person.Person`)
+the dead-man switch (the person guides the robot by hand while holding it) or the person's
+SpaceMouse or keyboard (a non-zero reading takes over and is the stored action; releasing hands
+back). A person, not a rule, decides when; ``take_over`` (recording demonstrations) makes every
+step the person's, a device at rest then holding the robot. For a simulated operator
+``take_over()`` and ``hand_back()`` toggle who acts; with an intervention rule every step first
+asks the :class:`~pakt_env.operators.InterventionMonitor` and toggles accordingly, from task
+state only (TCP pose and the ground-truth contact force, never the controller's estimate). While
+a SpaceMouse operator has taken over, a zero device reading holds the robot (a zero action) and
+still counts as an intervention step. ``step`` adds
 ``info["executed_action"]`` (the interface's ``intervene_action`` when the operator acted, else
 the policy action), ``info["takeover"]`` (an intervention event began at this step) and
 ``info["takeover_reason"]`` (the supervisor's rule that began it, one of
@@ -21,9 +24,9 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from pakt_env.operators.devices import Switch
+from pakt_env.operators.devices import InputDevice, Switch
 from pakt_env.operators.intervention import InterventionMonitor, InterventionRule
-from pakt_env.operators.person import PersonSwitches
+from pakt_env.operators.person import Person
 from pakt_env.operators.simulated import HandModel, KinestheticOperator, SpaceMouseModel, SpaceMouseOperator
 from pakt_env.wrappers import DeadManGuidance, GuideMode, SpaceMouseIntervention
 
@@ -32,22 +35,29 @@ OPERATORS = ("kinesthetic", "spacemouse", "person")
 
 class OperatorSession(gym.Wrapper):
     """``operator``: ``kinesthetic``, ``spacemouse`` or ``person``; ``model``: its
-    :class:`HandModel` / :class:`SpaceMouseModel` / :class:`PersonSwitches` (None:
+    :class:`HandModel` / :class:`SpaceMouseModel` / :class:`Person` (None:
     ``conf/operator/<operator>.yaml``); ``rule``: when a simulated operator intervenes (None:
-    only on explicit :meth:`take_over`); ``dead_man``: the person's switch (None: opened from
-    ``model``)."""
+    only on explicit :meth:`take_over`); ``dead_man`` / ``device``: the person's switch (hand) or
+    6-D device (spacemouse, keyboard) (None: opened from ``model``)."""
 
     def __init__(self, env, operator: str, seed: int, rule: InterventionRule | None = None,
-                 model: HandModel | SpaceMouseModel | PersonSwitches | None = None, dead_man: Switch | None = None):
+                 model: HandModel | SpaceMouseModel | Person | None = None, dead_man: Switch | None = None,
+                 device: InputDevice | None = None):
         if operator not in OPERATORS:
             raise ValueError(f"unknown operator {operator!r}; valid: {', '.join(OPERATORS)}")
         self.kind, self.robot_env = operator, env.unwrapped
+        self.person_device = False  # a person on a SpaceMouse or keyboard
         if operator == "person":
             if rule is not None:
-                raise ValueError("a person decides when to intervene (the dead-man switch): interventions=false")
+                raise ValueError("a person decides when to intervene (the dead-man switch or the device): "
+                                 "interventions=false")
             self.operator = None
-            interface = DeadManGuidance(env, dead_man if dead_man is not None
-                                        else (model or PersonSwitches.load()).open("dead_man"))
+            person = model or Person.load()
+            if person.guides_by_hand:
+                interface = DeadManGuidance(env, dead_man if dead_man is not None else person.open("dead_man"))
+            else:
+                self.person_device = True
+                interface = SpaceMouseIntervention(env, device if device is not None else person.open_device())
         elif operator == "kinesthetic":
             interface = GuideMode(env)
             self.operator = KinestheticOperator(interface, hand=model, seed=seed)
@@ -60,6 +70,7 @@ class OperatorSession(gym.Wrapper):
                              "does not have: interventions=false on a robot (a person intervenes there)")
         self.monitor = InterventionMonitor(self.robot_env.task, rule) if rule is not None else None
         self.active = False
+        self.device_held = False  # a person's device read non-zero at the last step
 
     def set_demo_time(self, mean_demo_steps: float | None) -> None:
         """The operator's mean demonstration length [steps], the supervisor's time budget
@@ -69,6 +80,7 @@ class OperatorSession(gym.Wrapper):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self.hand_back()
+        self.device_held = False
         obs, info = self.env.reset(seed=seed, options=options)
         if self.operator is not None:
             self.operator.reset()
@@ -87,6 +99,7 @@ class OperatorSession(gym.Wrapper):
 
     def take_over(self) -> None:
         if self.kind == "person":
+            self.active = self.person_device  # the dead-man switch, not this, engages the hand
             return
         if not self.active:
             if self.kind == "kinesthetic":
@@ -97,7 +110,9 @@ class OperatorSession(gym.Wrapper):
             self.active = True
 
     def hand_back(self) -> None:
-        if self.active:
+        if self.active and self.kind == "person":
+            self.active = False
+        elif self.active:
             if self.kind == "kinesthetic":
                 self.operator.release(self.env)
             else:
@@ -114,12 +129,15 @@ class OperatorSession(gym.Wrapper):
             else:
                 self.hand_back()
             takeover = self.active and not was_active
-        holding = self.active and self.kind == "spacemouse"
+        holding = self.active and (self.kind == "spacemouse" or self.person_device)
         obs, reward, terminated, truncated, info = self.env.step(np.zeros(6) if holding else policy_action)
+        if self.person_device:  # a person's takeover: the device leaves rest
+            info["takeover"] = info["intervention"] and not self.device_held
+            self.device_held = info["intervention"]
         if holding and not info["intervention"]:  # zero reading: the operator holds the robot
             info["intervention"] = True
             info["intervene_action"] = np.zeros(6, np.float32)
-        if self.kind != "person":  # the person's takeovers are the dead-man switch's presses
+        if self.kind != "person":  # the person's takeovers are the dead-man switch's presses or the device's
             info["takeover"] = takeover
         info["takeover_reason"] = self.monitor.reason if takeover and self.monitor is not None else ""
         info["executed_action"] = (info["intervene_action"] if info["intervention"]

@@ -10,7 +10,7 @@ import torch
 from tensordict import TensorDict
 
 from pakt_env.envs import PaktEnv
-from pakt_env.operators import Switch
+from pakt_env.operators import InputDevice, Switch
 from pakt_env.operators.session import OperatorSession
 from pakt_rl.agent.transitions import ObservationFields, transition
 from pakt_rl.data.demo_file import SEPARATOR, read_demo_file, write_demo_file
@@ -30,19 +30,21 @@ class DemonstrationsInterrupted(ConnectionError):
 
 
 def record_demos(env: PaktEnv, operator: str, num_demos: int, seed: int = 0, operator_model=None,
-                 max_attempts: int | None = None, dead_man: Switch | None = None, resume: dict | None = None) -> dict:
+                 max_attempts: int | None = None, dead_man: Switch | None = None, resume: dict | None = None,
+                 device: InputDevice | None = None) -> dict:
     """Record ``num_demos`` successful demonstrations in ``env`` (failed attempts are discarded
     and counted, as the paper excludes practice rollouts); an env with ``obs_mode="pixels"``
     stores the wrist images too. A ``person`` guides the robot while holding the dead-man switch
-    (``dead_man``, default: opened from ``operator_model``); the steps between presses hold the
-    robot and are stored as zero actions; success is the env's (on a robot: its classifier's).
+    (``dead_man``, default: opened from ``operator_model``) or drives it with a SpaceMouse or
+    keyboard (``device``, likewise); the steps between presses, or with the device at rest, hold
+    the robot and are stored as zero actions; success is the env's (on a robot: its classifier's).
     ``resume``: demonstrations already recorded (a :class:`DemonstrationsInterrupted`'s), which
     the recording continues from, attempt seeds included. Returns ``transitions`` (TensorDict
     [N]), ``episodes`` and ``meta``. A control server that stops answering raises
     :class:`DemonstrationsInterrupted` with the finished ones."""
     from pakt_env.remote.client import ServerUnavailable
 
-    session = OperatorSession(env, operator, seed, model=operator_model, dead_man=dead_man)
+    session = OperatorSession(env, operator, seed, model=operator_model, dead_man=dead_man, device=device)
     pixels = env.obs_mode == "pixels"
     fields = ObservationFields(env.task, pixels=pixels)
     rows, episodes, attempts = [], [], 0

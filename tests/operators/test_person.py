@@ -86,3 +86,120 @@ def test_unset_switch_devices_are_named():
         PersonSwitches.load().open("dead_man")
     with pytest.raises(ValueError, match="unknown key operator.switches.pedal"):
         PersonSwitches.load({"pedal": {"device": "/dev/x", "key": "KEY_A"}})
+
+
+def test_a_person_on_a_spacemouse_takes_over_while_the_cap_is_deflected():
+    """HIL-SERL's interface for B and H on a cell: a non-zero reading takes over and is the
+    stored action; the cap at rest hands back to the policy."""
+    from pakt_env.operators import Person, ScriptedDevice
+
+    env = PaktEnv(task="peg", obs_mode="state")
+    reading = {"now": np.zeros(6)}
+    person = Person.load({"interface": "spacemouse"})
+    session = OperatorSession(env, "person", seed=0, model=person, device=ScriptedDevice(lambda: reading["now"]))
+    session.reset(seed=0)
+    policy = np.full(6, 0.1)
+    push = np.array([0.0, 0.6, 0.0, 0.0, 0.0, 0.0])
+    pattern = [False, True, True, False, True, False]
+    log = []
+    for deflected in pattern:
+        reading["now"] = push if deflected else np.zeros(6)
+        _, _, _, _, info = session.step(policy)
+        log.append((info["intervention"], info["takeover"], info["executed_action"].copy()))
+    env.close()
+    assert [i for i, _, _ in log] == pattern
+    assert [t for _, t, _ in log] == [False, True, False, False, True, False]  # two deflections, two events
+    for intervened, _, action in log:
+        np.testing.assert_allclose(action, push if intervened else policy, rtol=0, atol=1e-7)
+    with pytest.raises(ValueError, match="unknown operator.interface 'joystick'; valid: hand, spacemouse, keyboard"):
+        Person.load({"interface": "joystick"})
+    with pytest.raises(ValueError, match="operator.keyboard.device is not set"):
+        Person.load({"interface": "keyboard"}).open_device()
+
+
+def test_a_person_records_demonstrations_with_a_spacemouse_the_cap_at_rest_holding():
+    from pakt_env.operators import Person, ScriptedDevice
+    from pakt_rl.data.demos import record_demos
+
+    steps = {"n": 0}
+
+    def classifier(obs):
+        steps["n"] += 1
+        return steps["n"] % 4 == 0
+
+    env = PaktEnv(task="peg", obs_mode="state", reward_fn=classifier)
+    device = ScriptedDevice(lambda: [0.0, 0.0, -0.5, 0.0, 0.0, 0.0] if steps["n"] % 4 in (1, 2) else np.zeros(6))
+    demos = record_demos(env, "person", 2, seed=0, operator_model=Person.load({"interface": "spacemouse"}),
+                         device=device)
+    env.close()
+    actions = demos["transitions"]["action"].numpy().reshape(2, 4, 6)
+    assert demos["transitions"]["intervention"].all()  # every demonstration step is the person's
+    assert (np.abs(actions).max(-1) > 0).tolist() == [[False, True, True, False]] * 2
+    assert np.allclose(actions[:, 1:3, 2], -0.5)
+
+
+class RecordedHid:
+    """A HID device's report stream, replayed: what pyspacemouse's DeviceSpec reads."""
+
+    def __init__(self, reports):
+        self.reports = list(reports)
+
+    def read(self, size):
+        return self.reports.pop(0) if self.reports else []
+
+
+def _report(channel: int, values) -> list[int]:
+    """A SpaceNavigator HID report: the channel, then three little-endian int16."""
+    out = [channel]
+    for v in values:
+        out += list(int(v).to_bytes(2, "little", signed=True))
+    return out
+
+
+def test_the_spacemouse_reader_decodes_hid_reports_into_tcp_frame_deflections():
+    """pyspacemouse's SpaceNavigator decoding behind PySpaceMouseDevice, on a synthetic report
+    stream (translation, then rotation, then the cap released): the deflection is the spec's
+    int16 / axis_scale with its per-axis signs, mapped by axis_signs, after the deadzone."""
+    import copy
+
+    pyspacemouse = pytest.importorskip("pyspacemouse")
+    from pakt_env.operators import PySpaceMouseDevice
+    from pakt_env.operators.devices import apply_deadzone
+
+    spec = copy.deepcopy(pyspacemouse.pyspacemouse.device_specs["SpaceNavigator"])
+    counts = {"x": 175, "y": -70, "z": 10, "pitch": 0, "roll": 105, "yaw": -210}
+    spec.device = RecordedHid([_report(1, [counts["x"], counts["y"], counts["z"]]),
+                               _report(2, [counts["pitch"], counts["roll"], counts["yaw"]]),
+                               _report(1, [0, 0, 0]), _report(2, [0, 0, 0])])
+    signs = (1, -1, 1, 1, 1, -1)
+    reader = PySpaceMouseDevice(deadzone=0.05, axis_signs=signs, device=spec)
+    reader.read()  # the translation report
+    rotated = reader.read()  # and the rotation report: the full state
+    axes = ("x", "y", "z", "roll", "pitch", "yaw")
+    raw = np.array([spec.mappings[a].scale * counts[a] / spec.axis_scale for a in axes]) * signs
+    np.testing.assert_allclose(rotated, apply_deadzone(raw, 0.05), rtol=0, atol=1e-12)
+    assert rotated[0] > 0 and rotated[2] == 0.0  # z: 10 / 350 is inside the deadzone
+    reader.read()
+    assert not reader.read().any()  # released: zero, the policy acts again
+
+
+def test_a_spacemouse_person_without_the_extra_or_the_device_is_named(monkeypatch, tmp_path):
+    import subprocess
+    import sys
+
+    from pakt_env.operators import Person
+    from pakt_env.operators.devices import DeviceUnavailable
+
+    person = Person.load({"interface": "spacemouse"})
+    with monkeypatch.context() as patch:
+        patch.setitem(sys.modules, "pyspacemouse", None)
+        with pytest.raises(DeviceUnavailable, match=r'pip install "pakt\[spacemouse\]"'):
+            person.open_device()
+    # Installed, on a machine without hidapi or without a SpaceMouse: named, in one line from the CLI.
+    out = subprocess.run([sys.executable, "-c", "import sys; from pakt_rl.cli import record_demos_main as m; "
+                          "sys.argv[0] = 'pakt-record-demos'; m()", "+task=peg", "operator=person",
+                          "operator.interface=spacemouse", "num_demos=1", f"hydra.run.dir={tmp_path}"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert "pakt-record-demos: error:" in out.stderr and "SpaceMouse" in out.stderr
+    assert "Traceback" not in out.stderr

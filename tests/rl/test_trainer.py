@@ -431,7 +431,8 @@ class Crash(Exception):
 
 
 def _history(run_dir):
-    return [{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in csv.DictReader((run_dir / "progress.csv").open())]
+    rows = csv.DictReader((run_dir / "progress.csv").open())
+    return [{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in rows]
 
 
 def test_a_run_resumed_from_its_periodic_checkpoint_continues_as_the_uninterrupted_run(tmp_path):
