@@ -10,8 +10,12 @@ Two clocks:
   runs the period's 100 ticks as fast as the machine allows and replies. Deterministic: the same
   seeds give the same trajectories as the env's embedded simulation.
 * ``realtime``: a control thread ticks every 1 ms of wall time whether or not commands arrive
-  (what a robot needs); a ``step`` applies its command at the next tick and replies after the
-  period's 100 ticks. Late ticks (started > 0.5 ms after their deadline) and whole missed periods
+  (what a robot needs); a ``step`` applies its command at the next tick and replies at the end
+  of its period. Periods follow a fixed schedule while the client keeps the rate: a command that
+  arrives within ``--period-slack-ms`` (20 ms) of the last step's reply acts until 100 ticks after
+  that reply, as a robot's actor that sleeps to its 10 Hz does, so the client's compute between
+  steps does not lengthen the period; the first step after a reset or a hold, and any later
+  command, gets 100 ticks from its arrival. Late ticks (started > 0.5 ms after their deadline) and whole missed periods
   are counted and reported; a general-purpose machine without a real-time kernel cannot hold hard
   real time, so these counts are figures, not guarantees.
 
@@ -187,11 +191,13 @@ def raise_to_realtime_priority() -> str:
 class ControlServer:
     """Serves one robot link at ``address`` (``tcp://127.0.0.1:5555``; bind another interface
     only on a robot network). ``realtime`` selects the clock (module docstring); ``lease_s`` [s]
-    how long an owner's silence keeps its session from another client."""
+    how long an owner's silence keeps its session from another client; ``period_slack_s`` [s]
+    how late after a step's reply the next command may come and still act on the fixed period
+    schedule (realtime)."""
 
     def __init__(self, address: str = "tcp://127.0.0.1:5555", *, backend: str = "mujoco", realtime: bool = False,
                  heartbeat_periods: float = 2.0, robot_ip: str | None = None, commanded_torque: bool = False,
-                 lease_s: float = 10.0, keys: ServerKeys | None = None):
+                 lease_s: float = 10.0, keys: ServerKeys | None = None, period_slack_s: float = 0.02):
         import zmq
 
         if backend not in BACKENDS:
@@ -200,6 +206,8 @@ class ControlServer:
             raise ValueError(f"the {backend} backend runs in real time: pass realtime=True (--realtime)")
         if not lease_s > 0:
             raise ValueError(f"lease_s must be > 0 s, got {lease_s}")
+        if not 0 <= period_slack_s < 0.1:
+            raise ValueError(f"period_slack_s must be in [0, 0.1) s (under one policy period), got {period_slack_s}")
         if keys is None and not is_local(address):
             raise ValueError(f"binding {address} beyond loopback needs CURVE keys: --server-key FILE.key_secret "
                              "--client-keys DIR (pakt-control-server keygen DIR --name NAME writes them)")
@@ -230,6 +238,8 @@ class ControlServer:
         self.intervals: deque = deque(maxlen=10_000)
         self.last_command = time.perf_counter()  # the last step's reply (or another command)
         self.stepping = False
+        self.period_end: int | None = None  # the tick at which the last step's period ended (realtime)
+        self.period_slack_ticks = int(round(period_slack_s * 1000))  # [ticks of 1 ms]
         self._stop = threading.Event()
         self._loop: threading.Thread | None = None
 
@@ -296,6 +306,7 @@ class ControlServer:
 
     def _hold(self, why: str, level: int = logging.WARNING) -> None:
         self.link.hold()
+        self.period_end = None
         if self.link.ground_truth:
             self.link.set_hand_wrench(np.zeros(6))  # a simulated hand lets go with its client
         self.holding = True
@@ -411,6 +422,7 @@ class ControlServer:
             p, R = protocol.vector(message, "p", 3), protocol.rotation(message, "R")
             with self.lock:
                 self.holding = False
+                self.period_end = None  # the first step after a reset starts its own period
                 self.last_command = time.perf_counter()
                 if self.link.teleports or not self.realtime:
                     return self._state(self.link.reset(p, R))
@@ -487,7 +499,12 @@ class ControlServer:
             self.link.command(delta)
             self.holding = False
             self.stepping = True  # the heartbeat counts from the reply: a slow period is not a silent client
-            end = self.ticks + self.link.ticks_per_period
+            period = self.link.ticks_per_period
+            # Periods on a fixed schedule for a client that keeps the rate: a command within the
+            # slack after the last step's reply acts until the period's end, one policy period
+            # after that reply; a later one (a client that computes longer) starts its own period.
+            on_schedule = self.period_end is not None and self.ticks - self.period_end <= self.period_slack_ticks
+            end = self.period_end + period if on_schedule else self.ticks + period
             try:
                 while self.ticks < end and self.fault is None:
                     if not self.lock.wait(timeout=1.0):
@@ -495,6 +512,7 @@ class ControlServer:
             finally:
                 self.stepping = False
                 self.last_command = time.perf_counter()
+            self.period_end = end if self.fault is None else None
             if self.fault is not None:
                 raise ProtocolError(f"robot fault during the step: {self.fault}; send recover")
             return self._state()
@@ -600,6 +618,9 @@ def main(argv: list[str] | None = None) -> None:
                         help="the robot's tau_J mirrors the command (franka-sim, franky-sim): add model gravity")
     parser.add_argument("--lease-s", type=float, default=10.0,
                         help="seconds of an owner's silence after which another client may configure the robot")
+    parser.add_argument("--period-slack-ms", type=float, default=20.0,
+                        help="realtime: a command this soon after the last step's reply keeps the fixed 100 ms "
+                             "schedule (its reply at the period's end); a later one starts its own period")
     parser.add_argument("--server-key", default=None, help="CURVE: this server's .key_secret file")
     parser.add_argument("--client-keys", default=None, help="CURVE: folder of the admitted clients' public .key files")
     args = parser.parse_args(argv)
@@ -610,7 +631,8 @@ def main(argv: list[str] | None = None) -> None:
         keys = ServerKeys(args.server_key, args.client_keys) if args.server_key else None
         server = ControlServer(args.address, backend=args.backend, realtime=args.realtime,
                                heartbeat_periods=args.heartbeat_periods, robot_ip=args.robot_ip,
-                               commanded_torque=args.commanded_torque, lease_s=args.lease_s, keys=keys)
+                               commanded_torque=args.commanded_torque, lease_s=args.lease_s, keys=keys,
+                               period_slack_s=args.period_slack_ms / 1e3)
     except (ValueError, OSError) as err:
         parser.error(str(err))
     log.info("serving %s (%s, %s%s)", server.address, args.backend, "realtime" if args.realtime else "lockstep",

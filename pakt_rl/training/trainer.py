@@ -433,7 +433,7 @@ class Trainer:
         log.info("training %s/%s/%s, obs=%s, mode=%s, %d env steps (the first steps compile the controller kernels "
                  "unless cached)", cfg.task_name, cfg.controller["name"], cfg.operator_name, cfg.obs, cfg.mode,
                  cfg.max_env_steps)
-        run_log = RunLog(self.out, self.counters["env_step"] if resumed else None, cfg.progress,
+        self.run_log = run_log = RunLog(self.out, self.counters["env_step"] if resumed else None, cfg.progress,
                          f"{cfg.task_name}/{cfg.controller['name']}/{cfg.operator_name}", cfg.max_env_steps)
         # Signals reach only the main thread; a run started from another thread is stopped by its caller.
         in_main = threading.current_thread() is threading.main_thread()
@@ -569,7 +569,8 @@ class RunLog:
         self.awaiting_evaluation = False
         self.periods: list[float] = []
         self.staleness: list[int] = []
-        self.all_periods: deque = deque(maxlen=1_000_000)
+        self.all_periods: deque = deque(maxlen=1_000_000)  # this session's, in step order [s]
+        self.arrivals: deque = deque(maxlen=1_000_000)  # when the learner took each step (perf_counter) [s]
         self.max_staleness = 0
         self.sum_staleness = self.steps = 0
 
@@ -585,6 +586,7 @@ class RunLog:
         self.steps += 1
         self.periods.append(step.period_s)
         self.all_periods.append(step.period_s)
+        self.arrivals.append(time.perf_counter())
 
     def update(self, values: dict, evaluation: bool = False) -> None:
         self.row = {**(self.row or {}), **values}

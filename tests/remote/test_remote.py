@@ -154,6 +154,30 @@ def test_the_env_through_a_lockstep_server_reproduces_the_embedded_env(serve):
     remote.close()
 
 
+def test_a_realtime_server_keeps_a_fixed_period_schedule_for_a_client_within_the_slack(serve):
+    """Counted in the server's own ticks: a client that computes 5 ms between steps gets its
+    replies one policy period apart (the command acts until the period's end); one that computes
+    longer than the slack starts a period of its own at each command, as before."""
+    server = serve(realtime=True, period_slack_s=0.02)
+    env = PaktEnv(task="peg", obs_mode="state", server=server.address)
+    env.reset(seed=0)
+    period = env.robot.ticks_per_action
+
+    def reply_ticks(gap_s: float, steps: int = 6) -> np.ndarray:
+        ticks = []
+        for _ in range(steps):
+            time.sleep(gap_s)
+            _, _, _, _, info = env.step(np.zeros(6))
+            ticks.append(info["server"]["ticks"])
+        return np.diff(ticks)
+
+    fast = reply_ticks(0.005)[1:]  # the first step after a reset starts its own period
+    slow = reply_ticks(0.06)
+    env.close()
+    assert (fast == period).mean() >= 0.8, fast  # on schedule (a loaded machine may miss one)
+    assert (slow >= period + 55).all(), slow  # 100 ticks from each late command's arrival
+
+
 def test_a_realtime_server_holds_the_pose_when_the_client_goes_silent(serve):
     server = serve(realtime=True)
     env = PaktEnv(task="peg", obs_mode="state", server=server.address)
