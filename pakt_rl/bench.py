@@ -128,10 +128,11 @@ def thread_study(n: int, size: int, steps: int) -> dict:
 
 
 THROUGHPUT_RUNS = {  # (mode, frames per batch, actors) timed per observation kind
-    "state": (("sync", 1, 1), ("async", 1, 1), ("async", 10, 1), ("distributed", 1, 1), ("distributed", 1, 2)),
+    # async_frames_per_batch applies to Ray's acting processes only: an async actor streams each step.
+    "state": (("sync", 1, 1), ("async", 1, 1), ("distributed", 1, 1), ("distributed", 10, 1), ("distributed", 1, 2)),
     # Pixels: the two wrist views, cached frozen-encoder maps with the paper's crop (4 cached crops), the
     # ground-truth reward (the classifier, ~6 % of a pixel step, needs a trained file).
-    "pixels": (("sync", 1, 1), ("async", 1, 1), ("async", 10, 1)),
+    "pixels": (("sync", 1, 1), ("async", 1, 1)),
 }
 PIXEL_OVERRIDES = ["agent.image_features=cached", "agent.cached_crops=4", "buffer_capacity=5000"]
 
@@ -162,6 +163,7 @@ def training_throughput(env_steps: int, obs: str = "state", training_starts: int
 
             trainer.agent.update = timed
             trainer.run()
+            trainer.close()
             elapsed = time.perf_counter() - first["t"]
             steps = trainer.counters["env_step"] - first["step"]
             grads = trainer.agent.gradient_steps
