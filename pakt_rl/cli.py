@@ -209,11 +209,22 @@ def train_classifier_main(cfg: DictConfig) -> None:
 
         if c["operator"]["name"] != "person":
             raise UserError("labels=person needs operator=person (its dead-man switch and success key)")
-        switches = operator_model(c["operator"])
-        dead_man, success = switches.open("dead_man"), switches.open("success")
+        person = operator_model(c["operator"])
+        if person.stand_in and cfg.server is None:
+            raise UserError("operator.stand_in rehearses a cell against a simulated pakt-control-server: set server=")
+        if not person.guides_by_hand:
+            raise UserError("labels=person: the person shows the success states by hand (operator.interface=hand)")
         env = PaktEnv(**env_kwargs(c["task"], {"name": "pakt"}, c["robot"], {"name": "perfect"}, "pixels",
                                    cfg.image_size, cfg.server, c["cameras"], c["server_keys"]), reward_fn=never_success)
         try:
+            if person.stand_in:  # a rehearsal: the stand-in guides the part in and presses the key when it is
+                from pakt_env.operators.stand_in import StandInPerson
+
+                stand_in = StandInPerson(env, hand=True, seed=cfg.seed)
+                stand_in.demonstrating = True
+                dead_man, success = stand_in.switches()["dead_man"], stand_in.switches()["success"]
+            else:
+                dead_man, success = person.open("dead_man"), person.open("success")
             print(f"label {cfg.num_positives} success and {cfg.num_negatives} other frames: guide the robot while "
                   "holding the dead-man switch, hold the success key while the task is done")
             train = collect_labelled_frames(env, dead_man, success, cfg.num_positives, cfg.num_negatives,

@@ -158,6 +158,8 @@ class TrainConfig:
             raise ValueError("operator=kinesthetic is a simulated hand whose per-tick push runs only in the embedded "
                              "simulation: with server= use condition=baseline or condition=hybrid (a SpaceMouse), or "
                              "operator=person interventions=false on a real cell")
+        if self.operator["name"] == "person" and self.operator_model.stand_in and self.server is None:
+            raise ValueError("operator.stand_in rehearses a cell against a simulated pakt-control-server: set server=")
         if self.operator["name"] == "person" and self.interventions:
             raise ValueError("operator=person decides when to intervene (the dead-man switch): interventions=false")
         if not 0.0 < self.demo_fraction < 1.0:

@@ -17,6 +17,8 @@ switches:
 spacemouse:                 # interface=spacemouse
   deadzone: 0.05            # fraction of full deflection read as zero (the cap at rest)
   axis_signs: [1, 1, 1, 1, 1, 1]  # device x, y, z, roll, pitch, yaw onto the TCP frame (+1 or -1 each)
+stand_in: false             # rehearsal only: a simulated person works the switches and the device from a
+                            # simulated pakt-control-server's truth (its hand push: the server's --simulated-person)
 keyboard:                   # interface=keyboard: w/s x, a/d y, r/f z, i/k rx, j/l ry, u/o rz
   device: ""                # input device path, e.g. /dev/input/by-id/usb-...-event-kbd
   gain: 0.5                 # deflection per held key, fraction of full deflection

@@ -79,12 +79,14 @@ class KeyboardSettings:
 @dataclass(frozen=True)
 class Person:
     """``conf/operator/person.yaml`` without its name: the ``interface`` the person intervenes
-    through, the ``switches`` and each device's settings."""
+    through, the ``switches`` and each device's settings; ``stand_in``: a rehearsal's simulated
+    person works them (:class:`~pakt_env.operators.stand_in.StandInPerson`)."""
 
     interface: str
     switches: PersonSwitches
     spacemouse: SpaceMouseSettings
     keyboard: KeyboardSettings
+    stand_in: bool = False
 
     def __post_init__(self):
         if self.interface not in INTERFACES:

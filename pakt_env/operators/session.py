@@ -47,12 +47,19 @@ class OperatorSession(gym.Wrapper):
             raise ValueError(f"unknown operator {operator!r}; valid: {', '.join(OPERATORS)}")
         self.kind, self.robot_env = operator, env.unwrapped
         self.person_device = False  # a person on a SpaceMouse or keyboard
+        self.stand_in = None  # a rehearsal's simulated person (operator.stand_in)
         if operator == "person":
             if rule is not None:
                 raise ValueError("a person decides when to intervene (the dead-man switch or the device): "
                                  "interventions=false")
             self.operator = None
             person = model or Person.load()
+            if person.stand_in:  # a rehearsal: a simulated person works the switches and the device
+                from pakt_env.operators.stand_in import StandInPerson
+
+                self.stand_in = StandInPerson(env, person.guides_by_hand, seed)
+                dead_man = self.stand_in.switches()["dead_man"] if dead_man is None else dead_man
+                device = self.stand_in if device is None else device
             if person.guides_by_hand:
                 interface = DeadManGuidance(env, dead_man if dead_man is not None else person.open("dead_man"))
             else:
@@ -77,6 +84,8 @@ class OperatorSession(gym.Wrapper):
         (nothing without a supervisor or a known length)."""
         if mean_demo_steps is not None and self.monitor is not None:
             self.monitor.set_demo_time(mean_demo_steps)
+        if self.stand_in is not None:
+            self.stand_in.set_demo_time(mean_demo_steps)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         self.hand_back()
@@ -100,6 +109,8 @@ class OperatorSession(gym.Wrapper):
     def take_over(self) -> None:
         if self.kind == "person":
             self.active = self.person_device  # the dead-man switch, not this, engages the hand
+            if self.stand_in is not None:
+                self.stand_in.demonstrating = True
             return
         if not self.active:
             if self.kind == "kinesthetic":
@@ -110,8 +121,10 @@ class OperatorSession(gym.Wrapper):
             self.active = True
 
     def hand_back(self) -> None:
-        if self.active and self.kind == "person":
+        if self.kind == "person":
             self.active = False
+            if self.stand_in is not None:
+                self.stand_in.demonstrating = False
         elif self.active:
             if self.kind == "kinesthetic":
                 self.operator.release(self.env)

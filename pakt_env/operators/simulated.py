@@ -112,14 +112,20 @@ class SpaceMouseModel:
 
 class KinestheticOperator:
     """Guides a :class:`~pakt_env.envs.PaktEnv` by hand. Use :meth:`engage` / :meth:`release`
-    through a GuideMode wrapper; while engaged the hand wrench is applied every tick."""
+    through a GuideMode wrapper; while engaged the hand wrench is applied every tick. Without an
+    env (``task`` and ``control_dt`` [s]) it pushes any plant through :meth:`wrench`: a control
+    server's simulated person (``pakt-control-server --simulated-person``)."""
 
-    def __init__(self, env, hand: HandModel | None = None, seed: int = 0):
-        self.env = env.unwrapped
+    def __init__(self, env=None, hand: HandModel | None = None, seed: int = 0, *, task: InsertionTask | None = None,
+                 control_dt: float | None = None):
+        if env is not None:
+            task, control_dt = env.unwrapped.task, env.unwrapped.robot.control_dt
+        if task is None or control_dt is None:
+            raise TypeError("KinestheticOperator needs an env, or a task and control_dt (a plant without an env)")
         self.hand = hand or HandModel.load()
-        self.path = InsertionPath(self.env.task)
+        self.path = InsertionPath(task)
         self.rng = np.random.default_rng(seed)
-        dt = self.env.robot.control_dt
+        dt = control_dt
         self._history: deque = deque(maxlen=max(1, int(round(self.hand.reaction_delay / dt))))
         self._vel = np.zeros(6)
         self._tremor = None

@@ -63,7 +63,7 @@ class RemoteRobot(RobotLink):
         self.session: str | None = None
         name = client_name()
         hello = self.request({"type": "hello", "client": name})
-        self.server_info = {k: hello.get(k) for k in ("server", "backend", "mode", "version")}
+        self.server_info = {k: hello.get(k) for k in ("server", "backend", "mode", "version", "simulated_person")}
         self.ground_truth = bool(hello.get("ground_truth"))
         self.session = self.request({"type": "configure", "client": name, "config": configuration})["session"]
 

@@ -193,15 +193,23 @@ class ControlServer:
     only on a robot network). ``realtime`` selects the clock (module docstring); ``lease_s`` [s]
     how long an owner's silence keeps its session from another client; ``period_slack_s`` [s]
     how late after a step's reply the next command may come and still act on the fixed period
-    schedule (realtime)."""
+    schedule (realtime); ``simulated_person``: a rehearsal's person stands beside the simulated
+    robot and pushes it by hand while the client's dead-man switch holds guide mode (a
+    :class:`~pakt_env.operators.simulated.KinestheticOperator` toward the task's insertion path,
+    its wrench in the server's physics only: the stack measures it through its momentum
+    observer, as on a robot)."""
 
     def __init__(self, address: str = "tcp://127.0.0.1:5555", *, backend: str = "mujoco", realtime: bool = False,
                  heartbeat_periods: float = 2.0, robot_ip: str | None = None, commanded_torque: bool = False,
-                 lease_s: float = 10.0, keys: ServerKeys | None = None, period_slack_s: float = 0.02):
+                 lease_s: float = 10.0, keys: ServerKeys | None = None, period_slack_s: float = 0.02,
+                 simulated_person: bool = False):
         import zmq
 
         if backend not in BACKENDS:
             raise ValueError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
+        if simulated_person and backend not in SIMULATED:
+            raise ValueError(f"a simulated person pushes a simulated robot: --simulated-person needs a simulated "
+                             f"backend ({', '.join(SIMULATED)}), not {backend}")
         if backend in REAL_TIME_ONLY and not realtime:
             raise ValueError(f"the {backend} backend runs in real time: pass realtime=True (--realtime)")
         if not lease_s > 0:
@@ -212,6 +220,8 @@ class ControlServer:
             raise ValueError(f"binding {address} beyond loopback needs CURVE keys: --server-key FILE.key_secret "
                              "--client-keys DIR (pakt-control-server keygen DIR --name NAME writes them)")
         self.backend, self.realtime = backend, realtime
+        self.simulated_person = simulated_person
+        self.hand = None  # the simulated person's hand on the configured robot (simulated_person)
         self.options = {"robot_ip": robot_ip, "commanded_torque": commanded_torque}
         self.fault: str | None = None
         self.heartbeat_periods = heartbeat_periods
@@ -395,7 +405,8 @@ class ControlServer:
         if kind == "hello":
             return {"type": "ok", "server": "pakt-control-server", "backend": self.backend,
                     "mode": "realtime" if self.realtime else "lockstep", "version": protocol.VERSION,
-                    "ground_truth": self.backend in SIMULATED, "owner": self.owner, "lease_s": self.lease_s}
+                    "ground_truth": self.backend in SIMULATED, "owner": self.owner, "lease_s": self.lease_s,
+                    "simulated_person": self.simulated_person}
         if kind == "configure":
             config, client = message.get("config"), message.get("client")
             if not isinstance(config, dict):
@@ -441,6 +452,10 @@ class ControlServer:
             engaged = protocol.flag(message, "engaged")
             with self.lock:
                 self.link.set_guiding(engaged)
+                if self.hand is not None:  # the person grabs the robot with the switch, lets go with it
+                    if engaged:
+                        self.hand.reset()
+                    self.link.set_hand_wrench(self.hand.wrench if engaged else np.zeros(6))
                 self.last_command = time.perf_counter()
                 return self._state()
         if kind == "wrench":
@@ -476,6 +491,11 @@ class ControlServer:
             self.link = None  # a robot takes one connection: release it before connecting again
             gc.collect()
         self.link = BACKENDS[self.backend](config, self.options)
+        if self.simulated_person:
+            from pakt_env.operators.simulated import KinestheticOperator
+
+            self.hand = KinestheticOperator(task=self.link.task, control_dt=self.link.robot.control_dt,
+                                            seed=secrets.randbelow(2**31))
         self.fault = None
         self.ticks = self.late_ticks = self.missed_ticks = self.holds = 0
         self.holding, self.max_late = False, 0.0
@@ -621,6 +641,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--period-slack-ms", type=float, default=20.0,
                         help="realtime: a command this soon after the last step's reply keeps the fixed 100 ms "
                              "schedule (its reply at the period's end); a later one starts its own period")
+    parser.add_argument("--simulated-person", action="store_true",
+                        help="rehearsal (simulated backend): a simulated person pushes the robot by hand while the "
+                             "client's dead-man switch holds guide mode")
     parser.add_argument("--server-key", default=None, help="CURVE: this server's .key_secret file")
     parser.add_argument("--client-keys", default=None, help="CURVE: folder of the admitted clients' public .key files")
     args = parser.parse_args(argv)
@@ -632,11 +655,11 @@ def main(argv: list[str] | None = None) -> None:
         server = ControlServer(args.address, backend=args.backend, realtime=args.realtime,
                                heartbeat_periods=args.heartbeat_periods, robot_ip=args.robot_ip,
                                commanded_torque=args.commanded_torque, lease_s=args.lease_s, keys=keys,
-                               period_slack_s=args.period_slack_ms / 1e3)
+                               period_slack_s=args.period_slack_ms / 1e3, simulated_person=args.simulated_person)
     except (ValueError, OSError) as err:
         parser.error(str(err))
-    log.info("serving %s (%s, %s%s)", server.address, args.backend, "realtime" if args.realtime else "lockstep",
-             ", CURVE" if keys else "")
+    log.info("serving %s (%s, %s%s%s)", server.address, args.backend, "realtime" if args.realtime else "lockstep",
+             ", CURVE" if keys else "", ", a simulated person" if args.simulated_person else "")
     try:
         server.serve()
     except KeyboardInterrupt:
