@@ -253,9 +253,9 @@ def train_classifier_main(cfg: DictConfig) -> None:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")
 @command("pakt-eval")
 def eval_main(cfg: DictConfig) -> None:
-    from pakt_env.envs import PaktEnv
     from pakt_rl.training.checkpoints import load_policy
     from pakt_rl.training.evaluation import evaluate
+    from pakt_rl.training.setup import make_training_env
 
     task = _task(cfg)
     policy, run = load_policy(cfg.checkpoint)
@@ -266,9 +266,14 @@ def eval_main(cfg: DictConfig) -> None:
     # The robot and the cameras evaluated with are this command's.
     run = dataclasses.replace(run, server=cfg.server, cameras=OmegaConf.to_container(cfg.cameras, resolve=True),
                               server_keys=OmegaConf.to_container(cfg.server_keys) if cfg.server_keys else None)
-    env = PaktEnv(**run.env_kwargs())
+    # The run's reward source decides when a trial ends: on a cell its classifier (a real robot has no
+    # ground truth; a simulated one reports it beside the classifier's verdicts).
+    env = make_training_env(run)
     log.info("evaluating %s (%s, obs=%s) over %d trials", cfg.checkpoint, run.controller["name"], run.obs, cfg.trials)
-    result = evaluate(policy, env, cfg.trials, seed=cfg.seed)
+    try:
+        result = evaluate(policy, env, cfg.trials, seed=cfg.seed)
+    finally:
+        env.close()  # a served robot is released for its next client
     report = {"task": task, "controller": run.controller["name"], "checkpoint": str(cfg.checkpoint),
               "trials": cfg.trials, **result,
               "trained_with": {"task": run.task_name, "controller": run.controller["name"],

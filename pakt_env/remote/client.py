@@ -5,14 +5,16 @@ Every request waits at most ``timeout`` seconds for its reply; a server that doe
 was killed, the network is down) raises :class:`ServerUnavailable` naming the address, and the
 link is closed (on the server side the missing heartbeat makes the robot hold). An ``error``
 reply raises :class:`ServerError` with the server's one-line reason, :class:`ServerBusy` when
-another client owns the robot. The link owns the robot from its ``configure`` until
-:meth:`RemoteRobot.close` releases it.
+another client owns the robot; an owner that is a dead process of this machine (a killed acting
+process) is waited for until the server's lease lets its session go. The link owns the robot
+from its ``configure`` until :meth:`RemoteRobot.close` releases it.
 """
 
 from __future__ import annotations
 
 import os
 import socket
+import time
 
 import numpy as np
 
@@ -42,6 +44,20 @@ def client_name() -> str:
     return f"pakt_env {socket.gethostname()}:{os.getpid()}"
 
 
+def _dead_local_client(name: str) -> bool:
+    """Whether ``name`` (:func:`client_name`) is a process of this machine that no longer runs."""
+    prefix = f"pakt_env {socket.gethostname()}:"
+    if not name.startswith(prefix) or not name[len(prefix):].isdigit():
+        return False
+    try:
+        os.kill(int(name[len(prefix):]), 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # alive, another user's
+        return False
+    return False
+
+
 class RemoteRobot(RobotLink):
     """A robot link served at ``address`` (``tcp://HOST:PORT``), configured at connect with
     ``configuration`` (the env's task, controller, robot and plant settings); ``keys`` for a
@@ -65,7 +81,17 @@ class RemoteRobot(RobotLink):
         hello = self.request({"type": "hello", "client": name})
         self.server_info = {k: hello.get(k) for k in ("server", "backend", "mode", "version", "simulated_person")}
         self.ground_truth = bool(hello.get("ground_truth"))
-        self.session = self.request({"type": "configure", "client": name, "config": configuration})["session"]
+        deadline = time.monotonic() + float(hello.get("lease_s") or 0.0) + 2.0
+        while True:
+            try:
+                self.session = self.request({"type": "configure", "client": name, "config": configuration})["session"]
+                break
+            except ServerBusy as busy:
+                # The owner is a process of this machine that has died (a killed acting process):
+                # its session lapses after the server's lease; wait for that, not for a person.
+                if not _dead_local_client(busy.owner.get("client", "")) or time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
 
     def request(self, message: dict) -> dict:
         """Send one request, return its reply (``ok`` or ``state``)."""

@@ -35,6 +35,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from pakt_env.remote.client import ServerUnavailable
 from pakt_rl.agent.policy import Policy
 from pakt_rl.agent.transitions import ObservationFields, transition
 from pakt_rl.config import TrainConfig
@@ -278,6 +279,8 @@ def _act(config: dict, model_state: dict, acting_state: dict, weights: int, epis
                 step = actor.step()
                 events.put(("step", _wire(step.transition), step[1:]))
                 sent += 1
+    except ServerUnavailable as err:  # the control server went away: the learner says to restart it
+        events.put(("server_lost", str(err)))
     except BaseException as err:  # the learner names it in one line; the traceback goes to stderr
         traceback.print_exc(file=sys.stderr)
         events.put(("error", f"{type(err).__name__}: {err}".splitlines()[0]))
@@ -325,6 +328,8 @@ class ProcessActing:
                 continue
             if message[0] == "error":
                 raise ActorLost(f"the acting process failed: {message[1]}")
+            if message[0] == "server_lost":
+                raise ServerUnavailable(message[1])
             return message
 
     def events(self) -> Iterator[Event]:
