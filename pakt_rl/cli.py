@@ -103,14 +103,13 @@ def record_demos_main(cfg: DictConfig) -> None:
     kwargs = env_kwargs(c["task"], c["controller"], c["robot"], c["plant"], c["obs"], c["image_size"], c["server"],
                         c["cameras"], c["server_keys"])
     reward_fn = None
-    if cfg.classifier:  # on a robot: success is the classifier's decision
+    if cfg.classifier:  # on a robot: success is the classifier's decision, on the wrist images
         from pakt_rl.agent.classifier import classifier_reward
 
-        if cfg.obs != "pixels":
-            raise UserError("classifier= needs obs=pixels (the classifier reads the wrist images)")
         reward_fn, image_size = classifier_reward(cfg.classifier)
-        if image_size != cfg.image_size:
+        if cfg.obs == "pixels" and image_size != cfg.image_size:
             raise UserError(f"the classifier was trained on {image_size} px images, not image_size={cfg.image_size}")
+        kwargs.update(obs_mode="pixels", image_size=image_size)  # rendered for the classifier; stored as obs says
     out = Path(cfg.out) if cfg.out else _run_dir() / "demos.safetensors"
     log.info("recording %d %s demonstrations of %s with %s -> %s", cfg.num_demos, operator, task,
              c["controller"]["name"], out)
@@ -120,7 +119,8 @@ def record_demos_main(cfg: DictConfig) -> None:
         log.info("resuming from %s: %d demonstrations finished", partial, len(resume["episodes"]))
     env = PaktEnv(**kwargs, reward_fn=reward_fn)
     try:
-        demos = record_demos(env, operator, cfg.num_demos, seed=cfg.seed, operator_model=model, resume=resume)
+        demos = record_demos(env, operator, cfg.num_demos, seed=cfg.seed, operator_model=model, resume=resume,
+                             store_pixels=cfg.obs == "pixels")
     except DemonstrationsInterrupted as lost:
         if lost.demos["episodes"]:
             save_demos(lost.demos, partial)

@@ -31,13 +31,15 @@ class DemonstrationsInterrupted(ConnectionError):
 
 def record_demos(env: PaktEnv, operator: str, num_demos: int, seed: int = 0, operator_model=None,
                  max_attempts: int | None = None, dead_man: Switch | None = None, resume: dict | None = None,
-                 device: InputDevice | None = None) -> dict:
+                 device: InputDevice | None = None, store_pixels: bool | None = None) -> dict:
     """Record ``num_demos`` successful demonstrations in ``env`` (failed attempts are discarded
     and counted, as the paper excludes practice rollouts); an env with ``obs_mode="pixels"``
     stores the wrist images too. A ``person`` guides the robot while holding the dead-man switch
     (``dead_man``, default: opened from ``operator_model``) or drives it with a SpaceMouse or
     keyboard (``device``, likewise); the steps between presses, or with the device at rest, hold
-    the robot and are stored as zero actions; success is the env's (on a robot: its classifier's).
+    the robot and are stored as zero actions; ``store_pixels`` (None: as the env observes) stores
+    the state only where the env renders images for its reward alone (a classifier); success is
+    the env's (on a robot: its classifier's).
     ``resume``: demonstrations already recorded (a :class:`DemonstrationsInterrupted`'s), which
     the recording continues from, attempt seeds included. Returns ``transitions`` (TensorDict
     [N]), ``episodes`` and ``meta``. A control server that stops answering raises
@@ -45,7 +47,7 @@ def record_demos(env: PaktEnv, operator: str, num_demos: int, seed: int = 0, ope
     from pakt_env.remote.client import ServerUnavailable
 
     session = OperatorSession(env, operator, seed, model=operator_model, dead_man=dead_man, device=device)
-    pixels = env.obs_mode == "pixels"
+    pixels = env.obs_mode == "pixels" if store_pixels is None else store_pixels
     fields = ObservationFields(env.task, pixels=pixels)
     rows, episodes, attempts = [], [], 0
     if resume is not None and resume["episodes"]:
@@ -56,7 +58,7 @@ def record_demos(env: PaktEnv, operator: str, num_demos: int, seed: int = 0, ope
     def result() -> dict:
         return {"transitions": torch.stack(rows) if rows else None, "episodes": episodes,
                 "meta": {"task": env.task.name, "operator": operator, "controller": env.controller_name,
-                         "obs": env.obs_mode, "image_size": env.image_size if pixels else None,
+                         "obs": "pixels" if pixels else "state", "image_size": env.image_size if pixels else None,
                          "attempts": attempts, "encoder": fields.encode.metadata()}}
 
     counter = [attempts]

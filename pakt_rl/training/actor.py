@@ -207,7 +207,8 @@ def _record_demos(actor: Actor, path, num_demos: int) -> None:
     from pakt_rl.data.demos import record_demos, save_demos
 
     cfg = actor.cfg
-    demos = record_demos(actor.env, cfg.operator_name, num_demos, seed=cfg.seed, operator_model=cfg.operator_model)
+    demos = record_demos(actor.env, cfg.operator_name, num_demos, seed=cfg.seed, operator_model=cfg.operator_model,
+                         store_pixels=cfg.pixels)  # the env renders images for a classifier even with obs=state
     save_demos(demos, path)
 
 

@@ -65,6 +65,7 @@ from pakt_rl.training.actor import (
     policy_period_stats,
 )
 from pakt_rl.training.curves import plot_curves
+from pakt_rl.training.journal import StepJournal, read_journal
 from pakt_rl.training.runtime import keep_freed_memory
 from pakt_rl.training.setup import make_agent
 
@@ -160,6 +161,7 @@ class Trainer:
         # cell the acting process is the robot's only client).
         self.actor = Actor(cfg, self.agent, self.acting_actor, self.agent.actor) if cfg.mode == "sync" else None
         self.acting = None
+        self.journal = None  # mode=async: the steps received since the last checkpoint (run() opens it)
         self.counters = fresh_counters()
         self.last = {}
         self.demo_time_s = None
@@ -207,6 +209,8 @@ class Trainer:
             torch.save(state, buf)
             atomic_write_bytes(tmp / "state.pt", buf.getvalue())
             replace_dir(tmp, self.checkpoint_dir)
+            if self.journal is not None:
+                self.journal.clear()  # its steps are in the checkpoint now
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -356,6 +360,8 @@ class Trainer:
         rewarded = bool(step.transition["reward"][0] > 0)
         self.confusion.add(rewarded, step.success, step.status)
         self.buffers.add(self.agent.storable(step.transition))
+        if self.journal is not None:
+            self.journal.append(step)
         self.counters["env_step"] += 1
         self.counters["guided_steps_clipped"] += int(step.guide_clipped)
         self.episodes.add(step, self.counters)
@@ -382,7 +388,7 @@ class Trainer:
         """At the first episode end from each multiple of ``checkpoint_period`` on, once its row
         is written: a checkpoint between episodes holds everything the run's future depends on,
         so a run resumed from it continues exactly as the uninterrupted one (mode=sync)."""
-        if self._checkpoint_due and self._between_episodes:
+        if self._checkpoint_due and self._between_episodes and not self._replaying:
             self.save_checkpoint()
             self._checkpoint_due = False
 
@@ -418,6 +424,30 @@ class Trainer:
             if self.cfg.stop_at_eval_success is not None and ev["success_rate"] >= self.cfg.stop_at_eval_success:
                 self._reached = self.counters["env_step"]
 
+    @property
+    def journal_path(self) -> Path:
+        return self.out / "journal.bin"
+
+    def _replay(self, run_log: RunLog) -> None:
+        """Store and count the journal's steps (:mod:`pakt_rl.training.journal`: received by a
+        learner that was killed after its last checkpoint), then checkpoint them. Their episode,
+        cut by the kill, gets no row; the acting side starts a fresh one."""
+        steps = read_journal(self.journal_path)
+        if not steps:
+            return
+        log.warning("replaying %d steps a killed learner had received after its checkpoint at step %d",
+                    len(steps), self.counters["env_step"])
+        self._replaying = True
+        try:
+            for step in steps:
+                self._record(step, run_log, learn=False)
+        finally:
+            self._replaying = False
+        self.episodes = EpisodeCounts()
+        run_log.flush(self._row_base())
+        self.save_checkpoint()
+        self.journal_path.unlink()
+
     def run(self) -> dict:
         """Train until ``max_env_steps`` / ``max_gradient_steps`` (resuming from the run
         folder's checkpoint if there is one). SIGINT / SIGTERM stop at the next env step with a
@@ -443,9 +473,13 @@ class Trainer:
         self._reached = None  # env step of the evaluation that met stop_at_eval_success
         self.confusion = RewardConfusion(self.counters["reward_confusion"])  # the run's so far (a resumed one's too)
         self.counters["reward_confusion"] = self.confusion.counts  # counted into the checkpointed counters
-        self._checkpoint_due = self._between_episodes = False
+        self._checkpoint_due = self._between_episodes = self._replaying = False
+        self.journal = None
         lost: ConnectionError | None = None  # the control server or the acting process stopped answering
         try:
+            if cfg.mode == "async":  # the steps a killed learner had received since its last checkpoint
+                self._replay(run_log)
+                self.journal = StepJournal(self.journal_path)
             acting = self._acting()
             events = acting.events()
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
@@ -464,6 +498,9 @@ class Trainer:
                 signal.signal(s, handler)
             run_log.close()
         self.save_checkpoint()
+        if self.journal is not None:
+            self.journal.close()
+            self.journal = None
         if lost is not None:
             restart = ("restart pakt-control-server, then rerun" if isinstance(lost, ServerUnavailable)
                        else "rerun")

@@ -1,0 +1,321 @@
+"""``pakt-rehearse-cell``: a robot cell's day, rehearsed end to end on a simulated cell.
+
+The same CLIs and the same sequence a person follows on a real cell (docs/control-server.md),
+against a real-time ``pakt-control-server`` on loopback with CURVE keys, whose MuJoCo robot is
+pushed by a simulated person's hand (``--simulated-person``), and a stand-in person on the policy
+side that works the dead-man switch, the SpaceMouse and the success key from the cell's truth
+(``operator=person operator.stand_in=true``). The learner's reward is the learned classifier on
+the wrist images sent over the camera link, never the truth. Stages:
+
+1. keys (``pakt-control-server keygen``: the server's pair and the policy PC's), the server;
+2. ``pakt-train-classifier labels=person`` (the stand-in guides the part in, holds the key);
+3. ``pakt-record-demos operator=person`` with the classifier as the demonstrations' success;
+4. ``pakt-train ... mode=async`` with the classifier reward, and, midway, each process killed
+   once with SIGKILL (the learner, its acting process, the server) and started again with the
+   same command;
+5. ``pakt-eval`` on the cell.
+
+Writes ``timeline.json`` (each stage's and attempt's wall time, exit status, the kills and
+restarts, the server's holds, late and missed ticks and faults, the actor's policy periods, the
+classifier's verdicts against the truth in training and evaluation) and ``timeline.png``. Usage::
+
+    pakt-rehearse-cell --out outputs/rehearsal --condition pakt --env-steps 3000
+    pakt-rehearse-cell --out /tmp/r --short        # a few hundred steps (the test suite's)
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+INTERFACE = {"pakt": "hand", "hybrid": "spacemouse", "baseline": "spacemouse"}
+KILLS = ("learner", "actor", "server")
+
+
+class Rehearsal:
+    """One rehearsal into ``out``; ``settings`` from :func:`main`'s options."""
+
+    def __init__(self, out: Path, settings: argparse.Namespace):
+        self.out, self.s = out, settings
+        self.t0 = time.monotonic()
+        self.stages: list[dict] = []
+        self.server: subprocess.Popen | None = None
+        self.address = f"tcp://127.0.0.1:{settings.port}"
+        self.keys = out / "keys"
+
+    def now(self) -> float:
+        return round(time.monotonic() - self.t0, 2)
+
+    # -- the server -------------------------------------------------------------------------
+    def start_server(self) -> None:
+        admitted = self.keys / "admitted"
+        cmd = ["pakt-control-server", "--address", self.address, "--realtime", "--simulated-person",
+               "--lease-s", str(self.s.lease_s), "--server-key", str(self.keys / "server.key_secret"),
+               "--client-keys", str(admitted)]
+        log = (self.out / "server.log").open("a")
+        self.server = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=log, text=True)
+        deadline = time.monotonic() + 120
+        while True:
+            line = self.server.stderr.readline()
+            log.write(line)
+            if "serving" in line:
+                break
+            if self.server.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"pakt-control-server did not start (see {self.out / 'server.log'})")
+        threading.Thread(target=lambda f=self.server.stderr: [log.write(x) or log.flush() for x in f],
+                         daemon=True).start()
+
+    def server_figures(self) -> dict | None:
+        """The server's own report (holds, ticks, late and missed ticks, fault), or None."""
+        import zmq
+
+        from pakt_env.remote import protocol
+        from pakt_env.remote.keys import ClientKeys
+
+        socket = zmq.Context.instance().socket(zmq.REQ)
+        socket.setsockopt(zmq.LINGER, 0)
+        ClientKeys.from_mapping(self.client_keys).apply(socket)
+        socket.connect(self.address)
+        try:
+            socket.send(protocol.encode({"type": "state"}))
+            if not socket.poll(5000):
+                return None
+            reply = protocol.decode(socket.recv_multipart()[0])
+            if reply["type"] != "state":
+                return None
+            server = reply["state"]["server"]
+            return {k: server.get(k) for k in ("holds", "ticks", "late_ticks", "missed_ticks", "fault", "holding")}
+        finally:
+            socket.close(0)
+
+    @property
+    def client_keys(self) -> dict[str, str]:
+        return {"server_public": str(self.keys / "server.key"),
+                "client_secret": str(self.keys / "policy-pc.key_secret")}
+
+    def cell(self) -> list[str]:
+        keys = self.client_keys
+        return [f"server={self.address}",
+                f"server_keys={{server_public:{keys['server_public']},client_secret:{keys['client_secret']}}}",
+                f"task.episode_length={self.s.episode_length}"]
+
+    # -- stages -----------------------------------------------------------------------------
+    def run(self, name: str, cmd: list[str], kills: list[tuple[str, int]] = ()) -> dict:
+        """Run ``cmd`` to its end; ``kills``: (which process, env step) to SIGKILL once each, the
+        command then started again (the server first, when it was the one killed)."""
+        stage = {"stage": name, "command": " ".join(cmd), "start_s": self.now(), "attempts": []}
+        self.stages.append(stage)
+        pending = list(kills)
+        while True:
+            attempt = {"start_s": self.now()}
+            stage["attempts"].append(attempt)
+            log = (self.out / f"{name}.log").open("a")
+            proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True)
+            killed = None
+            while proc.poll() is None:
+                time.sleep(0.5)
+                if pending and self._env_step() >= pending[0][1]:
+                    killed = pending.pop(0)[0]
+                    attempt["killed"] = {"process": killed, "at_env_step": self._env_step(), "at_s": self.now()}
+                    self._kill(killed, proc)
+            attempt.update(end_s=self.now(), exit_status=proc.returncode)
+            attempt["server"] = self.server_figures()
+            if killed == "server":
+                self.server.wait(timeout=10)
+                self.start_server()
+                attempt["server_restarted_s"] = self.now()
+                attempt["server"] = self.server_figures()
+            if killed is None:
+                break
+        stage["end_s"] = self.now()
+        stage["exit_status"] = stage["attempts"][-1]["exit_status"]
+        if stage["exit_status"] != 0:
+            self.write()
+            raise RuntimeError(f"{name} failed with exit status {stage['exit_status']} (see {self.out / name}.log)")
+        return stage
+
+    def _env_step(self) -> int:
+        rows = self.out / "train" / "progress.csv"
+        if not rows.exists():
+            return -1
+        steps = [int(r["env_step"]) for r in csv.DictReader(rows.open())]
+        return max(steps, default=-1)
+
+    def _kill(self, which: str, learner: subprocess.Popen) -> None:
+        if which == "learner":
+            learner.kill()
+        elif which == "server":
+            self.server.kill()
+        else:  # the acting process: the learner's child
+            children = Path(f"/proc/{learner.pid}/task/{learner.pid}/children").read_text().split()
+            actors = [int(c) for c in children if "spawn_main" in _cmdline(int(c))]
+            if not actors:
+                raise RuntimeError("no acting process found under the learner")
+            os.kill(actors[0], signal.SIGKILL)
+
+    def write(self) -> None:
+        from pakt_env.io import atomic_write_json
+
+        atomic_write_json(self.out / "timeline.json", {"settings": vars(self.s), "address": self.address,
+                                                        "stages": self.stages, "wall_s": self.now(),
+                                                        **getattr(self, "results", {})})
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text().replace("\0", " ")
+    except OSError:
+        return ""
+
+
+def rehearse(out: Path, s: argparse.Namespace) -> dict:
+    """The whole rehearsal (module docstring); returns the timeline."""
+    out.mkdir(parents=True, exist_ok=True)
+    r = Rehearsal(out, s)
+    interface = INTERFACE[s.condition]
+    try:
+        stage = {"stage": "keys", "start_s": r.now()}
+        for name in ("server", "policy-pc"):
+            subprocess.run(["pakt-control-server", "keygen", str(r.keys), "--name", name], check=True,
+                           capture_output=True)
+        (r.keys / "admitted").mkdir(exist_ok=True)
+        (r.keys / "admitted" / "policy-pc.key").write_bytes((r.keys / "policy-pc.key").read_bytes())
+        stage["end_s"] = r.now()
+        r.stages.append(stage)
+        stage = {"stage": "server", "start_s": r.now()}
+        r.start_server()
+        stage.update(end_s=r.now(), server=r.server_figures())
+        r.stages.append(stage)
+        person = ["operator=person", "operator.stand_in=true"]
+        classifier = out / "classifier" / "classifier.pt"
+        r.run("classifier", ["pakt-train-classifier", f"+task={s.task}", "labels=person", *person, *r.cell(),
+                             f"num_positives={s.positives}", f"num_negatives={s.positives}",
+                             f"heldout_positives={s.positives // 2}", f"heldout_negatives={s.positives // 2}",
+                             f"image_size={s.image_size}", f"iterations={s.classifier_iterations}",
+                             f"hydra.run.dir={out / 'classifier'}"])
+        controller = "c5" if s.condition == "baseline" else "pakt"
+        demos = out / "demos.safetensors"
+        r.run("demos", ["pakt-record-demos", f"+task={s.task}", *person, f"operator.interface={interface}",
+                        f"controller={controller}", f"obs={s.obs}",
+                        f"image_size={s.image_size}", f"classifier={classifier}", f"num_demos={s.demos}",
+                        *r.cell(), f"out={demos}", f"hydra.run.dir={out / 'demos'}"])
+        kills = [(k, int(f * s.env_steps)) for k, f in zip(KILLS, (0.3, 0.5, 0.7)) if k in s.kill]
+        train = out / "train"
+        r.run("train", ["pakt-train", f"+task={s.task}", f"condition={s.condition}", *person,
+                        f"operator.interface={interface}", "interventions=false", "mode=async", f"obs={s.obs}",
+                        f"image_size={s.image_size}", "agent.image_features=cached", f"classifier={classifier}",
+                        f"demos_path={demos}", f"num_demos={s.demos}", f"max_env_steps={s.env_steps}",
+                        f"training_starts={s.training_starts}", f"eval_period={s.eval_period}",
+                        f"eval_rollouts={s.eval_rollouts}", f"checkpoint_period={s.checkpoint_period}",
+                        f"stop_at_eval_success={s.stop_at_eval_success}", "final_eval_trials=0", "progress=false",
+                        f"buffer_capacity={max(2 * s.env_steps, 1000)}", *r.cell(), f"hydra.run.dir={train}"],
+              kills)
+        r.run("eval", ["pakt-eval", f"+task={s.task}", f"checkpoint={train / 'checkpoint'}", f"trials={s.trials}",
+                       *r.cell()[:2], f"out={out / 'eval.json'}", f"hydra.run.dir={out / 'eval'}"])
+        r.results = _results(out)
+    finally:
+        if r.server is not None:
+            r.stages.append({"stage": "end", "at_s": r.now(), "server": r.server_figures()})
+            r.server.kill()
+            r.server.wait(timeout=10)
+        r.write()
+    _plot(out)
+    return json.loads((out / "timeline.json").read_text())
+
+
+def _results(out: Path) -> dict:
+    """What the stages wrote: the classifier's held-out report, the training summary (acting
+    statistics, the classifier's verdicts against the truth), the evaluation, the per-row
+    policy periods of the training history."""
+    summary = json.loads((out / "train" / "summary.json").read_text())
+    rows = list(csv.DictReader((out / "train" / "progress.csv").open()))
+    return {"classifier": json.loads((out / "classifier" / "classifier_report.json").read_text())["heldout"],
+            "training": {k: summary.get(k) for k in ("env_steps", "gradient_steps", "episodes",
+                                                      "cumulative_interventions", "cumulative_takeovers",
+                                                      "acting", "reward_confusion", "stopped_at_eval_success",
+                                                      "initial_demo_time_s")},
+            "evaluation": json.loads((out / "eval.json").read_text()),
+            "history": [{k: r[k] for k in ("env_step", "eval_success_rate", "policy_period_p99_ms",
+                                           "weight_staleness", "wall_s")} for r in rows]}
+
+
+def _plot(out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    timeline = json.loads((out / "timeline.json").read_text())
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(10, 6), gridspec_kw={"height_ratios": [1.2, 1]})
+    stages = [s for s in timeline["stages"] if "start_s" in s and "end_s" in s]
+    for y, stage in enumerate(stages):
+        for attempt in stage.get("attempts", [stage]):
+            end = attempt.get("end_s", attempt["start_s"])
+            ax.barh(y, end - attempt["start_s"], left=attempt["start_s"], color="tab:blue", alpha=0.7)
+            if "killed" in attempt:
+                ax.plot(attempt["killed"]["at_s"], y, "rx", ms=10)
+                ax.annotate(f"kill {attempt['killed']['process']}", (attempt["killed"]["at_s"], y + 0.3), fontsize=8)
+    ax.set_yticks(range(len(stages)), [s["stage"] for s in stages])
+    ax.set_xlabel("wall time [s]")
+    ax.set_title(f"Rehearsal of a cell's day ({timeline['settings']['condition']}, {timeline['settings']['task']})")
+    history = timeline.get("history", [])
+    steps = [int(h["env_step"]) for h in history if h["policy_period_p99_ms"]]
+    p99 = [float(h["policy_period_p99_ms"]) for h in history if h["policy_period_p99_ms"]]
+    bx.plot(steps, p99, ".-", label="policy period p99 per row [ms]")
+    bx.axhline(100, color="k", lw=0.8, ls="--")
+    evals = [(int(h["env_step"]), float(h["eval_success_rate"])) for h in history if h["eval_success_rate"]]
+    if evals:
+        tx = bx.twinx()
+        tx.plot(*zip(*evals), "g^-", label="evaluation success")
+        tx.set_ylim(-0.05, 1.05)
+        tx.set_ylabel("evaluation success")
+    bx.set_xlabel("env step")
+    bx.set_ylabel("period p99 [ms]")
+    bx.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "timeline.png", dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="pakt-rehearse-cell", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", required=True, help="the rehearsal's folder (keys, logs, runs, timeline)")
+    parser.add_argument("--task", default="peg")
+    parser.add_argument("--condition", default="pakt", choices=sorted(INTERFACE),
+                        help="pakt: the hand (P); hybrid / baseline: a SpaceMouse (H / B)")
+    parser.add_argument("--obs", default="state", choices=("state", "pixels"),
+                        help="the policy's observation (the classifier always reads the wrist images)")
+    parser.add_argument("--env-steps", type=int, default=3000)
+    parser.add_argument("--kill", nargs="*", default=list(KILLS), choices=KILLS,
+                        help="processes killed once during training (at 30, 50 and 70 %% of the steps)")
+    parser.add_argument("--short", action="store_true", help="a few hundred steps, small images and datasets")
+    parser.add_argument("--port", type=int, default=5599)
+    parser.add_argument("--lease-s", type=float, default=3.0)
+    args = parser.parse_args(argv)
+    short = args.short
+    defaults = dict(image_size=32 if short else 128, positives=10 if short else 200, classifier_iterations=30
+                    if short else 100, demos=1 if short else 10, training_starts=30 if short else 100,
+                    eval_period=100 if short else 500, eval_rollouts=1 if short else 20,
+                    checkpoint_period=25 if short else 250, stop_at_eval_success=1.0, trials=2 if short else 100,
+                    episode_length=40 if short else 150)
+    for key, value in defaults.items():
+        setattr(args, key, value)
+    if short and args.env_steps == 3000:
+        args.env_steps = 200
+    timeline = rehearse(Path(args.out), args)
+    training, evaluation = timeline["training"], timeline["evaluation"]
+    print(f"rehearsal ({args.condition}, {args.task}) in {timeline['wall_s']:.0f} s: "
+          f"{training['env_steps']} env steps, evaluation success {evaluation['success_rate']} "
+          f"over {evaluation['trials']} trials -> {args.out}/timeline.json", file=sys.stdout)
+
+
+if __name__ == "__main__":
+    main()
