@@ -51,6 +51,8 @@ interventions: true     # the simulated supervisor (conf/supervisor) takes over 
 classifier: null        # path to a pakt-train-classifier classifier.pt: learned reward instead of ground truth
 final_eval_trials: 100      # trials of the final evaluation (fixed reset states), written to summary.json
 progress: true          # tqdm progress bar
+live_view: 0            # a TCP port: the cell's live view at http://127.0.0.1:PORT/ (wrist images, classifier,
+                        # who acts, policy period, latest evaluation; loopback only); 0: off
 out_dir: null           # null: Hydra's run directory
 
 # Sweeps (pakt-train -m ...): one folder per (task, condition, seed) under hydra.sweep.dir, so that

@@ -79,7 +79,7 @@ def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Ma
 
 # Settings added after runs were stored, with the value that means "as before".
 ADDED_SETTINGS = {"server": None, "stop_at_eval_success": None, "cameras": {"name": "link"}, "actors": 1,
-                  "ray_address": None, "server_keys": None}
+                  "ray_address": None, "server_keys": None, "live_view": 0}
 
 
 @dataclass(frozen=True)
@@ -126,6 +126,7 @@ class TrainConfig:
     classifier: str | None
     final_eval_trials: int
     progress: bool
+    live_view: int
     out_dir: str | None
 
     def __post_init__(self):
@@ -162,6 +163,10 @@ class TrainConfig:
             raise ValueError("operator.stand_in rehearses a cell against a simulated pakt-control-server: set server=")
         if self.operator["name"] == "person" and self.interventions:
             raise ValueError("operator=person decides when to intervene (the dead-man switch): interventions=false")
+        if not 0 <= self.live_view <= 65535:
+            raise ValueError(f"live_view must be 0 (off) or a TCP port, got {self.live_view}")
+        if self.live_view and self.mode == "distributed":
+            raise ValueError("live_view shows one cell's acting side: mode=sync or mode=async")
         if not 0.0 < self.demo_fraction < 1.0:
             raise ValueError(f"demo_fraction must be in (0, 1), got {self.demo_fraction}")
         agent, chosen = self.agent.for_device(self.torch_device)

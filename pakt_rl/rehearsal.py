@@ -143,11 +143,20 @@ class Rehearsal:
         return stage
 
     def _env_step(self) -> int:
-        rows = self.out / "train" / "progress.csv"
-        if not rows.exists():
+        """The steps the learner has received: its checkpoint's and its journal's since."""
+        from pakt_rl.training.journal import read_journal
+
+        run = self.out / "train"
+        state = run / "checkpoint" / "state.pt"
+        if not state.exists():
+            return len(read_journal(run / "journal.bin")) - 1
+        import torch
+
+        try:
+            checkpointed = torch.load(state, weights_only=True, map_location="cpu")["counters"]["env_step"]
+        except (OSError, RuntimeError, EOFError):  # being replaced right now: next time
             return -1
-        steps = [int(r["env_step"]) for r in csv.DictReader(rows.open())]
-        return max(steps, default=-1)
+        return checkpointed + len(read_journal(run / "journal.bin"))
 
     def _kill(self, which: str, learner: subprocess.Popen) -> None:
         if which == "learner":

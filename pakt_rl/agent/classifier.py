@@ -189,16 +189,19 @@ def evaluate_classifier(model: SuccessClassifier, data: dict, threshold: float) 
 
 class ClassifierReward:
     """``reward_fn`` for :class:`~pakt_env.envs.PaktEnv` in pixel mode: success iff
-    ``sigmoid(f(o)) > threshold``."""
+    ``sigmoid(f(o)) > threshold``; ``probability``: the last call's ``sigmoid(f(o))`` (None
+    before the first)."""
 
     def __init__(self, model: SuccessClassifier, threshold: float):
         self.model, self.threshold = model.eval(), threshold
+        self.probability: float | None = None
 
     @torch.no_grad()
     def __call__(self, obs: dict) -> bool:
         device = next(self.model.parameters()).device
         images = torch.from_numpy(np.stack([obs[c] for c in CAMERAS]))[None].to(device)
-        return bool(torch.sigmoid(self.model(images)).item() > self.threshold)
+        self.probability = float(torch.sigmoid(self.model(images)).item())
+        return self.probability > self.threshold
 
 
 

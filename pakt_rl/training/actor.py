@@ -101,14 +101,22 @@ class Actor:
     on the training env on a robot cell (one robot), which cuts its running episode."""
 
     def __init__(self, cfg: TrainConfig, agent, acting_actor: torch.nn.Module, eval_actor: torch.nn.Module,
-                 episode: int = 0, demo_mean_steps: float | None = None, actor_id: int = 0):
-        self.cfg, self.actor_id, self.episode = cfg, actor_id, episode
+                 episode: int = 0, demo_mean_steps: float | None = None, actor_id: int = 0, env_step: int = 0):
+        self.cfg, self.actor_id, self.episode, self.env_step = cfg, actor_id, episode, env_step
+        self.live_view = None
+        if cfg.live_view:
+            from pakt_rl.training.live_view import LiveView
+
+            self.live_view = LiveView(cfg.live_view, cfg.task_name, cfg.condition)
+            log.warning("live view of the cell: %s", self.live_view.url)
         self.env = make_training_env(cfg)
         try:
             self.eval_env = self.env if cfg.one_cell else make_training_env(cfg)
             self.session = make_session(cfg, self.env, cfg.seed)
         except BaseException:
             self.env.close()
+            if self.live_view is not None:
+                self.live_view.close()
             raise
         self.session.set_demo_time(demo_mean_steps)
         fields = ObservationFields(self.env.task, pixels=cfg.pixels)
@@ -146,6 +154,11 @@ class Actor:
                           next_observed)
         done = bool(terminated or truncated)
         self._observed = None if done else next_observed
+        self.env_step += 1
+        if self.live_view is not None:
+            self.live_view.update(next_obs, {**info, "reward": reward > 0}, env_step=self.env_step,
+                                  episode=self.episode, weights=self.weights, period_s=period,
+                                  probability=getattr(self.env.reward_fn, "probability", None))
         if done:
             self.episode += 1
         return ActedStep(torch.stack([step]), bool(info["success"]), done, bool(info["takeover"]), self.actor_id,
@@ -159,12 +172,17 @@ class Actor:
         if cut:
             self._observed = None
             self.episode += 1
-        return evaluate(self.eval_policy, self.eval_env, trials, seed=seed), cut
+        result = evaluate(self.eval_policy, self.eval_env, trials, seed=seed)
+        if self.live_view is not None:
+            self.live_view.evaluated(result)
+        return result, cut
 
     def close(self) -> None:
-        """Close the envs (a control server's robot is released for its next client)."""
+        """Close the envs (a control server's robot is released for its next client) and the live view."""
         for env in {id(self.env): self.env, id(self.eval_env): self.eval_env}.values():
             env.close()
+        if self.live_view is not None:
+            self.live_view.close()
 
 
 class LocalActing:
@@ -223,7 +241,7 @@ def _unwire(arrays: dict, batch: int) -> TensorDict:
 
 
 def _act(config: dict, model_state: dict, acting_state: dict, weights: int, episode: int,
-         demo_mean_steps: float | None, budget: int, commands, events, learner_pid: int) -> None:
+         demo_mean_steps: float | None, budget: int, env_step: int, commands, events, learner_pid: int) -> None:
     """The acting process: builds its :class:`Actor` (the env connects to the robot here), then
     serves the learner's ``commands`` and, while acting, steps and streams each step to
     ``events`` until ``budget`` steps were sent, the learner pauses or stops it, or the learner's
@@ -237,7 +255,7 @@ def _act(config: dict, model_state: dict, acting_state: dict, weights: int, epis
         agent.actor.load_state_dict(acting_state)
         agent.gradient_steps = weights
         agent.requires_grad_(False)
-        actor = Actor(cfg, agent, agent.actor, agent.actor, episode, demo_mean_steps)
+        actor = Actor(cfg, agent, agent.actor, agent.actor, episode, demo_mean_steps, env_step=env_step)
         events.put(("ready", os.getpid()))
         acting, sent = False, 0
         while True:
@@ -297,7 +315,7 @@ class ProcessActing:
     ``acting_actor``'s weights."""
 
     def __init__(self, cfg: TrainConfig, agent, acting_actor: torch.nn.Module, episode: int,
-                 demo_mean_steps: float | None, budget: int, weights: int):
+                 demo_mean_steps: float | None, budget: int, weights: int, env_step: int = 0):
         import multiprocessing
 
         ctx = multiprocessing.get_context("spawn")
@@ -306,7 +324,7 @@ class ProcessActing:
         acting = {k: v.detach().cpu() for k, v in acting_actor.state_dict().items()}
         self.process = ctx.Process(target=_act, name="pakt-actor", daemon=True,
                                    args=(cfg.as_dict(), state, acting, weights, episode, demo_mean_steps,
-                                         budget, self.commands, self.queue, os.getpid()))
+                                         budget, env_step, self.commands, self.queue, os.getpid()))
         self.process.start()
         self.acting = False
         message = self._next(START_TIMEOUT_S)

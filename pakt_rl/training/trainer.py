@@ -237,7 +237,7 @@ class Trainer:
         self.rng.bit_generator.state = state["numpy_rng"]
         if self.actor is not None:  # acting here: its operator's draws and its episodes' reset seeds go on
             self.actor.session.set_random_state(state.get("operator_rng"))  # absent in checkpoints before it was kept
-            self.actor.episode = self.counters["episode"]
+            self.actor.episode, self.actor.env_step = self.counters["episode"], self.counters["env_step"]
             self.actor.weights = int(state.get("acting_weights", self.agent.gradient_steps))
         self.buffers.load(folder / "buffers")
         return True
@@ -315,7 +315,7 @@ class Trainer:
             elif cfg.mode == "async":
                 self.acting = ProcessActing(cfg, self.agent, self.acting_actor, self.counters["episode"],
                                             self.demo_mean_steps, cfg.max_env_steps - self.counters["env_step"],
-                                            self.acting_weights)
+                                            self.acting_weights, self.counters["env_step"])
             else:
                 from pakt_rl.training.acting import RayActing
 
