@@ -49,6 +49,8 @@ stop_at_eval_success: null  # e.g. 0.99: end the run at the first evaluation wit
 checkpoint_period: 5000 # env steps: a checkpoint at the first episode end from each multiple on (SIGINT / SIGTERM also write one)
 interventions: true     # the simulated supervisor (conf/supervisor) takes over during training
 classifier: null        # path to a pakt-train-classifier classifier.pt: learned reward instead of ground truth
+pose_reward: null       # a tolerance [m]: success when the TCP is that close to the task's goal position, for a
+                        # free-space rehearsal on a robot without the task's fixture (franka-sim); null: off
 final_eval_trials: 100      # trials of the final evaluation (fixed reset states), written to summary.json
 progress: true          # tqdm progress bar
 live_view: 0            # a TCP port: the cell's live view at http://127.0.0.1:PORT/ (wrist images, classifier,

@@ -79,7 +79,8 @@ def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Ma
 
 # Settings added after runs were stored, with the value that means "as before".
 ADDED_SETTINGS = {"server": None, "stop_at_eval_success": None, "cameras": {"name": "link"}, "actors": 1,
-                  "ray_address": None, "server_keys": None, "live_view": 0}
+                  "ray_address": None, "server_keys": None, "live_view": 0,
+                  "pose_reward": None}
 
 
 @dataclass(frozen=True)
@@ -124,6 +125,7 @@ class TrainConfig:
     checkpoint_period: int
     interventions: bool
     classifier: str | None
+    pose_reward: float | None
     final_eval_trials: int
     progress: bool
     live_view: int
@@ -163,6 +165,9 @@ class TrainConfig:
             raise ValueError("operator.stand_in rehearses a cell against a simulated pakt-control-server: set server=")
         if self.operator["name"] == "person" and self.interventions:
             raise ValueError("operator=person decides when to intervene (the dead-man switch): interventions=false")
+        if self.pose_reward is not None and (self.classifier or not 0 < self.pose_reward < 0.1):
+            raise ValueError(f"pose_reward is a tolerance in (0, 0.1) m, instead of a classifier; got "
+                             f"pose_reward={self.pose_reward} with classifier={self.classifier}")
         if not 0 <= self.live_view <= 65535:
             raise ValueError(f"live_view must be 0 (off) or a TCP port, got {self.live_view}")
         if self.live_view and self.mode == "distributed":

@@ -50,6 +50,8 @@ class Rehearsal:
         self.server: subprocess.Popen | None = None
         self.address = f"tcp://127.0.0.1:{settings.port}"
         self.keys = out / "keys"
+        self.screenshot_taken = False
+        self.notes: list[str] = []
 
     def now(self) -> float:
         return round(time.monotonic() - self.t0, 2)
@@ -122,6 +124,10 @@ class Rehearsal:
             killed = None
             while proc.poll() is None:
                 time.sleep(0.5)
+                if name == "train" and self.s.live_view and not self.screenshot_taken \
+                        and self._env_step() >= 0.2 * self.s.env_steps:
+                    self.screenshot_taken = True
+                    threading.Thread(target=self.screenshot, daemon=True).start()
                 if pending and self._env_step() >= pending[0][1]:
                     killed = pending.pop(0)[0]
                     attempt["killed"] = {"process": killed, "at_env_step": self._env_step(), "at_s": self.now()}
@@ -141,6 +147,20 @@ class Rehearsal:
             self.write()
             raise RuntimeError(f"{name} failed with exit status {stage['exit_status']} (see {self.out / name}.log)")
         return stage
+
+    def screenshot(self) -> None:
+        """The live view in headless Chromium, into ``live_view.png`` (noted when there is none)."""
+        import shutil
+
+        browser = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
+        if browser is None:
+            self.notes.append("no Chromium: the live view was not captured (apt-get install chromium)")
+            return
+        done = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+                               "--virtual-time-budget=3000", f"--screenshot={self.out / 'live_view.png'}",
+                               "--window-size=760,640", f"http://127.0.0.1:{self.s.live_view}/"],
+                              capture_output=True, text=True, timeout=120)
+        self.notes.append(f"live view captured at {self.now()} s (Chromium exit status {done.returncode})")
 
     def _env_step(self) -> int:
         """The steps the learner has received: its checkpoint's and its journal's since."""
@@ -175,6 +195,7 @@ class Rehearsal:
 
         atomic_write_json(self.out / "timeline.json", {"settings": vars(self.s), "address": self.address,
                                                         "stages": self.stages, "wall_s": self.now(),
+                                                        "notes": self.notes,
                                                         **getattr(self, "results", {})})
 
 
@@ -225,7 +246,8 @@ def rehearse(out: Path, s: argparse.Namespace) -> dict:
                         f"training_starts={s.training_starts}", f"eval_period={s.eval_period}",
                         f"eval_rollouts={s.eval_rollouts}", f"checkpoint_period={s.checkpoint_period}",
                         f"stop_at_eval_success={s.stop_at_eval_success}", "final_eval_trials=0", "progress=false",
-                        f"buffer_capacity={max(2 * s.env_steps, 1000)}", *r.cell(), f"hydra.run.dir={train}"],
+                        f"buffer_capacity={max(2 * s.env_steps, 1000)}", f"live_view={s.live_view}", *r.cell(),
+                        f"hydra.run.dir={train}"],
               kills)
         r.run("eval", ["pakt-eval", f"+task={s.task}", f"checkpoint={train / 'checkpoint'}", f"trials={s.trials}",
                        *r.cell()[:2], f"out={out / 'eval.json'}", f"hydra.run.dir={out / 'eval'}"])
@@ -308,6 +330,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--short", action="store_true", help="a few hundred steps, small images and datasets")
     parser.add_argument("--port", type=int, default=5599)
     parser.add_argument("--lease-s", type=float, default=3.0)
+    parser.add_argument("--live-view", type=int, default=8765,
+                        help="the training's live view port (captured once in headless Chromium); 0: off")
     args = parser.parse_args(argv)
     short = args.short
     defaults = dict(image_size=32 if short else 128, positives=10 if short else 200, classifier_iterations=30

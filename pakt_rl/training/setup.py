@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 
+import numpy as np
 import torch
 
 from pakt_env.envs import PaktEnv
@@ -33,7 +34,12 @@ def make_training_env(cfg: TrainConfig) -> PaktEnv:
     ``classifier`` file the reward, and with it the end of an episode, is the learned classifier
     on the wrist images (``sigmoid(f) > threshold``), as on a real cell; the env renders them
     even when the policy observes the state only (``obs=state``); the policy's fields stay as
-    ``obs`` says. ``info["success"]`` stays the ground-truth test, for the record only."""
+    ``obs`` says. ``info["success"]`` stays the ground-truth test, for the record only. With
+    ``pose_reward`` the reward is :class:`PoseReward` (a robot without the task's fixture)."""
+    if cfg.pose_reward is not None:
+        from pakt_env.tasks import get_task
+
+        return PaktEnv(**cfg.env_kwargs(), reward_fn=PoseReward(get_task(cfg.task_name, cfg.task), cfg.pose_reward))
     if not cfg.classifier:
         return PaktEnv(**cfg.env_kwargs())
     from pakt_rl.agent.classifier import classifier_reward
@@ -45,6 +51,19 @@ def make_training_env(cfg: TrainConfig) -> PaktEnv:
         log.info("classifier reward: the env renders the wrist images for the classifier; "
                  "the policy observes the state")
     return PaktEnv(**{**cfg.env_kwargs("pixels"), "image_size": image_size}, reward_fn=reward_fn)
+
+
+class PoseReward:
+    """``reward_fn`` of a free-space rehearsal on a robot without the task's fixture (franka-sim,
+    a bare FR3): success when the TCP position is within ``tolerance`` [m] of ``task``'s goal
+    TCP position (base frame), read from the observation's ``tcp_pose``."""
+
+    def __init__(self, task, tolerance: float):
+        self.goal_p = task.goal_tcp_pose()[0]
+        self.tolerance = tolerance
+
+    def __call__(self, obs: dict) -> bool:
+        return bool(np.linalg.norm(obs["tcp_pose"][:3] - self.goal_p) < self.tolerance)
 
 
 def make_session(cfg: TrainConfig, env: PaktEnv, seed: int) -> OperatorSession:

@@ -167,3 +167,39 @@ def test_a_stalled_loop_is_a_reported_reflex_recovered_only_on_request(robot, en
         _, _, _, _, info = env.step(np.zeros(6))
     assert info["server"]["fault"] is None
     assert np.linalg.norm(env.state.tcp_p - before) < 2e-3  # it holds where it stopped
+
+
+def test_async_training_through_the_fr3_backend_acts_at_the_robots_period(robot, tmp_path):
+    """A few hundred policy steps of async acting and learning through --backend fr3 in real
+    time: free space (franka-sim has no task fixture), the reward a pose test at the task's goal
+    position (pose_reward), demonstrations from the simulation, no person (interventions=false).
+    The acting process is the robot's only client; the robot is paced by franka-sim's clock."""
+    from pakt_rl.data.demos import record_demos, save_demos
+    from pakt_rl.training.trainer import Trainer
+    from tests.rl.helpers import train_config
+
+    sim_env = PaktEnv(task="peg", obs_mode="state")
+    save_demos(record_demos(sim_env, "spacemouse", 2, seed=0), tmp_path / "demos.safetensors")
+    sim_env.close()
+    steps, starts = 300, 50
+    cfg = train_config(tmp_path / "run", obs="state", condition="hybrid", interventions=False, mode="async",
+                       server=robot[0], robot="fr3", pose_reward=0.01, demos_path=str(tmp_path / "demos.safetensors"),
+                       num_demos=2, max_env_steps=steps, training_starts=starts, eval_period=10**9,
+                       checkpoint_period=10**6, batch_size=32, buffer_capacity=1000, task__episode_length=60,
+                       progress=False)
+    trainer = Trainer(cfg)
+    try:
+        summary = trainer.run()
+        figures = trainer.acting.evaluate_now(1, 0, "fr3")  # one deterministic rollout on the robot
+    finally:
+        trainer.close()
+    assert summary["env_steps"] == steps and summary["gradient_steps"] == steps - starts + 1
+    acting = summary["acting"]
+    print("FR3 async acting:", acting)  # the figures, in the test log (-s)
+    assert 95 <= acting["policy_period_p50_ms"] < 250  # 100 ticks of franka-sim's clock, 1-1.9 ms each here
+    online = trainer.buffers.online[:]
+    assert online["observation"][:, :3].std(0).max() > 0.05  # the arm moved (encoded positions)
+    assert 0.0 <= figures["success_rate"] <= 1.0
+    with PaktEnv(task="peg", obs_mode="state", server=robot[0], reward_fn=lambda obs: False, server_timeout=30.0,
+                 robot_params=load_config("robot/fr3")) as env:  # released: the next client owns the robot
+        assert env.link.state().server["fault"] is None  # no reflex, no torque discontinuity in 300 steps
