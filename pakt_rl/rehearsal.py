@@ -19,7 +19,7 @@ Writes ``timeline.json`` (each stage's and attempt's wall time, exit status, the
 restarts, the server's holds, late and missed ticks and faults, the actor's policy periods, the
 classifier's verdicts against the truth in training and evaluation) and ``timeline.png``. Usage::
 
-    pakt-rehearse-cell --out outputs/rehearsal --condition pakt --env-steps 3000
+    pakt-rehearse-cell --out outputs/rehearsal --condition pakt --env-steps 16000 --kill-base 6000
     pakt-rehearse-cell --out /tmp/r --short        # a few hundred steps (the test suite's)
 """
 
@@ -237,7 +237,7 @@ def rehearse(out: Path, s: argparse.Namespace) -> dict:
                         f"controller={controller}", f"obs={s.obs}",
                         f"image_size={s.image_size}", f"classifier={classifier}", f"num_demos={s.demos}",
                         *r.cell(), f"out={demos}", f"hydra.run.dir={out / 'demos'}"])
-        kills = [(k, int(f * s.env_steps)) for k, f in zip(KILLS, (0.3, 0.5, 0.7)) if k in s.kill]
+        kills = [(k, int(f * s.kill_base)) for k, f in zip(KILLS, (0.3, 0.5, 0.7)) if k in s.kill]
         train = out / "train"
         r.run("train", ["pakt-train", f"+task={s.task}", f"condition={s.condition}", *person,
                         f"operator.interface={interface}", "interventions=false", "mode=async", f"obs={s.obs}",
@@ -326,7 +326,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="the policy's observation (the classifier always reads the wrist images)")
     parser.add_argument("--env-steps", type=int, default=3000)
     parser.add_argument("--kill", nargs="*", default=list(KILLS), choices=KILLS,
-                        help="processes killed once during training (at 30, 50 and 70 %% of the steps)")
+                        help="processes killed once during training, at 30, 50 and 70 %% of --kill-base steps")
+    parser.add_argument("--kill-base", type=int, default=None, help="default: --env-steps")
     parser.add_argument("--short", action="store_true", help="a few hundred steps, small images and datasets")
     parser.add_argument("--port", type=int, default=5599)
     parser.add_argument("--lease-s", type=float, default=3.0)
@@ -334,15 +335,16 @@ def main(argv: list[str] | None = None) -> None:
                         help="the training's live view port (captured once in headless Chromium); 0: off")
     args = parser.parse_args(argv)
     short = args.short
-    defaults = dict(image_size=32 if short else 128, positives=10 if short else 200, classifier_iterations=30
-                    if short else 100, demos=1 if short else 10, training_starts=30 if short else 100,
-                    eval_period=100 if short else 500, eval_rollouts=1 if short else 20,
-                    checkpoint_period=25 if short else 250, stop_at_eval_success=1.0, trials=2 if short else 100,
+    defaults = dict(image_size=32 if short else 128, positives=10 if short else 300, classifier_iterations=30
+                    if short else 100, demos=1 if short else 20, training_starts=30 if short else 100,
+                    eval_period=100 if short else 2000, eval_rollouts=1 if short else 20,
+                    checkpoint_period=25 if short else 1000, stop_at_eval_success=1.0, trials=2 if short else 100,
                     episode_length=40 if short else 150)
     for key, value in defaults.items():
         setattr(args, key, value)
     if short and args.env_steps == 3000:
         args.env_steps = 200
+    args.kill_base = args.kill_base or args.env_steps
     timeline = rehearse(Path(args.out), args)
     training, evaluation = timeline["training"], timeline["evaluation"]
     print(f"rehearsal ({args.condition}, {args.task}) in {timeline['wall_s']:.0f} s: "
