@@ -58,6 +58,7 @@ nav:
   - Configuration: configuration.md
   - Datasets: datasets.md
   - Control server and real robots: control-server.md
+  - "A cell's day": cell.md
   - Experiments:
       - Learning the peg task (main job): experiments/main-job.md
       - Wrist images and the learned reward: experiments/pixels.md

@@ -24,6 +24,7 @@ import logging
 import math
 import os
 import queue
+import signal
 import sys
 import time
 import traceback
@@ -246,6 +247,10 @@ def _act(config: dict, model_state: dict, acting_state: dict, weights: int, epis
     serves the learner's ``commands`` and, while acting, steps and streams each step to
     ``events`` until ``budget`` steps were sent, the learner pauses or stops it, or the learner's
     process is gone."""
+    # Ctrl-C and SIGTERM reach the whole process group: the learner stops this process itself,
+    # after the steps in flight (a signal here would end it mid-step and lose them).
+    for stop in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(stop, signal.SIG_IGN)
     cfg = TrainConfig.from_mapping(config)
     torch.set_num_threads(cfg.threads)
     actor = None

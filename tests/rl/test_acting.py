@@ -141,3 +141,36 @@ def test_async_cached_pixels_are_encoded_on_the_acting_side_as_the_learner_would
     assert len(online) == 40 and online["maps"].shape[1:3] == (3, 2)
     ends = int((online["terminated"] | online["truncated"]).sum())
     assert 41 <= trainer.buffers.online._len <= 40 + ends + 1  # each frame once: obs shared with the last next
+
+
+def test_ctrl_c_on_an_async_run_stops_it_with_a_checkpoint_not_a_lost_actor(tmp_path):
+    """SIGINT to the whole process group (Ctrl-C in a terminal) reaches the acting process too:
+    it ignores it, and the learner stops it after the steps in flight, as in mode=sync."""
+    import json
+    import os
+    import signal
+    import time
+
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import json\nfrom tests.rl.test_acting import async_config\nfrom pakt_rl.training.trainer import Trainer\n"
+        "from pathlib import Path\n"
+        "if __name__ == '__main__':\n"
+        f"    trainer = Trainer(async_config(Path({str(tmp_path / 'run')!r}), max_env_steps=100000))\n"
+        "    summary = trainer.run()\n"
+        "    trainer.close()\n"
+        "    print('SUMMARY', json.dumps(summary))\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, str(script)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    progress = tmp_path / "run" / "progress.csv"
+    deadline = time.monotonic() + 240
+    while not (progress.exists() and len(progress.read_text().splitlines()) > 2):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()[-2000:]
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err[-2000:]
+    summary = json.loads(out.split("SUMMARY", 1)[1])
+    assert summary["interrupted"] == "SIGINT" and 0 < summary["env_steps"] < 100000
+    assert "acting process" not in err  # no lost actor: it was stopped, not killed
