@@ -579,6 +579,21 @@ class ControlServer:
             self.context.term()
 
 
+def warm_kernels() -> None:
+    """Load the stack's compiled kernels (both controller families) on a throwaway simulated
+    robot before serving: the first use after an install compiles them (one
+    to two minutes on 2 cores), which inside a request would outlast a client's timeout."""
+    for controller in ("pakt", "c5"):
+        link = simulated_link({"task": "peg", "task_params": None, "controller": controller, "controller_params": None,
+                               "robot_params": None, "plant_params": None, "gravity_by_robot": False,
+                               "physics_timestep": 5e-4})
+        try:
+            link.reset(*link.task.reset_tcp_pose())
+            link.step(np.full(6, 0.1))
+        finally:
+            link.close()
+
+
 def free_loopback_address() -> str:
     """A ``tcp://127.0.0.1:PORT`` address with a port free right now."""
     with socket.socket() as s:
@@ -587,7 +602,7 @@ def free_loopback_address() -> str:
 
 
 @contextmanager
-def local_server(*args: str, startup_s: float = 60.0):
+def local_server(*args: str, startup_s: float = 300.0):
     """A ``pakt-control-server`` process (``args``: its options) on a free loopback port, for
     tests and benchmarks; yields ``(address, process)`` once it serves, kills it at exit. Its
     log is drained in the background, so a talkative server never blocks on a full pipe."""
@@ -658,6 +673,8 @@ def main(argv: list[str] | None = None) -> None:
                                period_slack_s=args.period_slack_ms / 1e3, simulated_person=args.simulated_person)
     except (ValueError, OSError) as err:
         parser.error(str(err))
+    log.info("loading the controller kernels (compiled once after an install: one to two minutes on 2 cores)")
+    warm_kernels()
     log.info("serving %s (%s, %s%s%s)", server.address, args.backend, "realtime" if args.realtime else "lockstep",
              ", CURVE" if keys else "", ", a simulated person" if args.simulated_person else "")
     try:
