@@ -102,8 +102,10 @@ class Actor:
     on the training env on a robot cell (one robot), which cuts its running episode."""
 
     def __init__(self, cfg: TrainConfig, agent, acting_actor: torch.nn.Module, eval_actor: torch.nn.Module,
-                 episode: int = 0, demo_mean_steps: float | None = None, actor_id: int = 0, env_step: int = 0):
+                 episode: int = 0, demo_mean_steps: float | None = None, actor_id: int = 0, env_step: int = 0,
+                 seed_offset: int = 0):
         self.cfg, self.actor_id, self.episode, self.env_step = cfg, actor_id, episode, env_step
+        self.seed_offset = seed_offset  # several acting processes: their own resets and operator draws
         self.live_view = None
         if cfg.live_view:
             from pakt_rl.training.live_view import LiveView
@@ -113,7 +115,7 @@ class Actor:
         self.env = make_training_env(cfg)
         try:
             self.eval_env = self.env if cfg.one_cell else make_training_env(cfg)
-            self.session = make_session(cfg, self.env, cfg.seed)
+            self.session = make_session(cfg, self.env, cfg.seed + seed_offset)
         except BaseException:
             self.env.close()
             if self.live_view is not None:
@@ -129,7 +131,7 @@ class Actor:
         self._last_start: float | None = None
 
     def _episode_seed(self) -> int:
-        return self.cfg.seed * 1_000_003 + self.episode
+        return self.cfg.seed * 1_000_003 + self.episode + self.seed_offset
 
     def load_weights(self, state: dict, weights: int) -> None:
         """Act with ``state`` (the actor's state dict), published at gradient step ``weights``."""
@@ -232,13 +234,31 @@ def _record_demos(actor: Actor, path, num_demos: int) -> None:
 
 
 # -- the acting process -------------------------------------------------------------------
-def _wire(td: TensorDict) -> dict:
+def wire(td: TensorDict) -> dict:
     """A TensorDict as plain numpy arrays (pickled through a pipe: no shared-memory handles)."""
     return {k: v.numpy() for k, v in td.flatten_keys(".").items()}
 
 
-def _unwire(arrays: dict, batch: int) -> TensorDict:
-    return TensorDict({k: torch.from_numpy(v) for k, v in arrays.items()}, batch_size=[batch]).unflatten_keys(".")
+def unwire(arrays: dict, batch: int) -> TensorDict:
+    """:func:`wire`'s inverse (read-only arrays, as Ray's zero-copy ones, are copied)."""
+    return TensorDict({k: torch.from_numpy(v if v.flags.writeable else v.copy()) for k, v in arrays.items()},
+                      batch_size=[batch]).unflatten_keys(".")
+
+
+def actor_from_state(config: dict, model_state: dict, acting_state: dict, weights: int, episode: int,
+                     demo_mean_steps: float | None, **kwargs) -> Actor:
+    """An acting process's :class:`Actor`, from plain data: the run's config
+    (:meth:`TrainConfig.as_dict`), the learner's agent (its frozen encoder by value: a randomly
+    initialized one too) and the published acting weights with their gradient step; ``kwargs``:
+    :class:`Actor`'s."""
+    cfg = TrainConfig.from_mapping(config)
+    torch.set_num_threads(cfg.threads)
+    agent = make_agent(cfg)
+    agent.load_state_dict(model_state)
+    agent.actor.load_state_dict(acting_state)
+    agent.gradient_steps = weights
+    agent.requires_grad_(False)
+    return Actor(cfg, agent, agent.actor, agent.actor, episode, demo_mean_steps, **kwargs)
 
 
 def _act(config: dict, model_state: dict, acting_state: dict, weights: int, episode: int,
@@ -247,23 +267,22 @@ def _act(config: dict, model_state: dict, acting_state: dict, weights: int, epis
     serves the learner's ``commands`` and, while acting, steps and streams each step to
     ``events`` until ``budget`` steps were sent, the learner pauses or stops it, or the learner's
     process is gone."""
-    # Ctrl-C and SIGTERM reach the whole process group: the learner stops this process itself,
-    # after the steps in flight (a signal here would end it mid-step and lose them).
-    for stop in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(stop, signal.SIG_IGN)
-    cfg = TrainConfig.from_mapping(config)
-    torch.set_num_threads(cfg.threads)
+    # Ctrl-C reaches the whole process group: the learner stops this process itself, after the
+    # steps in flight. SIGTERM (the group's, or the learner's at its exit) ends it after the
+    # current step, which is sent first.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    terminated = []
+    signal.signal(signal.SIGTERM, lambda signum, frame: terminated.append(signum))
     actor = None
     try:
-        agent = make_agent(cfg)
-        agent.load_state_dict(model_state)
-        agent.actor.load_state_dict(acting_state)
-        agent.gradient_steps = weights
-        agent.requires_grad_(False)
-        actor = Actor(cfg, agent, agent.actor, agent.actor, episode, demo_mean_steps, env_step=env_step)
+        actor = actor_from_state(config, model_state, acting_state, weights, episode, demo_mean_steps,
+                                 env_step=env_step)
         events.put(("ready", os.getpid()))
         acting, sent = False, 0
         while True:
+            if terminated:
+                events.put(("stopped", sent))
+                return
             if os.getppid() != learner_pid:
                 print(f"pakt actor: the learner (pid {learner_pid}) is gone; the robot is released and holds",
                       file=sys.stderr, flush=True)
@@ -301,7 +320,7 @@ def _act(config: dict, model_state: dict, acting_state: dict, weights: int, epis
                     events.put(("paused", sent))
                     continue
                 step = actor.step()
-                events.put(("step", _wire(step.transition), step[1:]))
+                events.put(("step", wire(step.transition), step[1:]))
                 sent += 1
     except ServerUnavailable as err:  # the control server went away: the learner says to restart it
         events.put(("server_lost", str(err)))
@@ -337,9 +356,10 @@ class ProcessActing:
             raise ActorLost(f"the acting process sent {message[0]!r} before it was ready")
         self.pid = message[1]
 
-    def _next(self, timeout: float = ACTOR_TIMEOUT_S) -> tuple:
+    def _next(self, timeout: float | None = None) -> tuple:
         """The acting process's next message; :class:`ActorLost` when it reported an error,
-        exited, or sent nothing for ``timeout`` seconds."""
+        exited, or sent nothing for ``timeout`` seconds (default :data:`ACTOR_TIMEOUT_S`)."""
+        timeout = ACTOR_TIMEOUT_S if timeout is None else timeout
         deadline = time.monotonic() + timeout
         while True:
             try:
@@ -364,12 +384,12 @@ class ProcessActing:
             message = self._next()
             kind = message[0]
             if kind == "step":
-                yield ActedStep(_unwire(message[1], 1), *message[2])
+                yield ActedStep(unwire(message[1], 1), *message[2])
             elif kind == "cut":
                 yield EpisodeCut(0)
             elif kind == "evaluated":
                 yield Evaluated(message[1], message[2])
-            elif kind == "paused":
+            elif kind in ("paused", "stopped"):  # stopped: terminated, it has exited after its last step
                 self.acting = False
                 return
 

@@ -319,8 +319,8 @@ class Trainer:
             else:
                 from pakt_rl.training.acting import RayActing
 
-                self.acting = RayActing(cfg, self.agent, self.acting_actor, self.episode_seed(), self.demo_mean_steps,
-                                        self._acting_encoder_state())
+                self.acting = RayActing(cfg, self.agent, self.acting_actor, self.counters["episode"],
+                                        self.demo_mean_steps, self.acting_weights)
         return self.acting
 
     @property
@@ -336,18 +336,6 @@ class Trainer:
             self.acting.publish(self.acting_actor.state_dict(), self.agent.gradient_steps)
         elif self.actor is not None:
             self.actor.weights = self.agent.gradient_steps
-
-    def episode_seed(self) -> int:
-        """The reset seed of the run's next episode (a Ray actor's are offset from it)."""
-        return self.cfg.seed * 1_000_003 + self.counters["episode"]
-
-    def _acting_encoder_state(self) -> dict | None:
-        """The frozen encoder's weights (on the CPU) for Ray's acting processes, which emit
-        stored maps: with cached image features they encode each frame once, beside the
-        learner; None otherwise (state, or raw frames augmented per batch)."""
-        if not self.cfg.pixels or self.cfg.agent.image_features != "cached":
-            return None
-        return {k: v.cpu() for k, v in self.agent.encoder.state_dict().items()}
 
     # -- loop -----------------------------------------------------------------------------
     def _on_signal(self, signum, frame) -> None:

@@ -105,3 +105,32 @@ def test_a_killed_acting_process_loses_no_streamed_step_and_the_same_command_res
     steps = [int(r["env_step"]) for r in csv.DictReader((tmp_path / "progress.csv").open())]
     assert steps == sorted(set(steps)) and max(steps) <= 90
     assert np.isfinite(summary["acting"]["policy_period_p50_ms"])
+
+
+def test_a_stuck_acting_process_holds_the_robot_and_the_learner_says_so(tmp_path, monkeypatch):
+    """SIGSTOP of the acting process (a hung driver, a frozen process): the server, no longer
+    commanded, holds the robot; the learner names the silence after its timeout and keeps
+    every step it received."""
+    import pakt_rl.training.actor as actor_module
+
+    monkeypatch.setattr(actor_module, "ACTOR_TIMEOUT_S", 3.0)
+    with local_server("--realtime") as (address, _):
+        cfg = train_config(tmp_path, **CELL, max_env_steps=200, server=address)
+        trainer = Trainer(cfg)
+        record, stopped = trainer._record, []
+
+        def record_then_stop(step, *args):
+            record(step, *args)
+            if trainer.counters["env_step"] == 30 and not stopped:
+                stopped.append(trainer.acting.pid)
+                os.kill(trainer.acting.pid, signal.SIGSTOP)
+
+        trainer._record = record_then_stop
+        try:
+            with pytest.raises(LinkLost, match="the acting process sent nothing for 3 s"):
+                trainer.run()
+            assert server_info(address)["holding"]
+        finally:
+            os.kill(stopped[0], signal.SIGKILL)
+            trainer.close()
+    assert len(trainer.buffers.online) == trainer.counters["env_step"] >= 30

@@ -100,22 +100,27 @@ def test_a_trainer_built_while_a_spawned_process_reruns_the_script_ends_that_pro
 
 
 def test_async_cached_pixels_are_encoded_on_the_acting_side_as_the_learner_would(tmp_path):
-    """With cached image features the acting process emits each frame's stored maps (frame and
-    crops, by the learner's frozen encoder): the learner encodes nothing while it trains, the
-    stored maps of a frame are the learner's own encoding of it, and each frame is stored once."""
+    """With cached image features the acting process stores each frame's maps (frame and crops)
+    with the learner's frozen encoder, passed by value: the learner encodes nothing while it
+    trains, the stored maps of a frame are the learner's own encoding of it, and each frame is
+    stored once."""
     import warnings
 
     from pakt_rl.agent.encoders import stored_maps
-    from pakt_rl.training.acting import MapEncoding
+    from pakt_rl.training.actor import actor_from_state
 
     pixels = dict(obs="pixels", image_size=32, agent__image_features="cached", agent__cached_crops=3,
                   agent__hidden=[32], agent__bottleneck=16, agent__proprio_dim=8, max_env_steps=40)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # randomly initialized encoder
         trainer = Trainer(async_config(tmp_path, **pixels))
-        encoding = MapEncoding(trainer._acting_encoder_state(), crops=3, padding=4, seed=5)
-    frame = torch.randint(0, 256, (2, 32, 32, 3), generator=torch.Generator().manual_seed(0), dtype=torch.uint8)
-    stored = torch.from_numpy(encoding(frame.numpy()))
+        # The acting process's actor, built as it builds it (from the learner's state dicts).
+        acting = actor_from_state(trainer.cfg.as_dict(), trainer.agent.state_dict(), trainer.acting_actor.state_dict(),
+                                  0, 0, None)
+    obs, _ = acting.env.reset(seed=0)
+    stored = acting.policy.observe(obs)["maps"]
+    acting.close()
+    frame = acting.policy.fields(obs)["pixels"]
     assert stored.shape[:2] == (3, 2) and stored.dtype == torch.float16
     # The frame's maps are the learner's own encoding of it (its weights, random ones too, by value).
     torch.testing.assert_close(stored[0], stored_maps(trainer.agent.encoder, frame[None], 1, 0, torch.Generator())[0],
@@ -174,3 +179,34 @@ def test_ctrl_c_on_an_async_run_stops_it_with_a_checkpoint_not_a_lost_actor(tmp_
     summary = json.loads(out.split("SUMMARY", 1)[1])
     assert summary["interrupted"] == "SIGINT" and 0 < summary["env_steps"] < 100000
     assert "acting process" not in err  # no lost actor: it was stopped, not killed
+
+
+def test_sigterm_to_the_process_group_stops_an_async_run_with_a_checkpoint(tmp_path):
+    """SIGTERM to the whole group (a service manager, ``timeout``): the acting process sends its
+    last step and exits; the learner stops as interrupted, not as a lost actor; a script that
+    never calls close() still exits (multiprocessing terminates the acting process at exit)."""
+    import json
+    import os
+    import signal
+    import time
+
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import json\nfrom tests.rl.test_acting import async_config\nfrom pakt_rl.training.trainer import Trainer\n"
+        "from pathlib import Path\n"
+        "if __name__ == '__main__':\n"
+        f"    summary = Trainer(async_config(Path({str(tmp_path / 'run')!r}), max_env_steps=100000)).run()\n"
+        "    print('SUMMARY', json.dumps(summary))\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, str(script)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    progress = tmp_path / "run" / "progress.csv"
+    deadline = time.monotonic() + 240
+    while not (progress.exists() and len(progress.read_text().splitlines()) > 2):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()[-2000:]
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err[-2000:]
+    summary = json.loads(out.split("SUMMARY", 1)[1])
+    assert summary["interrupted"] == "SIGTERM" and 0 < summary["env_steps"] < 100000

@@ -267,11 +267,14 @@ def test_train_classifier_cli_reports_precision_and_recall(tmp_path):
     trainer = Trainer(tiny(tmp_path / "train", max_env_steps=60, classifier=str(run / "classifier.pt")))
     assert trainer.env.obs_mode == "pixels" and trainer.env.reward_fn is not None
     assert trainer.run()["env_steps"] == 60
-    # The asynchronous acting side rewards from the classifier too.
-    from pakt_rl.training.acting import make_acting_env
+    # An acting process (mode=async, distributed) rewards from the classifier too, and stores the state only.
+    from pakt_rl.training.actor import actor_from_state
 
-    acting = make_acting_env(tiny(tmp_path / "acting", classifier=str(run / "classifier.pt")).as_dict(), 0)
-    assert acting._env.unwrapped.reward_fn is not None and "pixels" not in acting.observation_spec.keys()
+    cfg = tiny(tmp_path / "acting", classifier=str(run / "classifier.pt"))
+    acting = actor_from_state(cfg.as_dict(), trainer.agent.state_dict(), trainer.agent.actor.state_dict(), 0, 0, None)
+    step = acting.step()
+    acting.close()
+    assert acting.env.reward_fn is not None and "pixels" not in step.transition.keys()
 
 
 
