@@ -25,26 +25,9 @@ import numpy as np
 MODES = ("sync", "async")
 
 
-def _server_info(address: str) -> dict:
-    """The server's own report (a read-only ``state`` request: no session needed)."""
-    import zmq
-
-    from pakt_env.remote import protocol
-
-    socket = zmq.Context.instance().socket(zmq.REQ)
-    socket.setsockopt(zmq.LINGER, 0)
-    socket.connect(address)
-    try:
-        socket.send(protocol.encode({"type": "state"}))
-        if not socket.poll(10_000):
-            raise TimeoutError(f"{address} did not answer a state request")
-        return protocol.decode(socket.recv_multipart()[0])["state"]["server"]
-    finally:
-        socket.close(0)
-
-
 def cell_run(obs: str, mode: str, env_steps: int, out: Path, training_starts: int, task: str = "peg") -> dict:
     """One run of ``env_steps`` against a fresh real-time server; its figures once training began."""
+    from pakt_env.remote.client import server_report
     from pakt_env.remote.server import local_server
     from pakt_rl.config import TrainConfig
     from pakt_rl.training.actor import policy_period_stats
@@ -63,10 +46,10 @@ def cell_run(obs: str, mode: str, env_steps: int, out: Path, training_starts: in
 
         def marked(step, *args):  # the server's hold count when training starts and at the last step
             if trainer.counters["env_step"] == training_starts:
-                marks["start"] = (_server_info(address)["holds"], time.perf_counter(), trainer.agent.gradient_steps)
+                marks["start"] = (server_report(address)["holds"], time.perf_counter(), trainer.agent.gradient_steps)
             record(step, *args)
             if trainer.counters["env_step"] == env_steps:
-                marks["end"] = (_server_info(address)["holds"], time.perf_counter(), trainer.agent.gradient_steps)
+                marks["end"] = (server_report(address)["holds"], time.perf_counter(), trainer.agent.gradient_steps)
 
         trainer._record = marked
         try:

@@ -77,26 +77,14 @@ class Rehearsal:
 
     def server_figures(self) -> dict | None:
         """The server's own report (holds, ticks, late and missed ticks, fault), or None."""
-        import zmq
-
-        from pakt_env.remote import protocol
+        from pakt_env.remote.client import ServerError, ServerUnavailable, server_report
         from pakt_env.remote.keys import ClientKeys
 
-        socket = zmq.Context.instance().socket(zmq.REQ)
-        socket.setsockopt(zmq.LINGER, 0)
-        ClientKeys.from_mapping(self.client_keys).apply(socket)
-        socket.connect(self.address)
         try:
-            socket.send(protocol.encode({"type": "state"}))
-            if not socket.poll(5000):
-                return None
-            reply = protocol.decode(socket.recv_multipart()[0])
-            if reply["type"] != "state":
-                return None
-            server = reply["state"]["server"]
-            return {k: server.get(k) for k in ("holds", "ticks", "late_ticks", "missed_ticks", "fault", "holding")}
-        finally:
-            socket.close(0)
+            server = server_report(self.address, ClientKeys.from_mapping(self.client_keys), timeout=5.0)
+        except (ServerUnavailable, ServerError):
+            return None
+        return {k: server.get(k) for k in ("holds", "ticks", "late_ticks", "missed_ticks", "fault", "holding")}
 
     @property
     def client_keys(self) -> dict[str, str]:

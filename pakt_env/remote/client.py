@@ -58,6 +58,30 @@ def _dead_local_client(name: str) -> bool:
     return False
 
 
+def server_report(address: str, keys: ClientKeys | None = None, timeout: float = 10.0) -> dict:
+    """A server's own figures (``holds``, ``holding``, ``ticks``, late and missed ticks, ``fault``
+    ...: a ``state`` reply's ``server`` part) through a read-only request, which needs no
+    session: what a monitor or a benchmark reads beside the owner. :class:`ServerUnavailable`
+    without a reply in ``timeout`` s; :class:`ServerError` before any robot is configured."""
+    import zmq
+
+    socket = zmq.Context.instance().socket(zmq.REQ)
+    socket.setsockopt(zmq.LINGER, 0)
+    if keys is not None:
+        keys.apply(socket)
+    socket.connect(address)
+    try:
+        socket.send(protocol.encode({"type": "state"}))
+        if not socket.poll(int(timeout * 1000)):
+            raise ServerUnavailable(f"control server {address} did not answer a 'state' request within {timeout:g} s")
+        reply = protocol.decode(socket.recv_multipart()[0], ("state", "error"))
+        if reply["type"] == "error":
+            raise ServerError(f"control server {address}: {reply.get('error')}")
+        return reply["state"]["server"]
+    finally:
+        socket.close(0)
+
+
 class RemoteRobot(RobotLink):
     """A robot link served at ``address`` (``tcp://HOST:PORT``), configured at connect with
     ``configuration`` (the env's task, controller, robot and plant settings); ``keys`` for a

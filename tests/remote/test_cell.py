@@ -13,8 +13,7 @@ import torch
 zmq = pytest.importorskip("zmq")
 
 from pakt_env.envs import PaktEnv  # noqa: E402
-from pakt_env.remote import protocol  # noqa: E402
-from pakt_env.remote.client import ServerBusy  # noqa: E402
+from pakt_env.remote.client import ServerBusy, server_report  # noqa: E402
 from pakt_env.remote.server import free_loopback_address, local_server  # noqa: E402
 from pakt_rl.training.trainer import LinkLost, Trainer  # noqa: E402
 from tests.rl.helpers import train_config  # noqa: E402
@@ -24,17 +23,19 @@ CELL = dict(obs="state", condition="hybrid", mode="async", num_demos=1, training
             task__episode_length=40)
 
 
-def server_info(address: str) -> dict:
-    """The server's own report (a read-only ``state`` request, no session)."""
-    socket = zmq.Context.instance().socket(zmq.REQ)
-    socket.setsockopt(zmq.LINGER, 0)
-    socket.connect(address)
-    try:
-        socket.send(protocol.encode({"type": "state"}))
-        assert socket.poll(10_000), "the server did not answer"
-        return protocol.decode(socket.recv_multipart()[0])["state"]["server"]
-    finally:
-        socket.close(0)
+def signal_actor_at(trainer: Trainer, env_step: int, signum: int) -> list[int]:
+    """Send ``signum`` to ``trainer``'s acting process once the learner has stored ``env_step``
+    steps; returns the list that then holds the process's pid."""
+    record, sent = trainer._record, []
+
+    def record_then_signal(step, *args):
+        record(step, *args)
+        if trainer.counters["env_step"] == env_step and not sent:
+            sent.append(trainer.acting.pid)
+            os.kill(trainer.acting.pid, signum)
+
+    trainer._record = record_then_signal
+    return sent
 
 
 def test_the_acting_process_is_the_robots_only_client_and_keeps_its_period_while_learning(tmp_path):
@@ -78,22 +79,14 @@ def test_a_killed_acting_process_loses_no_streamed_step_and_the_same_command_res
     with local_server("--address", address, "--realtime", "--lease-s", "1") as _:
         cfg = train_config(tmp_path, **CELL, max_env_steps=90, server=address)
         first = Trainer(cfg)
-        record, killed = first._record, []
-
-        def record_then_kill(step, *args):
-            record(step, *args)
-            if first.counters["env_step"] == 40 and not killed:
-                killed.append(first.acting.pid)
-                os.kill(first.acting.pid, signal.SIGKILL)
-
-        first._record = record_then_kill
+        signal_actor_at(first, 40, signal.SIGKILL)
         with pytest.raises(LinkLost, match=r"acting process exited .*checkpoint written at env step \d+ .*rerun the "
                                            "same command to resume"):
             first.run()
         first.close()
         received = first.counters["env_step"]
         assert received >= 40 and len(first.buffers.online) == received  # the steps in flight were received too
-        assert server_info(address)["holding"]  # no command since the kill: the server holds the pose
+        assert server_report(address)["holding"]  # no command since the kill: the server holds the pose
         collected = first.buffers.online[:]
         resumed = Trainer(cfg)
         summary = resumed.run()
@@ -117,19 +110,11 @@ def test_a_stuck_acting_process_holds_the_robot_and_the_learner_says_so(tmp_path
     with local_server("--realtime") as (address, _):
         cfg = train_config(tmp_path, **CELL, max_env_steps=200, server=address)
         trainer = Trainer(cfg)
-        record, stopped = trainer._record, []
-
-        def record_then_stop(step, *args):
-            record(step, *args)
-            if trainer.counters["env_step"] == 30 and not stopped:
-                stopped.append(trainer.acting.pid)
-                os.kill(trainer.acting.pid, signal.SIGSTOP)
-
-        trainer._record = record_then_stop
+        stopped = signal_actor_at(trainer, 30, signal.SIGSTOP)
         try:
             with pytest.raises(LinkLost, match="the acting process sent nothing for 3 s"):
                 trainer.run()
-            assert server_info(address)["holding"]
+            assert server_report(address)["holding"]
         finally:
             os.kill(stopped[0], signal.SIGKILL)
             trainer.close()

@@ -3,7 +3,6 @@ server's physics while the client's dead-man switch holds guide mode, and the cl
 stand-in person (operator.stand_in) that works the switches and the SpaceMouse from the cell's
 truth. Lockstep servers in a thread, bound to 127.0.0.1, stopped at teardown."""
 
-import threading
 
 import numpy as np
 import pytest
@@ -14,25 +13,6 @@ from pakt_env.envs import PaktEnv  # noqa: E402
 from pakt_env.operators import Person  # noqa: E402
 from pakt_env.operators.session import OperatorSession  # noqa: E402
 from pakt_env.remote.server import ControlServer  # noqa: E402
-
-
-@pytest.fixture
-def serve():
-    started = []
-
-    def start(**kwargs):
-        server = ControlServer("tcp://127.0.0.1:*", **kwargs)
-        stop = threading.Event()
-        thread = threading.Thread(target=server.serve, args=(stop,), daemon=True)
-        thread.start()
-        started.append((server, stop, thread))
-        return server
-
-    yield start
-    for server, stop, thread in started:
-        stop.set()
-        thread.join(timeout=5)
-        server.close()
 
 
 def test_the_servers_simulated_person_pushes_the_robot_only_while_the_dead_man_switch_is_held(serve):

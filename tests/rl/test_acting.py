@@ -148,22 +148,21 @@ def test_async_cached_pixels_are_encoded_on_the_acting_side_as_the_learner_would
     assert 41 <= trainer.buffers.online._len <= 40 + ends + 1  # each frame once: obs shared with the last next
 
 
-def test_ctrl_c_on_an_async_run_stops_it_with_a_checkpoint_not_a_lost_actor(tmp_path):
-    """SIGINT to the whole process group (Ctrl-C in a terminal) reaches the acting process too:
-    it ignores it, and the learner stops it after the steps in flight, as in mode=sync."""
+def _signal_a_training_script(tmp_path, signum: int, close: bool) -> dict:
+    """A long async run in its own process group; once it has logged rows, ``signum`` to the
+    whole group (a terminal's Ctrl-C, a service manager's SIGTERM); returns the run's summary.
+    ``close``: the script closes the trainer (else multiprocessing ends the acting process)."""
     import json
     import os
-    import signal
     import time
 
     script = tmp_path / "run.py"
     script.write_text(
-        "import json\nfrom tests.rl.test_acting import async_config\nfrom pakt_rl.training.trainer import Trainer\n"
-        "from pathlib import Path\n"
+        "import json\nfrom pathlib import Path\nfrom tests.rl.test_acting import async_config\n"
+        "from pakt_rl.training.trainer import Trainer\n"
         "if __name__ == '__main__':\n"
         f"    trainer = Trainer(async_config(Path({str(tmp_path / 'run')!r}), max_env_steps=100000))\n"
-        "    summary = trainer.run()\n"
-        "    trainer.close()\n"
+        "    summary = trainer.run()\n" + ("    trainer.close()\n" if close else "") +
         "    print('SUMMARY', json.dumps(summary))\n")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen([sys.executable, str(script)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -173,40 +172,27 @@ def test_ctrl_c_on_an_async_run_stops_it_with_a_checkpoint_not_a_lost_actor(tmp_
     while not (progress.exists() and len(progress.read_text().splitlines()) > 2):
         assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()[-2000:]
         time.sleep(0.2)
-    os.killpg(proc.pid, signal.SIGINT)
+    os.killpg(proc.pid, signum)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err[-2000:]
-    summary = json.loads(out.split("SUMMARY", 1)[1])
-    assert summary["interrupted"] == "SIGINT" and 0 < summary["env_steps"] < 100000
     assert "acting process" not in err  # no lost actor: it was stopped, not killed
+    return json.loads(out.split("SUMMARY", 1)[1])
+
+
+def test_ctrl_c_on_an_async_run_stops_it_with_a_checkpoint_not_a_lost_actor(tmp_path):
+    """SIGINT to the whole process group reaches the acting process too: it ignores it, and the
+    learner stops it after the steps in flight, as in mode=sync."""
+    import signal
+
+    summary = _signal_a_training_script(tmp_path, signal.SIGINT, close=True)
+    assert summary["interrupted"] == "SIGINT" and 0 < summary["env_steps"] < 100000
 
 
 def test_sigterm_to_the_process_group_stops_an_async_run_with_a_checkpoint(tmp_path):
-    """SIGTERM to the whole group (a service manager, ``timeout``): the acting process sends its
-    last step and exits; the learner stops as interrupted, not as a lost actor; a script that
-    never calls close() still exits (multiprocessing terminates the acting process at exit)."""
-    import json
-    import os
+    """SIGTERM to the whole group: the acting process sends its last step and exits; the learner
+    stops as interrupted, not as a lost actor; a script that never calls close() still exits
+    (multiprocessing terminates the acting process at exit)."""
     import signal
-    import time
 
-    script = tmp_path / "run.py"
-    script.write_text(
-        "import json\nfrom tests.rl.test_acting import async_config\nfrom pakt_rl.training.trainer import Trainer\n"
-        "from pathlib import Path\n"
-        "if __name__ == '__main__':\n"
-        f"    summary = Trainer(async_config(Path({str(tmp_path / 'run')!r}), max_env_steps=100000)).run()\n"
-        "    print('SUMMARY', json.dumps(summary))\n")
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen([sys.executable, str(script)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
-    progress = tmp_path / "run" / "progress.csv"
-    deadline = time.monotonic() + 240
-    while not (progress.exists() and len(progress.read_text().splitlines()) > 2):
-        assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()[-2000:]
-        time.sleep(0.2)
-    os.killpg(proc.pid, signal.SIGTERM)
-    out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 0, err[-2000:]
-    summary = json.loads(out.split("SUMMARY", 1)[1])
+    summary = _signal_a_training_script(tmp_path, signal.SIGTERM, close=False)
     assert summary["interrupted"] == "SIGTERM" and 0 < summary["env_steps"] < 100000
