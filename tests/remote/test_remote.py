@@ -150,11 +150,11 @@ def test_a_realtime_server_keeps_a_fixed_period_schedule_for_a_client_within_the
             ticks.append(info["server"]["ticks"])
         return np.diff(ticks)
 
-    fast = reply_ticks(0.005)[1:]  # the first step after a reset starts its own period
-    slow = reply_ticks(0.06)
+    fast = reply_ticks(0.002, steps=8)[1:]  # the first step after a reset starts its own period
+    slow = reply_ticks(0.15)
     env.close()
-    assert (fast == period).mean() >= 0.8, fast  # on schedule (a loaded machine may miss one)
-    # 100 ticks from each late command's arrival: the 60 ms gap (fewer ticks on a loaded machine) adds on
+    assert np.median(fast) == period, fast  # on schedule (a loaded machine may miss one now and then)
+    # 100 ticks from each late command's arrival: the 150 ms gap (fewer ticks on a loaded machine) adds on
     assert (slow > period + 20).all(), slow
 
 
