@@ -15,7 +15,8 @@ takes the newest published weights before each step. Each step carries the gradi
 the weights that chose it (the learner logs the staleness) and the time since the previous
 step's start (the policy period). When the learner's process is gone the actor releases the
 robot (the server holds its pose) and exits with one line; when the actor is gone the learner
-says so within ``ACTOR_TIMEOUT_S`` (:class:`ActorLost`) and keeps what it received.
+says so within ``ACTOR_TIMEOUT_S`` (:class:`ActorLost`) and keeps what it received; an
+evaluation (minutes of rollouts on a robot) sends a sign of life every second.
 """
 
 from __future__ import annotations
@@ -168,14 +169,15 @@ class Actor:
                          info["takeover_reason"], info["status"] or "", info.get("guide_clipped", 0) > 0,
                          self.weights, period)
 
-    def evaluate(self, trials: int, seed: int) -> tuple[dict, bool]:
-        """:func:`~pakt_rl.training.evaluation.evaluate` with the evaluation weights; returns the
-        result and whether it cut the running training episode (one robot cell)."""
+    def evaluate(self, trials: int, seed: int, on_step=None) -> tuple[dict, bool]:
+        """:func:`~pakt_rl.training.evaluation.evaluate` with the evaluation weights (``on_step``
+        after each of its steps); returns the result and whether it cut the running training
+        episode (one robot cell)."""
         cut = self.eval_env is self.env and self._observed is not None
         if cut:
             self._observed = None
             self.episode += 1
-        result = evaluate(self.eval_policy, self.eval_env, trials, seed=seed)
+        result = evaluate(self.eval_policy, self.eval_env, trials, seed=seed, on_step=on_step)
         if self.live_view is not None:
             self.live_view.evaluated(result)
         return result, cut
@@ -264,9 +266,9 @@ def actor_from_state(config: dict, model_state: dict, acting_state: dict, weight
 def _act(config: dict, model_state: dict, acting_state: dict, weights: int, episode: int,
          demo_mean_steps: float | None, budget: int, env_step: int, commands, events, learner_pid: int) -> None:
     """The acting process: builds its :class:`Actor` (the env connects to the robot here), then
-    serves the learner's ``commands`` and, while acting, steps and streams each step to
-    ``events`` until ``budget`` steps were sent, the learner pauses or stops it, or the learner's
-    process is gone."""
+    serves the learner's ``commands`` in order and, while acting, steps and streams each step to
+    ``events`` until ``budget`` steps were sent (it then waits for the learner's pause), the
+    learner pauses or stops it, or the learner's process is gone."""
     # Ctrl-C reaches the whole process group: the learner stops this process itself, after the
     # steps in flight. SIGTERM (the group's, or the learner's at its exit) ends it after the
     # current step, which is sent first.
@@ -304,9 +306,16 @@ def _act(config: dict, model_state: dict, acting_state: dict, weights: int, epis
                 elif kind == "pause":
                     acting = False
                     events.put(("paused", sent))
-                elif kind == "evaluate":
+                elif kind == "evaluate":  # minutes on a robot: a sign of life every second meanwhile
                     _, trials, seed, tag = command
-                    result, cut = actor.evaluate(trials, seed)
+                    alive = [time.monotonic()]
+
+                    def sign_of_life(alive=alive):
+                        if time.monotonic() - alive[0] > 1.0:
+                            alive[0] = time.monotonic()
+                            events.put(("alive",))
+
+                    result, cut = actor.evaluate(trials, seed, on_step=sign_of_life)
                     if cut:
                         events.put(("cut",))
                     events.put(("evaluated", tag, result))
@@ -315,9 +324,8 @@ def _act(config: dict, model_state: dict, acting_state: dict, weights: int, epis
                     events.put(("recorded", command[1]))
                 continue
             if acting:
-                if sent >= budget:
+                if sent >= budget:  # the learner stops at its budget on its own count, then pauses this
                     acting = False
-                    events.put(("paused", sent))
                     continue
                 step = actor.step()
                 events.put(("step", wire(step.transition), step[1:]))
@@ -374,6 +382,9 @@ class ProcessActing:
                 raise ActorLost(f"the acting process failed: {message[1]}")
             if message[0] == "server_lost":
                 raise ServerUnavailable(message[1])
+            if message[0] == "alive":  # evaluating: the silence timeout starts over
+                deadline = time.monotonic() + timeout
+                continue
             return message
 
     def events(self) -> Iterator[Event]:
@@ -409,7 +420,8 @@ class ProcessActing:
             pass
 
     def pause(self) -> list[Event]:
-        """Stop acting; returns the events streamed before the actor paused (none are lost)."""
+        """Stop acting; returns the events streamed before the actor paused (none are lost: the
+        results of evaluations requested before come first, the commands being taken in order)."""
         if not self.acting:
             return []
         self.commands.put(("pause",))

@@ -11,14 +11,15 @@ from pakt_rl.agent.policy import Policy
 
 
 def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: int,
-                           frames: list | None = None) -> list[dict]:
+                           frames: list | None = None, on_step=None) -> list[dict]:
     """Deterministic rollouts without interventions from ``env.reset(seed=seed + i)``, each
     ending where the env's reward says success or at the time limit: per rollout ``success``
     (the ground-truth test at the last step), ``steps`` (10 Hz), the final TCP position ``tcp_p``
     [m, base frame], ``clipped_steps`` (steps on which the workspace box clipped the target), the
     first and last observations ``start_obs`` / ``end_obs`` and ``reward_confusion``
     (:class:`RewardConfusion` counts of the reward's verdict against the ground truth over its
-    steps). With ``frames`` (and ``render_mode="rgb_array"``) the first rollout's frames are appended."""
+    steps). With ``frames`` (and ``render_mode="rgb_array"``) the first rollout's frames are appended;
+    ``on_step()`` is called after every env step (an acting process's sign of life)."""
     rows = []
     for i in range(rollouts):
         obs, _ = env.reset(seed=seed + i)
@@ -29,6 +30,8 @@ def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: in
         clipped, confusion = 0, RewardConfusion()
         for step in range(env.task.episode_length):  # noqa: B007 (the step count is the length)
             obs, reward, terminated, truncated, info = env.step(policy(obs, deterministic=True))
+            if on_step is not None:
+                on_step()
             clipped += int(info["workspace_clipped"])
             confusion.add(reward > 0, info["success"], info["status"])
             if record:
@@ -41,11 +44,12 @@ def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: in
     return rows
 
 
-def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None) -> dict:
+def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None,
+             on_step=None) -> dict:
     """Success rate (ground truth) and mean cycle time [s] of the successful ones (failures and
     timeouts excluded, as the paper defines it) over :func:`deterministic_rollouts`; with a
     learned reward (``env.reward_fn``) also its ``reward_confusion`` report over all their steps."""
-    rows = deterministic_rollouts(policy, env, rollouts, seed, frames)
+    rows = deterministic_rollouts(policy, env, rollouts, seed, frames, on_step)
     cycle_times = [r["steps"] * env.robot.policy_dt for r in rows if r["success"]]
     result = {"success_rate": len(cycle_times) / rollouts,
               "cycle_time_s": float(np.mean(cycle_times)) if cycle_times else None}
