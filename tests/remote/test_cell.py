@@ -60,7 +60,7 @@ def test_the_acting_process_is_the_robots_only_client_and_keeps_its_period_while
     assert final["trials"] == 1 and 0.0 <= final["success_rate"] <= 1.0
     acting = summary["acting"]
     # The server's step returns after its 100 ticks at 1 kHz: the actor's period is the robot's,
-    # whatever the learner does (4 gradient steps per env step here: ~160 ms each in sync), give or
+    # whatever the learner does (4 gradient steps per env step here: ~160 ms of learning), give or
     # take a loaded machine (101-103 ms alone here, 116 ms beside another test's training run).
     period = 1e3 * cfg.robot_params.policy_dt
     assert period <= acting["policy_period_p50_ms"] < period + 40
