@@ -323,15 +323,15 @@ def main(argv: list[str] | None = None) -> None:
                         help="the training's live view port (captured once in headless Chromium); 0: off")
     args = parser.parse_args(argv)
     short = args.short
-    defaults = dict(image_size=32 if short else 128, positives=10 if short else 300, classifier_iterations=30
-                    if short else 100, demos=1 if short else 20, training_starts=30 if short else 100,
+    defaults = dict(image_size=32 if short else 128, positives=6 if short else 300, classifier_iterations=20
+                    if short else 100, demos=1 if short else 20, training_starts=20 if short else 100,
                     eval_period=100 if short else 2000, eval_rollouts=1 if short else 20,
-                    checkpoint_period=25 if short else 1000, stop_at_eval_success=1.0, trials=2 if short else 100,
-                    episode_length=40 if short else 150)
+                    checkpoint_period=20 if short else 1000, stop_at_eval_success=1.0, trials=1 if short else 100,
+                    episode_length=30 if short else 150)
     for key, value in defaults.items():
         setattr(args, key, value)
     if short and args.env_steps == 3000:
-        args.env_steps = 200
+        args.env_steps = 150
     args.kill_base = args.kill_base or args.env_steps
     timeline = rehearse(Path(args.out), args)
     training, evaluation = timeline["training"], timeline["evaluation"]

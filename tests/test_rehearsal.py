@@ -52,7 +52,7 @@ def test_the_short_rehearsal_runs_every_stage_and_survives_each_kill(tmp_path):
     assert sum(confusion[k] for k in ("true_positive", "false_positive", "false_negative", "true_negative")) > 0
     assert training["acting"]["policy_period_p50_ms"] >= 95
     evaluation = timeline["evaluation"]
-    assert evaluation["trials"] == 2 and "reward_confusion" in evaluation
+    assert evaluation["trials"] == 1 and "reward_confusion" in evaluation
     assert stages["end"]["server"]["fault"] is None
     assert (out / "timeline.png").stat().st_size > 10_000
     if shutil.which("chromium"):

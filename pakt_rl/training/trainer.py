@@ -161,6 +161,7 @@ class Trainer:
         # cell the acting process is the robot's only client).
         self.actor = Actor(cfg, self.agent, self.acting_actor, self.agent.actor) if cfg.mode == "sync" else None
         self.acting = None
+        self._acting_weights = 0
         self.journal = None  # mode=async: the steps received since the last checkpoint (run() opens it)
         self.counters = fresh_counters()
         self.last = {}
@@ -235,10 +236,12 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
         self.generator.set_state(state["generator"])
         self.rng.bit_generator.state = state["numpy_rng"]
+        # The gradient step of the weights last published (their staleness counts from it).
+        self._acting_weights = int(state.get("acting_weights", self.agent.gradient_steps))
         if self.actor is not None:  # acting here: its operator's draws and its episodes' reset seeds go on
             self.actor.session.set_random_state(state.get("operator_rng"))  # absent in checkpoints before it was kept
             self.actor.episode, self.actor.env_step = self.counters["episode"], self.counters["env_step"]
-            self.actor.weights = int(state.get("acting_weights", self.agent.gradient_steps))
+            self.actor.weights = self._acting_weights
         self.buffers.load(folder / "buffers")
         return True
 
@@ -326,7 +329,7 @@ class Trainer:
     @property
     def acting_weights(self) -> int:
         """The gradient step of the weights last published to the acting side."""
-        return getattr(self, "_acting_weights", 0)
+        return self._acting_weights
 
     def publish(self) -> None:
         """Publish the actor's weights to the acting side, tagged with the gradient step."""
@@ -362,11 +365,13 @@ class Trainer:
         self.counters["wall_s"] = self._wall0 + time.perf_counter() - self._t0
         if step.done:
             log_.update(self._episode_row(step.actor, step.success, rewarded))
-        if learn and self.counters["env_step"] % cfg.eval_period == 0:
+        evaluating = learn and self.counters["env_step"] % cfg.eval_period == 0
+        if evaluating:
             log_.expect_evaluation()
+        log_.flush(self._row_base())  # an evaluated step's row waits for the result, with this step's counters
+        if evaluating:
             self.acting.request_evaluation(cfg.eval_rollouts, 10_000 + self.counters["env_step"],
                                            self.counters["env_step"])
-        log_.flush(self._row_base())
         self._checkpoint_due = self._checkpoint_due or self.counters["env_step"] % cfg.checkpoint_period == 0
         self._between_episodes = step.done
         if not log_.awaiting_evaluation:

@@ -80,13 +80,13 @@ def test_a_killed_acting_process_loses_no_streamed_step_and_the_same_command_res
     with local_server("--address", address, "--realtime", "--lease-s", "1") as _:
         cfg = train_config(tmp_path, **CELL, max_env_steps=90, server=address)
         first = Trainer(cfg)
-        signal_actor_at(first, 40, signal.SIGKILL)
+        signal_actor_at(first, 60, signal.SIGKILL)
         with pytest.raises(LinkLost, match=r"acting process exited .*checkpoint written at env step \d+ .*rerun the "
                                            "same command to resume"):
             first.run()
         first.close()
         received = first.counters["env_step"]
-        assert received >= 40 and len(first.buffers.online) == received  # the steps in flight were received too
+        assert received >= 60 and len(first.buffers.online) == received  # the steps in flight were received too
         assert server_report(address)["holding"]  # no command since the kill: the server holds the pose
         collected = first.buffers.online[:]
         resumed = Trainer(cfg)
@@ -99,6 +99,9 @@ def test_a_killed_acting_process_loses_no_streamed_step_and_the_same_command_res
     steps = [int(r["env_step"]) for r in csv.DictReader((tmp_path / "progress.csv").open())]
     assert steps == sorted(set(steps)) and max(steps) <= 90
     assert np.isfinite(summary["acting"]["policy_period_p50_ms"])
+    # The resumed actor's weights keep their gradient step: staleness counts from the last
+    # publication (every 10 steps), not from zero (the first run made about 40 gradient steps).
+    assert summary["acting"]["weight_staleness_max"] <= 2 * cfg.publish_interval + 5
 
 
 def test_a_stuck_acting_process_holds_the_robot_and_the_learner_says_so(tmp_path, monkeypatch):

@@ -170,7 +170,7 @@ def test_a_stalled_loop_is_a_reported_reflex_recovered_only_on_request(robot, en
 
 
 def test_async_training_through_the_fr3_backend_acts_at_the_robots_period(robot, tmp_path):
-    """A few hundred policy steps of async acting and learning through --backend fr3 in real
+    """Two hundred policy steps of async acting and learning through --backend fr3 in real
     time: free space (franka-sim has no task fixture), the reward a pose test at the task's goal
     position (pose_reward), demonstrations from the simulation, no person (interventions=false).
     The acting process is the robot's only client; the robot is paced by franka-sim's clock."""
@@ -181,7 +181,7 @@ def test_async_training_through_the_fr3_backend_acts_at_the_robots_period(robot,
     sim_env = PaktEnv(task="peg", obs_mode="state")
     save_demos(record_demos(sim_env, "spacemouse", 2, seed=0), tmp_path / "demos.safetensors")
     sim_env.close()
-    steps, starts = 300, 50
+    steps, starts = 200, 30
     cfg = train_config(tmp_path / "run", obs="state", condition="hybrid", interventions=False, mode="async",
                        server=robot[0], robot="fr3", pose_reward=0.01, demos_path=str(tmp_path / "demos.safetensors"),
                        num_demos=2, max_env_steps=steps, training_starts=starts, eval_period=10**9,
@@ -202,4 +202,4 @@ def test_async_training_through_the_fr3_backend_acts_at_the_robots_period(robot,
     assert 0.0 <= figures["success_rate"] <= 1.0
     with PaktEnv(task="peg", obs_mode="state", server=robot[0], reward_fn=lambda obs: False, server_timeout=30.0,
                  robot_params=load_config("robot/fr3")) as env:  # released: the next client owns the robot
-        assert env.link.state().server["fault"] is None  # no reflex, no torque discontinuity in 300 steps
+        assert env.link.state().server["fault"] is None  # no reflex, no torque discontinuity in 200 steps

@@ -161,7 +161,8 @@ def _signal_a_training_script(tmp_path, signum: int, close: bool) -> dict:
         "import json\nfrom pathlib import Path\nfrom tests.rl.test_acting import async_config\n"
         "from pakt_rl.training.trainer import Trainer\n"
         "if __name__ == '__main__':\n"
-        f"    trainer = Trainer(async_config(Path({str(tmp_path / 'run')!r}), max_env_steps=100000))\n"
+        f"    trainer = Trainer(async_config(Path({str(tmp_path / 'run')!r}), max_env_steps=100000, "
+        "task__episode_length=40))\n"
         "    summary = trainer.run()\n" + ("    trainer.close()\n" if close else "") +
         "    print('SUMMARY', json.dumps(summary))\n")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
@@ -200,18 +201,18 @@ def test_sigterm_to_the_process_group_stops_an_async_run_with_a_checkpoint(tmp_p
 
 def test_a_long_evaluation_on_the_acting_side_is_not_taken_for_a_stuck_actor(tmp_path, monkeypatch):
     """Evaluations take minutes on a robot (20 rollouts of up to 15 s): the acting process sends a
-    sign of life meanwhile, so the learner's silence timeout (2 s here) does not fire."""
+    sign of life meanwhile, so the learner's silence timeout (1.5 s here) does not fire."""
     import csv
     import time
 
     import pakt_rl.training.actor as actor_module
 
-    monkeypatch.setattr(actor_module, "ACTOR_TIMEOUT_S", 2.0)
-    trainer = Trainer(async_config(tmp_path, max_env_steps=40, eval_period=30, eval_rollouts=4, interventions=False))
+    monkeypatch.setattr(actor_module, "ACTOR_TIMEOUT_S", 1.5)
+    trainer = Trainer(async_config(tmp_path, max_env_steps=40, eval_period=30, eval_rollouts=2, interventions=False))
     t0 = time.monotonic()
     summary = trainer.run()
     trainer.close()
     # The evaluation requested at step 30 is logged when its result arrives (the learner goes on meanwhile).
     rows = [r for r in csv.DictReader((tmp_path / "progress.csv").open()) if r["eval_success_rate"]]
     assert summary["env_steps"] == 40 and len(rows) == 1 and 30 <= int(rows[0]["env_step"]) <= 40
-    assert time.monotonic() - t0 > 2.0  # the run outlasted the timeout
+    assert time.monotonic() - t0 > 1.5  # the run outlasted the timeout

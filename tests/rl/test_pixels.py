@@ -173,7 +173,7 @@ def test_pixel_training_stores_images_on_disk_and_resumes(tmp_path, image_featur
         assert run.obs == "pixels"
         obs, _ = first.eval_env.reset(seed=3)
         torch.testing.assert_close(torch.from_numpy(policy(obs, deterministic=True)),
-                                   torch.from_numpy(first.eval_policy(obs, deterministic=True)))
+                                   torch.from_numpy(first.actor.eval_policy(obs, deterministic=True)))
         resumed = Trainer(train_config(tmp_path, **{**cfg, "max_env_steps": 60}))
         resumed.run()
     assert resumed.counters["env_step"] == 60 and len(resumed.buffers.online) == 60

@@ -98,7 +98,7 @@ def test_evaluations_fall_on_env_step_multiples_and_the_run_stops_at_the_success
     trainers = []
     rates = iter([0.5, 0.95, 1.0, 1.0])
 
-    def fake_evaluate(policy, env, rollouts, seed, frames=None):
+    def fake_evaluate(policy, env, rollouts, seed, frames=None, on_step=None):
         seen.append((trainers[-1].counters["env_step"], seed, rollouts))
         return {"success_rate": next(rates), "cycle_time_s": 3.0}
 

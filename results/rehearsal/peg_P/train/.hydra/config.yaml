@@ -159,11 +159,11 @@ seed: 0
 threads: 1
 num_demos: 20
 demos_path: /work/main/results/rehearsal/peg_P/demos.safetensors
-max_env_steps: 16000
+max_env_steps: 12000
 max_gradient_steps: 1000000
 batch_size: 256
 demo_fraction: 0.5
-buffer_capacity: 32000
+buffer_capacity: 24000
 training_starts: 100
 updates_per_step: 1
 publish_interval: 50

@@ -126,7 +126,7 @@ hydra:
     - classifier=/work/main/results/rehearsal/peg_P/classifier/classifier.pt
     - demos_path=/work/main/results/rehearsal/peg_P/demos.safetensors
     - num_demos=20
-    - max_env_steps=16000
+    - max_env_steps=12000
     - training_starts=100
     - eval_period=2000
     - eval_rollouts=20
@@ -134,7 +134,7 @@ hydra:
     - stop_at_eval_success=1.0
     - final_eval_trials=0
     - progress=false
-    - buffer_capacity=32000
+    - buffer_capacity=24000
     - live_view=8771
     - server=tcp://127.0.0.1:5611
     - server_keys={server_public:/work/main/results/rehearsal/peg_P/keys/server.key,client_secret:/work/main/results/rehearsal/peg_P/keys/policy-pc.key_secret}
@@ -142,7 +142,7 @@ hydra:
   job:
     name: cli
     chdir: null
-    override_dirname: +task=peg,agent.image_features=cached,buffer_capacity=32000,checkpoint_period=1000,classifier=/work/main/results/rehearsal/peg_P/classifier/classifier.pt,condition=pakt,demos_path=/work/main/results/rehearsal/peg_P/demos.safetensors,eval_period=2000,eval_rollouts=20,final_eval_trials=0,image_size=128,interventions=false,live_view=8771,max_env_steps=16000,mode=async,num_demos=20,obs=state,operator.interface=hand,operator.stand_in=true,operator=person,progress=false,server=tcp://127.0.0.1:5611,server_keys={server_public:/work/main/results/rehearsal/peg_P/keys/server.key,client_secret:/work/main/results/rehearsal/peg_P/keys/policy-pc.key_secret},stop_at_eval_success=1.0,task.episode_length=150,training_starts=100
+    override_dirname: +task=peg,agent.image_features=cached,buffer_capacity=24000,checkpoint_period=1000,classifier=/work/main/results/rehearsal/peg_P/classifier/classifier.pt,condition=pakt,demos_path=/work/main/results/rehearsal/peg_P/demos.safetensors,eval_period=2000,eval_rollouts=20,final_eval_trials=0,image_size=128,interventions=false,live_view=8771,max_env_steps=12000,mode=async,num_demos=20,obs=state,operator.interface=hand,operator.stand_in=true,operator=person,progress=false,server=tcp://127.0.0.1:5611,server_keys={server_public:/work/main/results/rehearsal/peg_P/keys/server.key,client_secret:/work/main/results/rehearsal/peg_P/keys/policy-pc.key_secret},stop_at_eval_success=1.0,task.episode_length=150,training_starts=100
     id: ???
     num: ???
     config_name: train

@@ -11,7 +11,7 @@
 - classifier=/work/main/results/rehearsal/peg_P/classifier/classifier.pt
 - demos_path=/work/main/results/rehearsal/peg_P/demos.safetensors
 - num_demos=20
-- max_env_steps=16000
+- max_env_steps=12000
 - training_starts=100
 - eval_period=2000
 - eval_rollouts=20
@@ -19,7 +19,7 @@
 - stop_at_eval_success=1.0
 - final_eval_trials=0
 - progress=false
-- buffer_capacity=32000
+- buffer_capacity=24000
 - live_view=8771
 - server=tcp://127.0.0.1:5611
 - server_keys={server_public:/work/main/results/rehearsal/peg_P/keys/server.key,client_secret:/work/main/results/rehearsal/peg_P/keys/policy-pc.key_secret}
