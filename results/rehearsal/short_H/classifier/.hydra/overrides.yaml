@@ -1,0 +1,13 @@
+- +task=peg
+- labels=person
+- operator=person
+- operator.stand_in=true
+- server=tcp://127.0.0.1:5621
+- server_keys={server_public:results/rehearsal/short_H/keys/server.key,client_secret:results/rehearsal/short_H/keys/policy-pc.key_secret}
+- task.episode_length=30
+- num_positives=6
+- num_negatives=6
+- heldout_positives=3
+- heldout_negatives=3
+- image_size=32
+- iterations=20

@@ -1,0 +1,13 @@
+- +task=peg
+- operator=person
+- operator.stand_in=true
+- operator.interface=spacemouse
+- controller=pakt
+- obs=state
+- image_size=32
+- classifier=results/rehearsal/short_H/classifier/classifier.pt
+- num_demos=1
+- server=tcp://127.0.0.1:5621
+- server_keys={server_public:results/rehearsal/short_H/keys/server.key,client_secret:results/rehearsal/short_H/keys/policy-pc.key_secret}
+- task.episode_length=30
+- out=results/rehearsal/short_H/demos.safetensors

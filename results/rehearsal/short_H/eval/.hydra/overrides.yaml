@@ -1,0 +1,6 @@
+- +task=peg
+- checkpoint=results/rehearsal/short_H/train/checkpoint
+- trials=1
+- server=tcp://127.0.0.1:5621
+- server_keys={server_public:results/rehearsal/short_H/keys/server.key,client_secret:results/rehearsal/short_H/keys/policy-pc.key_secret}
+- out=results/rehearsal/short_H/eval.json
