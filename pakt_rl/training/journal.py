@@ -16,17 +16,9 @@ import pickle
 import struct
 from pathlib import Path
 
-import numpy as np
-import torch
-from tensordict import TensorDict
-
-from pakt_rl.training.actor import ActedStep
+from pakt_rl.training.actor import ActedStep, unwire, wire
 
 HEADER = struct.Struct("<Q")
-
-
-def _arrays(td: TensorDict) -> dict[str, np.ndarray]:
-    return {k: v.numpy() for k, v in td.flatten_keys(".").items()}
 
 
 class StepJournal:
@@ -37,7 +29,7 @@ class StepJournal:
         self.file = self.path.open("ab")
 
     def append(self, step: ActedStep) -> None:
-        record = pickle.dumps((_arrays(step.transition), tuple(step[1:])), protocol=5)
+        record = pickle.dumps((wire(step.transition), tuple(step[1:])), protocol=5)
         self.file.write(HEADER.pack(len(record)) + record)
         self.file.flush()
 
@@ -63,7 +55,6 @@ def read_journal(path: Path) -> list[ActedStep]:
         if at + HEADER.size + size > len(data):
             break  # torn by the kill
         arrays, rest = pickle.loads(data[at + HEADER.size:at + HEADER.size + size])
-        td = TensorDict({k: torch.from_numpy(v) for k, v in arrays.items()}, batch_size=[1]).unflatten_keys(".")
-        steps.append(ActedStep(td, *rest))
+        steps.append(ActedStep(unwire(arrays, 1), *rest))
         at += HEADER.size + size
     return steps

@@ -600,7 +600,6 @@ class RunLog:
         self.periods: list[float] = []
         self.staleness: list[int] = []
         self.all_periods: deque = deque(maxlen=1_000_000)  # this session's, in step order [s]
-        self.arrivals: deque = deque(maxlen=1_000_000)  # when the learner took each step (perf_counter) [s]
         self.max_staleness = 0
         self.sum_staleness = self.steps = 0
 
@@ -616,7 +615,6 @@ class RunLog:
         self.steps += 1
         self.periods.append(step.period_s)
         self.all_periods.append(step.period_s)
-        self.arrivals.append(time.perf_counter())
 
     def update(self, values: dict, evaluation: bool = False) -> None:
         self.row = {**(self.row or {}), **values}
