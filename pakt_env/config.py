@@ -4,7 +4,8 @@
 controller, task, agent) and the run settings. The Hydra CLIs compose the same files; library
 code loads them with :func:`load_config` and builds validated dataclasses with
 :func:`build_dataclass`, which turns an unknown key, a missing key or a wrong type into a
-``ValueError`` that names the key (``controller.stiffness``) and lists the valid ones.
+:class:`~pakt_env.errors.ConfigError` (a ``ValueError``) that names the key
+(``controller.stiffness``) and lists the valid ones.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ from importlib import resources
 from typing import Any
 
 import yaml
+
+from pakt_env.errors import ConfigError
 
 
 def _group_dir(group: str):
@@ -39,15 +42,15 @@ def load_config(path: str) -> dict[str, Any]:
     if not group:
         resource = resources.files("pakt_env.conf").joinpath(f"{name}.yaml")
         if not resource.is_file():
-            raise ValueError(f"unknown top-level config {name!r}")
+            raise ConfigError(f"unknown top-level config {name!r}")
         return yaml.safe_load(resource.read_text())
     resource = _group_dir(group).joinpath(f"{name}.yaml")
     if not resource.is_file():
         try:
             choices = ", ".join(available(group))
         except FileNotFoundError:
-            raise ValueError(f"unknown config group {group!r}") from None
-        raise ValueError(f"unknown {group} config {name!r}; available: {choices}")
+            raise ConfigError(f"unknown config group {group!r}") from None
+        raise ConfigError(f"unknown {group} config {name!r}; available: {choices}")
     return yaml.safe_load(resource.read_text())
 
 
@@ -57,7 +60,7 @@ def merge(base: Mapping[str, Any], overrides: Mapping[str, Any] | None, where: s
     out = dict(base)
     for key, value in (overrides or {}).items():
         if key not in base:
-            raise ValueError(f"unknown key {where}.{key}; valid: {', '.join(sorted(base))}")
+            raise ConfigError(f"unknown key {where}.{key}; valid: {', '.join(sorted(base))}")
         if isinstance(base[key], Mapping) and isinstance(value, Mapping):
             out[key] = merge(base[key], value, f"{where}.{key}")
         else:
@@ -79,22 +82,22 @@ def _check_type(where: str, value: Any, annotation: Any) -> Any:
                 return _check_type(where, value, option)
             except ValueError as err:
                 errors.append(str(err))
-        raise ValueError(errors[0] if errors else f"{where}: unexpected value {value!r}")
+        raise ConfigError(errors[0] if errors else f"{where}: unexpected value {value!r}")
     if annotation is bool:
         if not isinstance(value, bool):
-            raise ValueError(f"{where} must be true or false, got {value!r}")
+            raise ConfigError(f"{where} must be true or false, got {value!r}")
         return value
     if annotation is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"{where} must be an integer, got {value!r}")
+            raise ConfigError(f"{where} must be an integer, got {value!r}")
         return value
     if annotation is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{where} must be a number, got {value!r}")
+            raise ConfigError(f"{where} must be a number, got {value!r}")
         return float(value)
     if annotation is str:
         if not isinstance(value, str):
-            raise ValueError(f"{where} must be a string, got {value!r}")
+            raise ConfigError(f"{where} must be a string, got {value!r}")
         return value
     if dataclasses.is_dataclass(annotation) and isinstance(value, Mapping):
         return build_dataclass(annotation, value, where)
@@ -110,7 +113,7 @@ def build_with_overrides(cls: type[T], base: Mapping[str, Any], overrides: Mappi
     in; with ``name``, the merged ``name`` key must still be it (a file's identity)."""
     values = merge(base, overrides, where)
     if name is not None and values.get("name") != name:
-        raise ValueError(f"{where}.name {values.get('name')!r} does not match the {where} {name!r}")
+        raise ConfigError(f"{where}.name {values.get('name')!r} does not match the {where} {name!r}")
     return build_dataclass(cls, values, where)
 
 
@@ -122,11 +125,11 @@ def build_dataclass(cls: type[T], values: Mapping[str, Any], where: str) -> T:
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(values) - set(fields))
     if unknown:
-        raise ValueError(f"unknown key {where}.{unknown[0]}; valid: {', '.join(sorted(fields))}")
+        raise ConfigError(f"unknown key {where}.{unknown[0]}; valid: {', '.join(sorted(fields))}")
     required = [n for n, f in fields.items()
                 if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
     missing = [n for n in required if n not in values]
     if missing:
-        raise ValueError(f"missing key {where}.{missing[0]}")
+        raise ConfigError(f"missing key {where}.{missing[0]}")
     kwargs = {k: _check_type(f"{where}.{k}", v, hints[k]) for k, v in values.items()}
     return cls(**kwargs)

@@ -38,6 +38,7 @@ import torch
 from tensordict import TensorDict
 
 from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
+from pakt_env.errors import command_line
 from pakt_env.io import atomic_write_json
 from pakt_rl.agent.rlpd import RLPDAgent, RLPDConfig
 from pakt_rl.agent.transitions import StateEncoder
@@ -175,6 +176,7 @@ def training_throughput(env_steps: int, obs: str = "state", training_starts: int
             "over_sync": [r["env_steps_per_s"] / rows[0]["env_steps_per_s"] for r in rows[1:]]}
 
 
+@command_line("pakt-bench-agent")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/agent")

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pakt_env.errors import command_line
+
 MODES = ("sync", "async")
 
 
@@ -98,6 +100,7 @@ def _plot(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
+@command_line("pakt-bench-cell")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="pakt-bench-cell", description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/cell")

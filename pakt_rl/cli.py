@@ -2,8 +2,10 @@
 pakt-train, pakt-eval.
 
 Configs live in ``conf/`` (installed as ``pakt_env.conf``); the task is selected with
-``+task=<name>`` and is required. A user error (unknown task, bad value, missing checkpoint)
-ends with one line on stderr and exit status 2, and leaves no empty run folder behind.
+``+task=<name>`` and is required. A :class:`~pakt_env.errors.PaktError` (unknown task, bad value,
+missing checkpoint, a robot fault) ends with one line on stderr and exit status 2 (75 for a lost
+link: rerun to resume) and leaves no empty run folder behind; any other exception is a bug and
+keeps its traceback.
 """
 
 # ruff: noqa: E402
@@ -28,19 +30,12 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 
 from pakt_env.config import available
+from pakt_env.errors import ConfigError, LinkError, PaktError, exit_with
 from pakt_env.io import atomic_write_json
-from pakt_env.operators.devices import DeviceUnavailable
 from pakt_rl.config import CONF_DIR, TrainConfig, env_kwargs, operator_model
-from pakt_rl.data.demos import DemonstrationError, DemonstrationsInterrupted, load_demos
+from pakt_rl.data.demos import DemonstrationsInterrupted, load_demos
 
 log = logging.getLogger("pakt")
-
-
-EXIT_LINK_LOST = 75  # EX_TEMPFAIL: the robot's control server stopped answering; rerun to resume
-
-
-class UserError(Exception):
-    """A problem with what the user asked for, reported as one line."""
 
 
 def _fmt(value, digits: int = 2, unit: str = "") -> str:
@@ -72,14 +67,9 @@ def command(name: str):
         def main(cfg: DictConfig) -> None:
             try:
                 fn(cfg)
-            except (UserError, ValueError, FileNotFoundError, DemonstrationError, DeviceUnavailable) as err:
+            except PaktError as err:  # the user's input, the robot or a lost link: anything else is a bug
                 _remove_if_empty(_run_dir())
-                print(f"{name}: error: {err}", file=sys.stderr)
-                sys.exit(2)
-            except ConnectionError as err:  # the control server went away: what to do next is in the message
-                _remove_if_empty(_run_dir())
-                print(f"{name}: error: {err}", file=sys.stderr)
-                sys.exit(EXIT_LINK_LOST)
+                exit_with(name, err)
         return main
     return wrap
 
@@ -87,7 +77,7 @@ def command(name: str):
 def _task(cfg: DictConfig) -> str:
     task = cfg.get("task")
     if task is None:
-        raise UserError(f"a task is needed: add +task=<name> with one of: {', '.join(available('task'))}")
+        raise ConfigError(f"a task is needed: add +task=<name> with one of: {', '.join(available('task'))}")
     return task["name"]
 
 
@@ -108,7 +98,7 @@ def record_demos_main(cfg: DictConfig) -> None:
 
         reward_fn, image_size = classifier_reward(cfg.classifier)
         if cfg.obs == "pixels" and image_size != cfg.image_size:
-            raise UserError(f"the classifier was trained on {image_size} px images, not image_size={cfg.image_size}")
+            raise ConfigError(f"the classifier was trained on {image_size} px images, not image_size={cfg.image_size}")
         kwargs.update(obs_mode="pixels", image_size=image_size)  # rendered for the classifier; stored as obs says
     out = Path(cfg.out) if cfg.out else _run_dir() / "demos.safetensors"
     log.info("recording %d %s demonstrations of %s with %s -> %s", cfg.num_demos, operator, task,
@@ -124,7 +114,7 @@ def record_demos_main(cfg: DictConfig) -> None:
     except DemonstrationsInterrupted as lost:
         if lost.demos["episodes"]:
             save_demos(lost.demos, partial)
-        raise ConnectionError(f"{lost}; kept in {partial}: restart pakt-control-server, then rerun the same command "
+        raise LinkError(f"{lost}; kept in {partial}: restart pakt-control-server, then rerun the same command "
                               "to record the rest") from None
     finally:
         env.close()
@@ -144,7 +134,7 @@ def _check_cores(threads: int) -> None:
     n_jobs = hydra_cfg.launcher.get("n_jobs")
     cores = os.cpu_count() or 1
     if n_jobs is not None and n_jobs * threads > cores:
-        raise UserError(f"hydra.launcher.n_jobs={n_jobs} runs x threads={threads} exceeds the {cores} cores: "
+        raise ConfigError(f"hydra.launcher.n_jobs={n_jobs} runs x threads={threads} exceeds the {cores} cores: "
                         f"lower one of them")
 
 
@@ -198,7 +188,7 @@ def train_classifier_main(cfg: DictConfig) -> None:
              cfg.num_negatives, cfg.heldout_positives, cfg.heldout_negatives, task, cfg.labels)
     if cfg.labels == "simulated":
         if cfg.server is not None or c["cameras"]["name"] != "link":
-            raise UserError("labels=simulated places simulated states: server= and cameras= need labels=person")
+            raise ConfigError("labels=simulated places simulated states: server= and cameras= need labels=person")
         train = collect_dataset(task, cfg.num_positives, cfg.num_negatives, seed=cfg.seed,
                                 image_size=cfg.image_size, task_params=task_params)
         heldout = collect_dataset(task, cfg.heldout_positives, cfg.heldout_negatives, seed=cfg.seed + 1,
@@ -208,12 +198,12 @@ def train_classifier_main(cfg: DictConfig) -> None:
         from pakt_rl.agent.classifier import collect_labelled_frames, never_success
 
         if c["operator"]["name"] != "person":
-            raise UserError("labels=person needs operator=person (its dead-man switch and success key)")
+            raise ConfigError("labels=person needs operator=person (its dead-man switch and success key)")
         person = operator_model(c["operator"])
         if person.stand_in and cfg.server is None:
-            raise UserError("operator.stand_in rehearses a cell against a simulated pakt-control-server: set server=")
+            raise ConfigError("operator.stand_in rehearses a cell against a simulated pakt-control-server: set server=")
         if not person.guides_by_hand:
-            raise UserError("labels=person: the person shows the success states by hand (operator.interface=hand)")
+            raise ConfigError("labels=person: the person shows the success states by hand (operator.interface=hand)")
         env = PaktEnv(**env_kwargs(c["task"], {"name": "pakt"}, c["robot"], {"name": "perfect"}, "pixels",
                                    cfg.image_size, cfg.server, c["cameras"], c["server_keys"]), reward_fn=never_success)
         try:
@@ -235,7 +225,7 @@ def train_classifier_main(cfg: DictConfig) -> None:
         finally:
             env.close()
     else:
-        raise UserError(f"unknown labels {cfg.labels!r}; valid: simulated, person")
+        raise ConfigError(f"unknown labels {cfg.labels!r}; valid: simulated, person")
     model = SuccessClassifier(cfg.image_size, cfg.encoder_weights, seed=cfg.seed)
     losses = train_classifier(model, train, cfg.iterations, cfg.batch_size, cfg.lr, seed=cfg.seed)
     report = {"task": task, "train": {"n": int(len(train["label"])), "positives": int(train["label"].sum()),
@@ -254,15 +244,16 @@ def train_classifier_main(cfg: DictConfig) -> None:
 @command("pakt-eval")
 def eval_main(cfg: DictConfig) -> None:
     from pakt_rl.training.checkpoints import load_policy
-    from pakt_rl.training.evaluation import evaluate
+    from pakt_rl.training.evaluation import check_rollouts, evaluate
     from pakt_rl.training.setup import make_training_env
 
     task = _task(cfg)
+    check_rollouts(cfg.trials, "trials")
     policy, run = load_policy(cfg.checkpoint)
     if run.task_name != task:
-        raise UserError(f"{cfg.checkpoint} was trained on {run.task_name}, not {task}")
+        raise ConfigError(f"{cfg.checkpoint} was trained on {run.task_name}, not {task}")
     if cfg.obs is not None and cfg.obs != run.obs:
-        raise UserError(f"{cfg.checkpoint} was trained with obs={run.obs}, not obs={cfg.obs}")
+        raise ConfigError(f"{cfg.checkpoint} was trained with obs={run.obs}, not obs={cfg.obs}")
     # The robot and the cameras evaluated with are this command's.
     run = dataclasses.replace(run, server=cfg.server, cameras=OmegaConf.to_container(cfg.cameras, resolve=True),
                               server_keys=OmegaConf.to_container(cfg.server_keys) if cfg.server_keys else None)

@@ -11,6 +11,7 @@ types and their checks. The CLIs build it from their composed config
 # ruff: noqa: E402
 from __future__ import annotations
 
+from pakt_env.errors import ConfigError
 from pakt_rl.extra import require_rl_extra
 
 require_rl_extra()  # before the imports below: a missing extra is named in one line
@@ -47,13 +48,13 @@ def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel |
     ``name`` and ``hand`` or ``device`` for a simulated operator; a person's whole group)."""
     name = operator["name"]
     if name not in OPERATOR_MODELS:
-        raise ValueError(f"unknown operator {name!r}; valid: {', '.join(OPERATOR_MODELS)}")
+        raise ConfigError(f"unknown operator {name!r}; valid: {', '.join(OPERATOR_MODELS)}")
     key, cls = OPERATOR_MODELS[name]
     if key is None:
         return cls.load({k: v for k, v in operator.items() if k != "name"})
     unknown = sorted(set(operator) - {"name", key})
     if unknown:
-        raise ValueError(f"unknown key operator.{unknown[0]}; valid: name, {key}")
+        raise ConfigError(f"unknown key operator.{unknown[0]}; valid: name, {key}")
     return cls.load(operator.get(key))
 
 
@@ -133,47 +134,47 @@ class TrainConfig:
 
     def __post_init__(self):
         if self.obs not in OBS:
-            raise ValueError(f"unknown obs {self.obs!r}; valid: {', '.join(OBS)}")
+            raise ConfigError(f"unknown obs {self.obs!r}; valid: {', '.join(OBS)}")
         if self.mode not in MODES:
-            raise ValueError(f"unknown mode {self.mode!r}; valid: {', '.join(MODES)}")
+            raise ConfigError(f"unknown mode {self.mode!r}; valid: {', '.join(MODES)}")
         if self.one_cell and self.mode == "distributed":
-            raise ValueError("a run on one robot cell (server= or cameras=) has one acting process, the robot's and "
+            raise ConfigError("a run on one robot cell (server= or cameras=) has one acting process, the robot's and "
                              "the cameras' only client: mode=async (it acts at the robot's rate while this process "
                              "learns) or mode=sync")
         if self.actors > 1 and self.mode != "distributed":
-            raise ValueError(f"actors={self.actors} needs mode=distributed")
+            raise ConfigError(f"actors={self.actors} needs mode=distributed")
         if self.cameras["name"] not in CAMERA_SOURCES:
-            raise ValueError(f"unknown cameras {self.cameras['name']!r}; valid: {', '.join(CAMERA_SOURCES)}")
+            raise ConfigError(f"unknown cameras {self.cameras['name']!r}; valid: {', '.join(CAMERA_SOURCES)}")
         if self.cameras["name"] != "link" and self.obs != "pixels":
-            raise ValueError(f"cameras={self.cameras['name']} needs obs=pixels")
+            raise ConfigError(f"cameras={self.cameras['name']} needs obs=pixels")
         if self.condition not in CONDITIONS:
-            raise ValueError(f"unknown condition {self.condition!r}; valid: {', '.join(CONDITIONS)}")
+            raise ConfigError(f"unknown condition {self.condition!r}; valid: {', '.join(CONDITIONS)}")
         for key in ("image_size", "threads", "num_demos", "max_env_steps", "max_gradient_steps", "batch_size",
                     "buffer_capacity", "updates_per_step", "publish_interval", "eval_period", "eval_rollouts",
                     "checkpoint_period", "async_frames_per_batch", "actors"):
             if getattr(self, key) < 1:
-                raise ValueError(f"{key} must be >= 1, got {getattr(self, key)}")
+                raise ConfigError(f"{key} must be >= 1, got {getattr(self, key)}")
         if self.training_starts < 0 or self.final_eval_trials < 0:
-            raise ValueError("training_starts and final_eval_trials must be >= 0")
+            raise ConfigError("training_starts and final_eval_trials must be >= 0")
         if self.stop_at_eval_success is not None and not 0.0 < self.stop_at_eval_success <= 1.0:
-            raise ValueError(f"stop_at_eval_success must be in (0, 1] or null, got {self.stop_at_eval_success}")
+            raise ConfigError(f"stop_at_eval_success must be in (0, 1] or null, got {self.stop_at_eval_success}")
         if self.server is not None and self.operator["name"] == "kinesthetic":
-            raise ValueError("operator=kinesthetic is a simulated hand whose per-tick push runs only in the embedded "
+            raise ConfigError("operator=kinesthetic is a simulated hand whose per-tick push runs only in the embedded "
                              "simulation: with server= use condition=baseline or condition=hybrid (a SpaceMouse), or "
                              "operator=person interventions=false on a real cell")
         if self.operator["name"] == "person" and self.operator_model.stand_in and self.server is None:
-            raise ValueError("operator.stand_in rehearses a cell against a simulated pakt-control-server: set server=")
+            raise ConfigError("operator.stand_in rehearses a cell against a simulated pakt-control-server: set server=")
         if self.operator["name"] == "person" and self.interventions:
-            raise ValueError("operator=person decides when to intervene (the dead-man switch): interventions=false")
+            raise ConfigError("operator=person decides when to intervene (the dead-man switch): interventions=false")
         if self.pose_reward is not None and (self.classifier or not 0 < self.pose_reward < 0.1):
-            raise ValueError(f"pose_reward is a tolerance in (0, 0.1) m, instead of a classifier; got "
+            raise ConfigError(f"pose_reward is a tolerance in (0, 0.1) m, instead of a classifier; got "
                              f"pose_reward={self.pose_reward} with classifier={self.classifier}")
         if not 0 <= self.live_view <= 65535:
-            raise ValueError(f"live_view must be 0 (off) or a TCP port, got {self.live_view}")
+            raise ConfigError(f"live_view must be 0 (off) or a TCP port, got {self.live_view}")
         if self.live_view and self.mode == "distributed":
-            raise ValueError("live_view shows one cell's acting side: mode=sync or mode=async")
+            raise ConfigError("live_view shows one cell's acting side: mode=sync or mode=async")
         if not 0.0 < self.demo_fraction < 1.0:
-            raise ValueError(f"demo_fraction must be in (0, 1), got {self.demo_fraction}")
+            raise ConfigError(f"demo_fraction must be in (0, 1), got {self.demo_fraction}")
         agent, chosen = self.agent.for_device(self.torch_device)
         if chosen is not None:
             object.__setattr__(self, "agent", agent)  # a stored config holds the resolved value

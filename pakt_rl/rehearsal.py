@@ -36,6 +36,8 @@ import threading
 import time
 from pathlib import Path
 
+from pakt_env.errors import command_line
+
 INTERFACE = {"pakt": "hand", "hybrid": "spacemouse", "baseline": "spacemouse"}
 KILLS = ("learner", "actor", "server")
 
@@ -304,6 +306,7 @@ def _plot(out: Path) -> None:
     plt.close(fig)
 
 
+@command_line("pakt-rehearse-cell")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="pakt-rehearse-cell", description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", required=True, help="the rehearsal's folder (keys, logs, runs, timeline)")

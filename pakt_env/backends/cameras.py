@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from pakt_env.config import build_with_overrides, load_config
+from pakt_env.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -37,21 +38,21 @@ class RealSenseParams:
 
     def __post_init__(self):
         if self.width < 1 or self.height < 1 or self.fps < 1 or self.exposure_us < 0 or self.timeout_s <= 0:
-            raise ValueError("cameras: width, height, fps and timeout_s must be positive, exposure_us >= 0")
+            raise ConfigError("cameras: width, height, fps and timeout_s must be positive, exposure_us >= 0")
         serials = [spec.get("serial") for spec in self.devices.values() if isinstance(spec, Mapping)]
         if len(set(serials)) < len(serials):
-            raise ValueError(f"cameras.devices: each camera needs its own serial, got {serials}")
+            raise ConfigError(f"cameras.devices: each camera needs its own serial, got {serials}")
         for camera, spec in self.devices.items():
             if not isinstance(spec, Mapping) or set(spec) != {"serial", "crop"}:
-                raise ValueError(f"cameras.devices.{camera} must have exactly the keys serial and crop")
+                raise ConfigError(f"cameras.devices.{camera} must have exactly the keys serial and crop")
             if not spec["serial"]:
-                raise ValueError(f"cameras.devices.{camera}.serial is not set (the camera's serial number, "
+                raise ConfigError(f"cameras.devices.{camera}.serial is not set (the camera's serial number, "
                                  "as rs-enumerate-devices prints it)")
             crop = spec["crop"]
             if crop is not None:
                 x0, y0, x1, y1 = _crop_box(camera, crop)
                 if not (0 <= x0 < x1 <= self.width and 0 <= y0 < y1 <= self.height):
-                    raise ValueError(f"cameras.devices.{camera}.crop {list(crop)} is not inside the "
+                    raise ConfigError(f"cameras.devices.{camera}.crop {list(crop)} is not inside the "
                                      f"{self.width} x {self.height} frame")
 
     @classmethod
@@ -70,7 +71,7 @@ class RealSenseParams:
 
 def _crop_box(camera: str, crop: Any) -> tuple[int, int, int, int]:
     if len(crop) != 4 or not all(isinstance(v, int) and not isinstance(v, bool) for v in crop):
-        raise ValueError(f"cameras.devices.{camera}.crop must be four integer pixels [x0, y0, x1, y1], got {crop}")
+        raise ConfigError(f"cameras.devices.{camera}.crop must be four integer pixels [x0, y0, x1, y1], got {crop}")
     return tuple(crop)
 
 
@@ -111,7 +112,7 @@ class RealSenseCameras:
             for camera, spec in params.devices.items():
                 serial = str(spec["serial"])
                 if serial not in by_serial:
-                    raise ValueError(f"camera {camera}: no RealSense with serial {serial} is connected "
+                    raise ConfigError(f"camera {camera}: no RealSense with serial {serial} is connected "
                                      f"(connected: {', '.join(sorted(by_serial)) or 'none'})")
                 self._streams[camera] = self._open(camera, by_serial[serial])
         except BaseException:
@@ -134,14 +135,14 @@ class RealSenseCameras:
                     sensor.open(video)
                     sensor.start(queue)
                     return sensor, queue
-        raise ValueError(f"camera {camera}: no RGB8 colour stream of {p.width} x {p.height} at {p.fps} fps")
+        raise ConfigError(f"camera {camera}: no RGB8 colour stream of {p.width} x {p.height} at {p.fps} fps")
 
     def image(self, camera: str, size: int) -> np.ndarray:
         """The newest frame of ``camera``, cropped and resized: (size, size, 3) uint8 RGB."""
         import cv2
 
         if camera not in self._streams:
-            raise ValueError(f"unknown camera {camera!r}; configured: {', '.join(self._streams)}")
+            raise ConfigError(f"unknown camera {camera!r}; configured: {', '.join(self._streams)}")
         _, queue = self._streams[camera]
         try:
             frame = queue.wait_for_frame(int(self.params.timeout_s * 1000))

@@ -24,9 +24,10 @@ import numpy as np
 
 from pakt_env.backends.base import RobotBackend, RobotState
 from pakt_env.config import build_with_overrides, load_config
+from pakt_env.errors import ConfigError, RobotError
 
 
-class FrankaFault(RuntimeError):
+class FrankaFault(RobotError):
     """The robot stopped (reflex, communication or limit error); the message names the errors."""
 
 
@@ -45,10 +46,10 @@ class CollisionBehavior:
         for key, size in (("lower_torque", 7), ("upper_torque", 7), ("lower_force", 6), ("upper_force", 6)):
             value = tuple(float(v) for v in getattr(self, key))
             if len(value) != size or min(value) <= 0:
-                raise ValueError(f"hardware.collision.{key} must be {size} positive values, got {value}")
+                raise ConfigError(f"hardware.collision.{key} must be {size} positive values, got {value}")
             object.__setattr__(self, key, value)
         if any(lo > hi for lo, hi in zip(self.lower_torque + self.lower_force, self.upper_torque + self.upper_force)):
-            raise ValueError("hardware.collision: every lower threshold must be <= its upper one")
+            raise ConfigError("hardware.collision: every lower threshold must be <= its upper one")
 
     @classmethod
     def load(cls, overrides=None, robot: str = "fr3") -> CollisionBehavior:

@@ -25,6 +25,7 @@ import numpy as np
 
 from pakt_env.backends.base import RobotBackend, RobotState
 from pakt_env.config import build_with_overrides, load_config
+from pakt_env.errors import ConfigError
 from pakt_env.robot.assets import panda_urdf
 from pakt_env.robot.params import RobotParams
 
@@ -57,13 +58,13 @@ class PlantFidelity:
     def __post_init__(self):
         friction = tuple(float(f) for f in self.joint_friction)
         if len(friction) != 7 or min(friction) < 0:
-            raise ValueError(f"plant.joint_friction must be 7 values >= 0, got {self.joint_friction}")
+            raise ConfigError(f"plant.joint_friction must be 7 values >= 0, got {self.joint_friction}")
         object.__setattr__(self, "joint_friction", friction)
         for key in ("armature", "joint_damping", "q_noise", "dq_noise", "payload_error"):
             if getattr(self, key) < 0:
-                raise ValueError(f"plant.{key} must be >= 0, got {getattr(self, key)}")
+                raise ConfigError(f"plant.{key} must be >= 0, got {getattr(self, key)}")
         if self.torque_delay_ticks < 0:
-            raise ValueError(f"plant.torque_delay_ticks must be >= 0, got {self.torque_delay_ticks}")
+            raise ConfigError(f"plant.torque_delay_ticks must be >= 0, got {self.torque_delay_ticks}")
 
     @classmethod
     def load(cls, name: str = "perfect", overrides: Mapping[str, Any] | None = None) -> PlantFidelity:
@@ -82,7 +83,7 @@ def build_panda_spec(
     """MjSpec of the Panda on a fixed base at the world origin, with motors and a TCP site."""
     # MuJoCo's URDF extension block: keep the fixed-joint bodies (hand, TCP) as bodies.
     if not robot.urdf.startswith("example-robot-data/"):
-        raise ValueError(f"the simulated plant is the Panda of example-robot-data; robot urdf {robot.urdf!r} "
+        raise ConfigError(f"the simulated plant is the Panda of example-robot-data; robot urdf {robot.urdf!r} "
                          "is for a real robot's controller model (pakt-control-server --backend fr3)")
     urdf = re.sub(r"(<robot [^>]*>)", r"\1" + _MUJOCO_URDF_EXTENSION, panda_urdf(robot.urdf), count=1)
     spec = mujoco.MjSpec.from_string(urdf)
@@ -110,7 +111,7 @@ def build_panda_spec(
         act.ctrlrange = [-limits[joint.name], limits[joint.name]]
     tcp_body = spec.body(robot.tcp_frame)
     if tcp_body is None:
-        raise ValueError(f"TCP frame {robot.tcp_frame!r} is not a body of the plant")
+        raise ConfigError(f"TCP frame {robot.tcp_frame!r} is not a body of the plant")
     tcp_body.add_site(name=TCP_SITE, pos=robot.tcp_offset)
     if fidelity.payload_error > 0:  # an unmodelled point mass at the TCP
         extra = tcp_body.add_body(name="payload_error", pos=robot.tcp_offset)
@@ -147,7 +148,7 @@ class MujocoPanda(RobotBackend):
         ratio = self.robot.control_dt / timestep
         self.substeps = int(round(ratio))
         if self.substeps < 1 or abs(ratio - self.substeps) > 1e-9:
-            raise ValueError(
+            raise ConfigError(
                 f"physics timestep {timestep} must divide the controller tick {self.robot.control_dt}"
             )
         self.fidelity = fidelity or PlantFidelity.load()
@@ -193,7 +194,7 @@ class MujocoPanda(RobotBackend):
         tau = np.asarray(tau, dtype=float)
         # A sum is non-finite iff an entry is (or it overflows): a cheap per-tick guard.
         if tau.shape != (7,) or not np.isfinite(tau.sum()):
-            raise ValueError(f"joint torque must be 7 finite values, got {tau}")
+            raise ConfigError(f"joint torque must be 7 finite values, got {tau}")
         delay = self.fidelity.torque_delay_ticks
         if delay:
             self._pending.append(tau.copy())
@@ -230,7 +231,7 @@ class MujocoPanda(RobotBackend):
             return
         wrench = np.asarray(wrench, dtype=float)
         if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
-            raise ValueError(f"TCP wrench must be 6 finite values, got {wrench}")
+            raise ConfigError(f"TCP wrench must be 6 finite values, got {wrench}")
         self._wrench_fn = None
         self._wrench[:] = wrench
         self._wrench_active = True  # stays on for one more tick after a zero wrench clears it

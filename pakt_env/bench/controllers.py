@@ -27,6 +27,7 @@ import numpy as np
 
 from pakt_env.backends.mujoco_plant import ENV_CONAFFINITY, ENV_CONTYPE, MujocoPanda, PlantFidelity
 from pakt_env.control.stack import ControlStack
+from pakt_env.errors import ConfigError, command_line
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
 from pakt_env.robot import RobotParams
 
@@ -152,7 +153,7 @@ def run_contact(controller: str, spec: ContactSpec, robot: RobotParams, task: st
     """One contact: force traces and the protocol's figures (impact speed, impact and later
     peak of the ground-truth force, stop latency from first contact to the stop command)."""
     if spec.stop not in ("measured", "hold_target"):
-        raise ValueError(f"stop must be 'measured' or 'hold_target', got {spec.stop!r}")
+        raise ConfigError(f"stop must be 'measured' or 'hold_target', got {spec.stop!r}")
     probe = MujocoPanda(robot)
     p_home, R_home = probe.tcp_pose()
     gap = spec.speed * (spec.approach_time + spec.phase * robot.policy_dt)
@@ -381,6 +382,7 @@ def fidelity_table(study: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+@command_line("pakt-bench-controllers")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/controllers", help="output folder")

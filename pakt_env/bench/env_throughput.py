@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from pakt_env.envs import PaktEnv
+from pakt_env.errors import command_line
 from pakt_env.io import atomic_write_json
 from pakt_env.tasks import TASKS
 
@@ -43,6 +44,7 @@ def _physics_steps_per_second(env: PaktEnv, n: int) -> float:
     return n / (time.perf_counter() - t0)
 
 
+@command_line("pakt-bench-env")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/env")

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from pakt_env.envs import PaktEnv
+from pakt_env.errors import command_line
 from pakt_env.io import atomic_save_figure, atomic_write_json
 from pakt_env.remote.server import local_server
 
@@ -130,6 +131,7 @@ def plot(result: dict, path: Path) -> None:
     plt.close(fig)
 
 
+@command_line("pakt-bench-link")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/link")

@@ -27,6 +27,7 @@ import numpy as np
 import yaml
 
 from pakt_env.envs import PaktEnv
+from pakt_env.errors import ConfigError, command_line
 from pakt_env.io import atomic_write_json, atomic_write_text
 from pakt_env.operators import KinestheticOperator, SpaceMouseOperator
 from pakt_env.tasks import TASKS, TaskParams
@@ -120,17 +121,18 @@ def task_overrides(items: list[str]) -> dict:
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key or any(not part for part in key.split(".")):
-            raise ValueError(f"--task-param {item!r}: expected KEY=VALUE (KEY dotted for nested keys)")
+            raise ConfigError(f"--task-param {item!r}: expected KEY=VALUE (KEY dotted for nested keys)")
         *parents, leaf = key.split(".")
         node = out
         for part in parents:
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
-                raise ValueError(f"--task-param {item!r}: {part} is set to a value elsewhere")
+                raise ConfigError(f"--task-param {item!r}: {part} is set to a value elsewhere")
         node[leaf] = yaml.safe_load(text)
     return out
 
 
+@command_line("pakt-bench-operators")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/operators")
@@ -149,7 +151,7 @@ def main(argv: list[str] | None = None) -> None:
             task_params["action_scale"] = args.action_scale
         for task in args.tasks:  # a bad key, or a value the task's checks reject, fails before any demo
             _ = TaskParams.load(task, task_params).motion_limits  # the limits are checked when built
-    except ValueError as err:
+    except ConfigError as err:
         parser.error(str(err))
     env_kwargs = {"task_params": task_params} if task_params else {}
     report, lines = {}, [

@@ -15,6 +15,7 @@ from pakt_env.control.lie import exp3, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.linalg import mm
 from pakt_env.control.packing import packed
+from pakt_env.errors import ConfigError
 from pakt_env.robot.params import as_vector
 
 
@@ -49,7 +50,7 @@ class Admittance:
         self.damping = as_vector("admittance damping", damping, 6)
         self.stiffness = as_vector("admittance stiffness", stiffness, 6)
         if np.any(self.damping < 0) or np.any(self.stiffness < 0):
-            raise ValueError("admittance damping and stiffness must be non-negative")
+            raise ConfigError("admittance damping and stiffness must be non-negative")
         self.limits = limits
         self.dt = float(dt)
         self.params = packed(np.concatenate([1.0 / self.mass, self.damping, self.stiffness, [self.dt],

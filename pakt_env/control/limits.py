@@ -9,15 +9,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from pakt_env.config import load_config
+from pakt_env.errors import ConfigError
 
 
 def _group(lo_hi, name: str) -> tuple[float, float]:
     try:
         lo, hi = (float(x) for x in lo_hi)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be two numbers [min, max], got {lo_hi!r}") from None
+        raise ConfigError(f"{name} must be two numbers [min, max], got {lo_hi!r}") from None
     if not (lo < 0.0 < hi):
-        raise ValueError(f"{name} must be [min < 0, max > 0], got {[lo, hi]}")
+        raise ConfigError(f"{name} must be [min < 0, max > 0], got {[lo, hi]}")
     return lo, hi
 
 
@@ -48,7 +49,7 @@ class MotionLimits:
         rv = _group(rotation_velocity, "rotation_velocity")
         ra = _group(rotation_acceleration, "rotation_acceleration")
         if not (translation_jerk > 0 and rotation_jerk > 0):
-            raise ValueError("jerk limits must be positive")
+            raise ConfigError("jerk limits must be positive")
 
         def axes(t, r):
             return np.array([t] * 3 + [r] * 3, dtype=float)

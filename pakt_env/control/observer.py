@@ -15,6 +15,7 @@ from numba import njit
 
 from pakt_env.control.linalg import mv
 from pakt_env.control.packing import packed
+from pakt_env.errors import ConfigError
 from pakt_env.robot.model import RobotDynamics
 
 STATE_SIZE = 27  # p0 (7), integral (7), tau_ext (7), TCP wrench (6)
@@ -35,7 +36,7 @@ class MomentumObserver:
 
     def __init__(self, gain: float, dt: float, state_storage: np.ndarray | None = None):
         if not gain > 0:
-            raise ValueError(f"observer gain must be positive, got {gain}")
+            raise ConfigError(f"observer gain must be positive, got {gain}")
         self.gain = float(gain)
         self.dt = float(dt)
         self.state = packed(np.zeros(STATE_SIZE), state_storage, "observer state")

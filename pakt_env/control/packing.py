@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pakt_env.errors import ConfigError
+
 
 def packed(values, into: np.ndarray | None, name: str) -> np.ndarray:
     """``values`` (flattened to 1-D float) copied into ``into`` (checked for size), or into a new array."""
@@ -14,6 +16,6 @@ def packed(values, into: np.ndarray | None, name: str) -> np.ndarray:
     if into is None:
         return values.copy()
     if into.shape != values.shape or into.dtype != np.float64:
-        raise ValueError(f"{name}: storage must be float64 of shape {values.shape}, got {into.dtype} {into.shape}")
+        raise ConfigError(f"{name}: storage must be float64 of shape {values.shape}, got {into.dtype} {into.shape}")
     into[:] = values
     return into

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from pakt_env.config import available, build_with_overrides, load_config
+from pakt_env.errors import ConfigError
 from pakt_env.robot.params import as_vector
 
 LAWS = ("c1", "c2", "hilserl")
@@ -27,7 +28,7 @@ class AdmittanceParams:
         for name in ("damping", "stiffness"):
             value = as_vector(f"admittance.{name}", getattr(self, name), 6)
             if np.any(value < 0):
-                raise ValueError(f"admittance.{name} must be non-negative, got {value}")
+                raise ConfigError(f"admittance.{name} must be non-negative, got {value}")
             object.__setattr__(self, name, value)
 
 
@@ -58,27 +59,27 @@ class ControllerParams:
 
     def __post_init__(self):
         if self.law not in LAWS:
-            raise ValueError(f"unknown controller law {self.law!r}; valid: {', '.join(LAWS)}")
+            raise ConfigError(f"unknown controller law {self.law!r}; valid: {', '.join(LAWS)}")
         set_ = lambda name, value: object.__setattr__(self, name, value)  # noqa: E731
         set_("stiffness", as_vector("stiffness", self.stiffness, 6, positive=True))
         if self.law in ("c1", "c2"):
             if self.damping_factors is None:
-                raise ValueError(f"controller {self.name}: law {self.law} needs damping_factors")
+                raise ConfigError(f"controller {self.name}: law {self.law} needs damping_factors")
             set_("damping_factors", as_vector("damping_factors", self.damping_factors, 6, positive=True))
         else:
             if self.damping is None:
-                raise ValueError(f"controller {self.name}: law hilserl needs damping")
+                raise ConfigError(f"controller {self.name}: law hilserl needs damping")
             set_("damping", as_vector("damping", self.damping, 6, positive=True))
         if self.uses_reference_generator and not (self.reference_bandwidth or 0) > 0:
-            raise ValueError(f"controller {self.name}: reference_bandwidth must be positive")
+            raise ConfigError(f"controller {self.name}: reference_bandwidth must be positive")
         if isinstance(self.admittance, dict):
             set_("admittance", AdmittanceParams(**self.admittance))
         if not 0.0 < self.target_filter <= 1.0:
-            raise ValueError(f"target_filter must be in (0, 1], got {self.target_filter}")
+            raise ConfigError(f"target_filter must be in (0, 1], got {self.target_filter}")
         set_("integral_gain", as_vector("integral_gain", self.integral_gain, 6))
         clamp = np.asarray(self.integral_clamp, dtype=float)
         if clamp.shape != (6,) or np.any(clamp <= 0):
-            raise ValueError(f"integral_clamp must be 6 positive values, got {clamp}")
+            raise ConfigError(f"integral_clamp must be 6 positive values, got {clamp}")
         set_("integral_clamp", clamp)
         if self.clip is not None:
             clip = {k: as_vector(f"clip.{k}", self.clip.get(k), 6, positive=True) for k in ("positive", "negative")}
@@ -99,7 +100,7 @@ class ControllerParams:
         """``conf/controller/<name>.yaml`` (pakt = C1, c2, c3, c4, c5) with ``overrides`` merged
         in, e.g. ``{"stiffness": [...]}``; unknown keys and wrong types are errors."""
         if name not in available("controller"):
-            raise ValueError(
+            raise ConfigError(
                 f"unknown controller {name!r}; available: {', '.join(available('controller'))}"
             )
         return build_with_overrides(cls, load_config(f"controller/{name}"), overrides, "controller", name=name)

@@ -17,6 +17,7 @@ from pakt_env.control.lie import exp3, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.linalg import mm
 from pakt_env.control.packing import packed
+from pakt_env.errors import ConfigError
 
 # Indices into the saturation counters: ticks on which any axis hit the bound.
 SAT_VELOCITY, SAT_ACCELERATION, SAT_JERK = 0, 1, 2
@@ -74,7 +75,7 @@ class ReferenceGenerator:
     def __init__(self, bandwidth: float, limits: MotionLimits, dt: float, *, state_storage: np.ndarray | None = None,
                  params_storage: np.ndarray | None = None, saturation_storage: np.ndarray | None = None):
         if not bandwidth > 0 or not dt > 0:
-            raise ValueError(f"bandwidth and dt must be positive, got {bandwidth}, {dt}")
+            raise ConfigError(f"bandwidth and dt must be positive, got {bandwidth}, {dt}")
         self.bandwidth = float(bandwidth)
         self.limits = limits
         self.dt = float(dt)

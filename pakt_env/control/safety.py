@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from pakt_env.control.packing import packed
+from pakt_env.errors import ConfigError
 from pakt_env.robot.params import RobotParams
 
 
@@ -72,7 +73,7 @@ class TorqueSafetyLayer:
         """Safe joint torque (7,) for the controller torque ``tau``, joint velocity ``dq`` and
         the ``gravity`` torque the command must include."""
         if tau.shape != (7,):
-            raise ValueError(f"joint torque must have shape (7,), got {tau.shape}")
+            raise ConfigError(f"joint torque must have shape (7,), got {tau.shape}")
         if safety_filter(self.params, self.last, tau, dq, gravity):
             self.record_refusal(tau)
         return self.last.copy()

@@ -50,6 +50,7 @@ from pakt_env.control.safety import PARAMS_SIZE as SAFETY_PARAMS_SIZE
 from pakt_env.control.safety import TorqueSafetyLayer, safety_filter
 from pakt_env.control.workspace import PARAMS_SIZE as WORKSPACE_PARAMS_SIZE
 from pakt_env.control.workspace import WorkspaceBox, clip_to_box
+from pakt_env.errors import ConfigError
 from pakt_env.robot.chain import chain_dynamics, unpack
 from pakt_env.robot.model import PandaModel, RobotDynamics
 from pakt_env.robot.params import RobotParams
@@ -126,9 +127,9 @@ def _stack_tick(chain, dyn, q, dq, tau_m, flags, state, params):
 def _finite_vector(name: str, value, size: int) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+        raise ConfigError(f"{name} must have shape ({size},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr}")
+        raise ConfigError(f"{name} must be finite, got {arr}")
     return arr
 
 
@@ -237,9 +238,9 @@ class ControlStack:
         p = _finite_vector("target position", p, 3)
         R = np.asarray(R, dtype=float)
         if R.shape != (3, 3) or not np.all(np.isfinite(R)):
-            raise ValueError(f"target rotation must be a finite (3, 3) matrix, got {R}")
+            raise ConfigError(f"target rotation must be a finite (3, 3) matrix, got {R}")
         if np.abs(R @ R.T - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
-            raise ValueError("target rotation is not a rotation matrix")
+            raise ConfigError("target rotation is not a rotation matrix")
         self.p_target[:] = p
         self.R_target[:, :] = R
         if self.workspace is not None and self.workspace.clip(self.p_target, self.R_target):

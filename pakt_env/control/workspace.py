@@ -14,6 +14,7 @@ from numba import njit
 
 from pakt_env.control.lie import exp3, log3
 from pakt_env.control.linalg import mm
+from pakt_env.errors import ConfigError
 from pakt_env.robot.params import as_vector
 
 TOLERANCE = 1e-9  # [m, rad]: round-off of exp/log is not a violation
@@ -61,7 +62,7 @@ class WorkspaceBox:
         self.low = as_vector("workspace low", low, 6)
         self.high = as_vector("workspace high", high, 6)
         if np.any(self.low > 0) or np.any(self.high < 0):
-            raise ValueError(f"workspace box must contain its centre: low {self.low} <= 0 <= high {self.high}")
+            raise ConfigError(f"workspace box must contain its centre: low {self.low} <= 0 <= high {self.high}")
         self.params = np.concatenate([self.center_p, self.center_R.ravel(), self.low, self.high])
         self.last_clipped = np.zeros(6, dtype=np.bool_)
 

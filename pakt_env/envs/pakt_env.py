@@ -42,7 +42,7 @@ so the policy cannot reproduce that step in full; 0 at scales >= the velocity li
 Configuration: ``task``, ``controller`` and the robot are the names of ``conf/`` files
 (``conf/task/<task>.yaml``, ``conf/controller/<controller>.yaml``, ``conf/robot/panda.yaml``);
 ``task_params``, ``controller_params`` and ``robot_params`` override any of their keys (unknown
-keys and wrong types raise ``ValueError``); ``plant_params`` selects and overrides the plant's
+keys and wrong types raise :class:`~pakt_env.errors.ConfigError`); ``plant_params`` selects and overrides the plant's
 fidelity effects (``conf/plant/<name>.yaml``, default ``perfect``; ``{"name": "franka"}``).
 ``server`` (``tcp://HOST:PORT``) drives a ``pakt-control-server`` instead of the embedded
 simulation (``server_keys``: ``server_public`` and ``client_secret`` key files for a server
@@ -71,6 +71,7 @@ import numpy as np
 from pakt_env.backends.link import LinkState, RobotLink
 from pakt_env.backends.simulated import CAMERAS, SimulatedRobot
 from pakt_env.control.lie import body_delta, euler_zyx
+from pakt_env.errors import ConfigError
 from pakt_env.robot import RobotParams
 from pakt_env.tasks import get_task
 from pakt_env.tasks.base import R_TOOL_DOWN
@@ -106,11 +107,11 @@ class PaktEnv(gym.Env):
         camera_params: Mapping[str, Any] | None = None,
     ):
         if obs_mode not in OBS_MODES:
-            raise ValueError(f"unknown obs_mode {obs_mode!r}; valid: {', '.join(OBS_MODES)}")
+            raise ConfigError(f"unknown obs_mode {obs_mode!r}; valid: {', '.join(OBS_MODES)}")
         if render_mode not in RENDER_MODES:
-            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {RENDER_MODES}")
+            raise ConfigError(f"unknown render_mode {render_mode!r}; valid: {RENDER_MODES}")
         if not (isinstance(image_size, int) and 16 <= image_size <= 1024):
-            raise ValueError(f"image_size must be an int in [16, 1024], got {image_size!r}")
+            raise ConfigError(f"image_size must be an int in [16, 1024], got {image_size!r}")
         self.task = get_task(task, task_params)
         self.obs_mode, self.render_mode, self.image_size = obs_mode, render_mode, image_size
         self.reward_fn = reward_fn
@@ -119,17 +120,17 @@ class PaktEnv(gym.Env):
         self.cameras = None  # None: the link's images
         if cameras == "realsense":
             if obs_mode != "pixels":
-                raise ValueError("cameras='realsense' needs obs_mode='pixels' (state observations use no camera)")
+                raise ConfigError("cameras='realsense' needs obs_mode='pixels' (state observations use no camera)")
             from pakt_env.backends.cameras import RealSenseCameras, RealSenseParams
 
             params = RealSenseParams.load(**{k: v for k, v in (camera_params or {}).items() if k != "name"})
             missing = sorted(set(CAMERAS) - set(params.devices))
             if missing:
-                raise ValueError(f"cameras.devices lacks {', '.join(missing)} (the observation's cameras: "
+                raise ConfigError(f"cameras.devices lacks {', '.join(missing)} (the observation's cameras: "
                                  f"{', '.join(CAMERAS)})")
             self.cameras = RealSenseCameras(params)
         elif cameras != "link":
-            raise ValueError(f"unknown cameras {cameras!r}; valid: link, realsense")
+            raise ConfigError(f"unknown cameras {cameras!r}; valid: link, realsense")
         self.link: RobotLink
         if server is None:
             self.link = SimulatedRobot(self.task, controller, robot=self.robot, controller_params=controller_params,
@@ -146,7 +147,7 @@ class PaktEnv(gym.Env):
                 "plant_params": dict(plant_params or {}), "gravity_by_robot": gravity_by_robot,
                 "physics_timestep": physics_timestep})
         if reward_fn is None and not self.link.ground_truth:
-            raise ValueError("this robot link reports no ground-truth success: pass reward_fn (a learned classifier)")
+            raise ConfigError("this robot link reports no ground-truth success: pass reward_fn (a learned classifier)")
         self.action_scale = self.task.action_scale_for(controller)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (ACTION_DIM,), np.float32)
         spaces = {
@@ -205,9 +206,9 @@ class PaktEnv(gym.Env):
     def step(self, action):
         action = np.asarray(action, dtype=np.float64)
         if action.shape != (6,):
-            raise ValueError(f"action must have shape (6,), got {action.shape}")
+            raise ConfigError(f"action must have shape (6,), got {action.shape}")
         if not np.all(np.isfinite(action)):
-            raise ValueError(f"action must be finite, got {action}")
+            raise ConfigError(f"action must be finite, got {action}")
         clipped = int(np.count_nonzero(np.abs(action) > 1.0))
         action = np.clip(action, -1.0, 1.0)
         start = self.state

@@ -12,8 +12,10 @@ from typing import Protocol
 
 import numpy as np
 
+from pakt_env.errors import ConfigError, RobotError
 
-class DeviceUnavailable(RuntimeError):
+
+class DeviceUnavailable(RobotError):
     """A person's input device cannot be opened (its package, its system library, the device)."""
 
 
@@ -49,7 +51,7 @@ class KeyboardDevice:
 
     def __init__(self, gain: float = 0.5, layout: dict[str, tuple[int, int]] | None = None):
         if not 0 < gain <= 1:
-            raise ValueError(f"gain must be in (0, 1], got {gain}")
+            raise ConfigError(f"gain must be in (0, 1], got {gain}")
         self.gain = gain
         self.layout = dict(layout or self.LAYOUT)
         self.held: set[str] = set()

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from pakt_env.config import build_with_overrides, load_config
+from pakt_env.errors import ConfigError
 from pakt_env.operators.simulated import InsertionPath
 from pakt_env.tasks.base import InsertionTask
 
@@ -48,9 +49,9 @@ class InterventionRule:
     def __post_init__(self):
         if not (self.corridor > 0 and 0 < self.handback_fraction <= 1 and self.min_progress >= 0
                 and self.time_budget_factor > 0 and self.max_contact_force > 0):
-            raise ValueError(f"invalid supervisor thresholds: {self}")
+            raise ConfigError(f"invalid supervisor thresholds: {self}")
         if min(self.stall_steps, self.unsafe_steps, self.min_takeover_steps) < 1:
-            raise ValueError("supervisor step counts must be >= 1")
+            raise ConfigError("supervisor step counts must be >= 1")
 
     @classmethod
     def load(cls, name: str = "default", overrides: Mapping[str, Any] | None = None) -> InterventionRule:

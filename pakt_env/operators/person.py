@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from pakt_env.config import build_with_overrides, load_config
+from pakt_env.errors import ConfigError
 from pakt_env.operators.devices import EvdevKeyboardDevice, EvdevSwitch, InputDevice, PySpaceMouseDevice
 
 SWITCHES = ("dead_man", "success")
@@ -31,7 +32,7 @@ class PersonSwitches:
         for which in SWITCHES:
             spec = getattr(self, which)
             if not isinstance(spec, Mapping) or set(spec) != {"device", "key"}:
-                raise ValueError(f"operator.switches.{which} must have exactly the keys device and key")
+                raise ConfigError(f"operator.switches.{which} must have exactly the keys device and key")
 
     @classmethod
     def load(cls, overrides: Mapping[str, Any] | None = None) -> PersonSwitches:
@@ -42,7 +43,7 @@ class PersonSwitches:
         """The ``dead_man`` or ``success`` switch, opened."""
         spec = getattr(self, which)
         if not spec["device"]:
-            raise ValueError(f"operator.switches.{which}.device is not set (the input device of the {which} switch; "
+            raise ConfigError(f"operator.switches.{which}.device is not set (the input device of the {which} switch; "
                              "python -m evdev.evtest lists them)")
         return EvdevSwitch(spec["device"], spec["key"])
 
@@ -58,9 +59,9 @@ class SpaceMouseSettings:
 
     def __post_init__(self):
         if not 0.0 <= self.deadzone < 1.0:
-            raise ValueError(f"operator.spacemouse.deadzone must be in [0, 1), got {self.deadzone}")
+            raise ConfigError(f"operator.spacemouse.deadzone must be in [0, 1), got {self.deadzone}")
         if len(self.axis_signs) != 6 or any(s not in (-1, 1) for s in self.axis_signs):
-            raise ValueError(f"operator.spacemouse.axis_signs must be six entries of 1 or -1, got {self.axis_signs}")
+            raise ConfigError(f"operator.spacemouse.axis_signs must be six entries of 1 or -1, got {self.axis_signs}")
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ class KeyboardSettings:
 
     def __post_init__(self):
         if not 0.0 < self.gain <= 1.0:
-            raise ValueError(f"operator.keyboard.gain must be in (0, 1], got {self.gain}")
+            raise ConfigError(f"operator.keyboard.gain must be in (0, 1], got {self.gain}")
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,7 @@ class Person:
 
     def __post_init__(self):
         if self.interface not in INTERFACES:
-            raise ValueError(f"unknown operator.interface {self.interface!r}; valid: {', '.join(INTERFACES)}")
+            raise ConfigError(f"unknown operator.interface {self.interface!r}; valid: {', '.join(INTERFACES)}")
 
     @classmethod
     def load(cls, overrides: Mapping[str, Any] | None = None) -> Person:
@@ -113,7 +114,7 @@ class Person:
             return PySpaceMouseDevice(self.spacemouse.deadzone, self.spacemouse.axis_signs)
         if self.interface == "keyboard":
             if not self.keyboard.device:
-                raise ValueError("operator.keyboard.device is not set (the input device of the keyboard; "
+                raise ConfigError("operator.keyboard.device is not set (the input device of the keyboard; "
                                  "python -m evdev.evtest lists them)")
             return EvdevKeyboardDevice(self.keyboard.device, self.keyboard.gain)
-        raise ValueError("operator.interface=hand guides the robot by hand: it has no 6-D device")
+        raise ConfigError("operator.interface=hand guides the robot by hand: it has no 6-D device")

@@ -24,6 +24,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from pakt_env.errors import ConfigError
 from pakt_env.operators.devices import InputDevice, Switch
 from pakt_env.operators.intervention import InterventionMonitor, InterventionRule
 from pakt_env.operators.person import Person
@@ -44,13 +45,13 @@ class OperatorSession(gym.Wrapper):
                  model: HandModel | SpaceMouseModel | Person | None = None, dead_man: Switch | None = None,
                  device: InputDevice | None = None):
         if operator not in OPERATORS:
-            raise ValueError(f"unknown operator {operator!r}; valid: {', '.join(OPERATORS)}")
+            raise ConfigError(f"unknown operator {operator!r}; valid: {', '.join(OPERATORS)}")
         self.kind, self.robot_env = operator, env.unwrapped
         self.person_device = False  # a person on a SpaceMouse or keyboard
         self.stand_in = None  # a rehearsal's simulated person (operator.stand_in)
         if operator == "person":
             if rule is not None:
-                raise ValueError("a person decides when to intervene (the dead-man switch or the device): "
+                raise ConfigError("a person decides when to intervene (the dead-man switch or the device): "
                                  "interventions=false")
             self.operator = None
             person = model or Person.load()
@@ -73,7 +74,7 @@ class OperatorSession(gym.Wrapper):
             interface = SpaceMouseIntervention(env, self.operator)
         super().__init__(interface)
         if rule is not None and not self.robot_env.link.ground_truth:
-            raise ValueError("the simulated supervisor decides from the simulator's ground truth, which a robot "
+            raise ConfigError("the simulated supervisor decides from the simulator's ground truth, which a robot "
                              "does not have: interventions=false on a robot (a person intervenes there)")
         self.monitor = InterventionMonitor(self.robot_env.task, rule) if rule is not None else None
         self.active = False

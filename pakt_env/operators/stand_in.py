@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pakt_env.errors import ConfigError
 from pakt_env.operators.devices import ScriptedSwitch
 from pakt_env.operators.intervention import InterventionMonitor, InterventionRule
 from pakt_env.operators.simulated import SpaceMouseModel, SpaceMouseOperator
@@ -32,10 +33,10 @@ class StandInPerson:
                  spacemouse: SpaceMouseModel | None = None):
         self.env = env.unwrapped
         if not self.env.link.ground_truth:
-            raise ValueError("operator.stand_in rehearses a cell on a simulated robot, whose truth the stand-in "
+            raise ConfigError("operator.stand_in rehearses a cell on a simulated robot, whose truth the stand-in "
                              "sees: server= a pakt-control-server with the mujoco backend")
         if hand and not getattr(self.env.link, "server_info", {}).get("simulated_person"):
-            raise ValueError("a stand-in guiding by hand needs a server that pushes the robot: start "
+            raise ConfigError("a stand-in guiding by hand needs a server that pushes the robot: start "
                              "pakt-control-server with --simulated-person")
         self.hand = hand
         self.monitor = InterventionMonitor(self.env.task, rule or InterventionRule.load())

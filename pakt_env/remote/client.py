@@ -19,15 +19,16 @@ import time
 import numpy as np
 
 from pakt_env.backends.link import LinkState, RobotLink
+from pakt_env.errors import ConfigError, LinkError, RobotError
 from pakt_env.remote import protocol
 from pakt_env.remote.keys import ClientKeys
 
 
-class ServerUnavailable(ConnectionError):
+class ServerUnavailable(LinkError):
     """The control server did not answer in time."""
 
 
-class ServerError(RuntimeError):
+class ServerError(RobotError):
     """The control server refused a request."""
 
 
@@ -91,9 +92,9 @@ class RemoteRobot(RobotLink):
         import zmq
 
         if not isinstance(address, str) or not address.startswith(("tcp://", "ipc://", "inproc://")):
-            raise ValueError(f"server must be a ZeroMQ address such as tcp://127.0.0.1:5555, got {address!r}")
+            raise ConfigError(f"server must be a ZeroMQ address such as tcp://127.0.0.1:5555, got {address!r}")
         if not timeout > 0:
-            raise ValueError(f"server timeout must be > 0 s, got {timeout}")
+            raise ConfigError(f"server timeout must be > 0 s, got {timeout}")
         self.address, self.timeout = address, float(timeout)
         self.socket = zmq.Context.instance().socket(zmq.REQ)
         self.socket.setsockopt(zmq.LINGER, 0)

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import urlsplit
 
+from pakt_env.errors import ConfigError, MissingFileError
+
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1", "[::1]")
 
 
@@ -54,10 +56,10 @@ def _load(path: str | os.PathLike, secret: bool) -> tuple[bytes, bytes | None]:
 
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"CURVE key file {path} not found (pakt-control-server keygen writes them)")
+        raise MissingFileError(f"CURVE key file {path} not found (pakt-control-server keygen writes them)")
     public_key, secret_key = zmq.auth.load_certificate(str(path))
     if secret and secret_key is None:
-        raise ValueError(f"{path} holds no secret key (give the .key_secret file)")
+        raise ConfigError(f"{path} holds no secret key (give the .key_secret file)")
     if secret and path.stat().st_mode & (stat.S_IRWXG | stat.S_IRWXO):
         raise PermissionError(f"{path} is readable by others: chmod 600 {path}")
     return public_key, secret_key
@@ -73,7 +75,7 @@ class ServerKeys:
     def __post_init__(self):
         _load(self.secret, secret=True)
         if not Path(self.clients).is_dir() or not any(Path(self.clients).glob("*.key")):
-            raise FileNotFoundError(f"client key folder {self.clients} holds no public *.key file")
+            raise MissingFileError(f"client key folder {self.clients} holds no public *.key file")
 
     def apply(self, context, socket) -> object:
         """Make ``socket`` a CURVE server admitting only the folder's clients; returns the
@@ -100,7 +102,7 @@ class ClientKeys:
         unknown = sorted(set(keys) - {"server_public", "client_secret"})
         missing = sorted({"server_public", "client_secret"} - set(keys))
         if unknown or missing:
-            raise ValueError(f"server_keys needs server_public and client_secret (key files); "
+            raise ConfigError(f"server_keys needs server_public and client_secret (key files); "
                              f"missing {missing}, unknown {unknown}")
         return cls(str(keys["server_public"]), str(keys["client_secret"]))
 

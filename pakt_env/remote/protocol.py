@@ -64,6 +64,8 @@ from typing import Any
 
 import numpy as np
 
+from pakt_env.errors import PaktError
+
 VERSION = 2
 REQUESTS = ("hello", "configure", "release", "reset", "step", "guide", "wrench", "state", "recover", "image")
 READ_ONLY = ("hello", "state")  # anyone may send these; every other request needs the owner's session
@@ -72,7 +74,7 @@ MAX_MESSAGE_BYTES = 1 << 20  # the largest request the server reads [bytes]
 PHYSICS_TIMESTEP_BOUNDS = (1e-4, 1e-3)  # [s]: 1 to 10 simulator steps per 1 ms controller tick
 
 
-class ProtocolError(ValueError):
+class ProtocolError(PaktError, ValueError):
     """A message that is not a valid version-1 message."""
 
 

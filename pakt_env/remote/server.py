@@ -64,6 +64,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from pakt_env.errors import ConfigError, PaktError, command_line
 from pakt_env.remote import protocol
 from pakt_env.remote.keys import ServerKeys, is_local, write_key_pair
 from pakt_env.remote.protocol import ProtocolError
@@ -206,18 +207,18 @@ class ControlServer:
         import zmq
 
         if backend not in BACKENDS:
-            raise ValueError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
+            raise ConfigError(f"unknown backend {backend!r}; available: {', '.join(BACKENDS)}")
         if simulated_person and backend not in SIMULATED:
-            raise ValueError(f"a simulated person pushes a simulated robot: --simulated-person needs a simulated "
+            raise ConfigError(f"a simulated person pushes a simulated robot: --simulated-person needs a simulated "
                              f"backend ({', '.join(SIMULATED)}), not {backend}")
         if backend in REAL_TIME_ONLY and not realtime:
-            raise ValueError(f"the {backend} backend runs in real time: pass realtime=True (--realtime)")
+            raise ConfigError(f"the {backend} backend runs in real time: pass realtime=True (--realtime)")
         if not lease_s > 0:
-            raise ValueError(f"lease_s must be > 0 s, got {lease_s}")
+            raise ConfigError(f"lease_s must be > 0 s, got {lease_s}")
         if not 0 <= period_slack_s < 0.1:
-            raise ValueError(f"period_slack_s must be in [0, 0.1) s (under one policy period), got {period_slack_s}")
+            raise ConfigError(f"period_slack_s must be in [0, 0.1) s (under one policy period), got {period_slack_s}")
         if keys is None and not is_local(address):
-            raise ValueError(f"binding {address} beyond loopback needs CURVE keys: --server-key FILE.key_secret "
+            raise ConfigError(f"binding {address} beyond loopback needs CURVE keys: --server-key FILE.key_secret "
                              "--client-keys DIR (pakt-control-server keygen DIR --name NAME writes them)")
         self.backend, self.realtime = backend, realtime
         self.simulated_person = simulated_person
@@ -635,6 +636,7 @@ def keygen_main(argv: list[str]) -> None:
     print(f"public key {public} (hand it out), secret key {secret} (keep it on this machine)")
 
 
+@command_line("pakt-control-server")
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["keygen"]:
@@ -671,7 +673,7 @@ def main(argv: list[str] | None = None) -> None:
                                heartbeat_periods=args.heartbeat_periods, robot_ip=args.robot_ip,
                                commanded_torque=args.commanded_torque, lease_s=args.lease_s, keys=keys,
                                period_slack_s=args.period_slack_ms / 1e3, simulated_person=args.simulated_person)
-    except (ValueError, OSError) as err:
+    except (PaktError, OSError) as err:
         parser.error(str(err))
     log.info("loading the controller kernels (compiled once after an install: one to two minutes on 2 cores)")
     warm_kernels()

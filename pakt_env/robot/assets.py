@@ -13,6 +13,8 @@ import re
 import sys
 from pathlib import Path
 
+from pakt_env.errors import MissingFileError
+
 _PACKAGE_PREFIX = "package://"
 
 
@@ -32,7 +34,7 @@ def find_asset(relative: str) -> Path:
         path = share / relative
         if path.is_file():
             return path
-    raise FileNotFoundError(
+    raise MissingFileError(
         f"{relative} not found under any cmeel.prefix/share on sys.path; "
         "install it with `pip install example-robot-data`"
     )
@@ -72,7 +74,7 @@ def arm_with_franka_hand(source: str) -> str:
     try:
         arm = resources.files(package).joinpath(relative).read_text()
     except ModuleNotFoundError:
-        raise FileNotFoundError(f"robot description {source!r}: package {package!r} is not installed "
+        raise MissingFileError(f"robot description {source!r}: package {package!r} is not installed "
                                 f"(the FR3 description ships with franky-sim: pip install -e \".[fr3]\")") from None
     panda = panda_urdf()
     parts = []

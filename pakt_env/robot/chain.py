@@ -31,6 +31,7 @@ import pinocchio as pin
 from numba import njit
 
 from pakt_env.control.linalg import matmul_into, matvec_into, spd_inverse_into
+from pakt_env.errors import ConfigError
 
 N_JOINTS = 7
 # Per joint row of the packed chain: placement in the parent joint frame (R 9, p 3), joint
@@ -49,7 +50,7 @@ def pack_chain(model: pin.Model, tcp_frame_id: int) -> np.ndarray:
     """The chain of a Pinocchio model with 7 revolute joints in series as one (8, 28) array
     (7 joint rows, then the TCP frame and gravity). Raises for any other kinematic structure."""
     if model.njoints != N_JOINTS + 1 or list(model.parents)[1:] != list(range(N_JOINTS)):
-        raise ValueError(f"expected a serial chain of {N_JOINTS} joints, got parents {list(model.parents)}")
+        raise ConfigError(f"expected a serial chain of {N_JOINTS} joints, got parents {list(model.parents)}")
     packed = np.zeros((N_JOINTS + 1, ROW))
     unit = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
     for i in range(1, N_JOINTS + 1):
@@ -60,7 +61,7 @@ def pack_chain(model: pin.Model, tcp_frame_id: int) -> np.ndarray:
         elif kind == "JointModelRevoluteUnaligned":
             axis = np.asarray(joint.extract().axis, dtype=float)
         else:
-            raise ValueError(f"joint {model.names[i]!r} is {kind}; only revolute joints are supported")
+            raise ConfigError(f"joint {model.names[i]!r} is {kind}; only revolute joints are supported")
         row = packed[i - 1]
         placement, inertia = model.jointPlacements[i], model.inertias[i]
         row[_PR:_PP] = placement.rotation.ravel()
@@ -71,7 +72,7 @@ def pack_chain(model: pin.Model, tcp_frame_id: int) -> np.ndarray:
         row[_INERTIA:ROW] = inertia.inertia.ravel()
     frame = model.frames[tcp_frame_id]
     if frame.parentJoint != N_JOINTS:
-        raise ValueError(f"the TCP frame must hang on the last joint, it hangs on joint {frame.parentJoint}")
+        raise ConfigError(f"the TCP frame must hang on the last joint, it hangs on joint {frame.parentJoint}")
     packed[N_JOINTS, _TCP_R:_TCP_P] = frame.placement.rotation.ravel()
     packed[N_JOINTS, _TCP_P:_GRAVITY] = frame.placement.translation
     packed[N_JOINTS, _GRAVITY:_GRAVITY + 3] = model.gravity.linear

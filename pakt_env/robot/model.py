@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from pakt_env.control.lie import pose_error
+from pakt_env.errors import ConfigError
 from pakt_env.robot.assets import robot_urdf
 from pakt_env.robot.chain import BUFFER_SIZE, FIELDS, chain_dynamics, pack_chain, unpack
 from pakt_env.robot.params import RobotParams
@@ -53,7 +54,7 @@ class PandaModel:
             raise RuntimeError(f"expected a 7-DoF arm, the URDF has nq={self.model.nq}")
         if not self.model.existFrame(self.params.tcp_frame):
             frames = ", ".join(f.name for f in self.model.frames)
-            raise ValueError(f"unknown TCP frame {self.params.tcp_frame!r}; frames: {frames}")
+            raise ConfigError(f"unknown TCP frame {self.params.tcp_frame!r}; frames: {frames}")
         parent = self.model.frames[self.model.getFrameId(self.params.tcp_frame)]
         offset = pin.SE3(np.eye(3), self.params.tcp_offset)
         self.tcp_id = self.model.addFrame(
@@ -68,7 +69,7 @@ class PandaModel:
         if payload is not None:
             mass, com = payload
             if not mass >= 0:
-                raise ValueError(f"payload mass must be non-negative, got {mass}")
+                raise ConfigError(f"payload mass must be non-negative, got {mass}")
             tcp = self.model.frames[self.tcp_id]
             inertia = pin.Inertia(float(mass), tcp.placement.act(np.asarray(com, dtype=float)), np.zeros((3, 3)))
             self.model.inertias[tcp.parentJoint] += inertia

@@ -7,17 +7,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from pakt_env.config import build_with_overrides, load_config
+from pakt_env.errors import ConfigError
 
 
 def as_vector(name: str, value, size: int, *, positive: bool = False) -> np.ndarray:
-    """``value`` as a finite float vector of ``size``; raise ``ValueError`` naming ``name``."""
+    """``value`` as a finite float vector of ``size``; raise :class:`~pakt_env.errors.ConfigError` naming ``name``."""
     arr = np.asarray(value, dtype=float)
     if arr.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+        raise ConfigError(f"{name} must have shape ({size},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {arr}")
+        raise ConfigError(f"{name} must be finite, got {arr}")
     if positive and np.any(arr <= 0):
-        raise ValueError(f"{name} must be positive, got {arr}")
+        raise ConfigError(f"{name} must be positive, got {arr}")
     return arr
 
 
@@ -47,9 +48,9 @@ class RobotParams:
             object.__setattr__(self, name, as_vector(name, getattr(self, name), size, positive=positive))
         for name in ("torque_rate_limit", "control_rate_hz", "policy_rate_hz", "observer_gain"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+                raise ConfigError(f"{name} must be positive, got {getattr(self, name)}")
         if self.control_rate_hz % self.policy_rate_hz:
-            raise ValueError("control_rate_hz must be a multiple of policy_rate_hz")
+            raise ConfigError("control_rate_hz must be a multiple of policy_rate_hz")
 
     @property
     def control_dt(self) -> float:

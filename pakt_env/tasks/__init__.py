@@ -3,6 +3,7 @@
 from collections.abc import Mapping
 from typing import Any
 
+from pakt_env.errors import ConfigError
 from pakt_env.tasks.base import NEAR_MISS_LABELS, InsertionTask, TaskParams, TaskStatus
 from pakt_env.tasks.busbar import BUSBAR
 from pakt_env.tasks.limit_fixture import LIMIT_FIXTURE
@@ -18,7 +19,7 @@ def get_task(name: str, overrides: Mapping[str, Any] | None = None) -> Insertion
     try:
         task = TASKS[name]
     except KeyError:
-        raise ValueError(f"unknown task {name!r}; available: {', '.join(TASKS)}") from None
+        raise ConfigError(f"unknown task {name!r}; available: {', '.join(TASKS)}") from None
     return task.configured(overrides)
 
 

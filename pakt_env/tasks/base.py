@@ -27,6 +27,7 @@ from pakt_env.config import available, build_with_overrides, load_config
 from pakt_env.control.lie import exp3
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.workspace import WorkspaceBox
+from pakt_env.errors import ConfigError
 from pakt_env.tasks.geometry import Box, Hole, add_fixture, add_part
 
 if TYPE_CHECKING:
@@ -61,7 +62,7 @@ def _scale_pair(where: str, value: Any) -> tuple[float, float]:
     except (TypeError, ValueError):
         scale = np.empty(0)
     if scale.shape != (2,) or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
-        raise ValueError(f"{where} must be two positive numbers [m, rad], got {value!r}")
+        raise ConfigError(f"{where} must be two positive numbers [m, rad], got {value!r}")
     return float(scale[0]), float(scale[1])
 
 
@@ -94,34 +95,34 @@ class TaskParams:
 
     def __post_init__(self):
         if self.episode_length < 1:
-            raise ValueError(f"task.episode_length must be >= 1, got {self.episode_length}")
+            raise ConfigError(f"task.episode_length must be >= 1, got {self.episode_length}")
         object.__setattr__(self, "paper_action_scale", _scale_pair("task.paper_action_scale", self.paper_action_scale))
         per_controller = self.controller_action_scale
         if not isinstance(per_controller, Mapping):
-            raise ValueError(f"task.controller_action_scale must map controller names to [m, rad], "
+            raise ConfigError(f"task.controller_action_scale must map controller names to [m, rad], "
                              f"got {per_controller!r}")
         controllers = available("controller")
         unknown = sorted(set(per_controller) - set(controllers))
         if unknown:
-            raise ValueError(f"task.controller_action_scale names unknown controller {unknown[0]!r}; "
+            raise ConfigError(f"task.controller_action_scale names unknown controller {unknown[0]!r}; "
                              f"controllers: {', '.join(controllers)}")
         object.__setattr__(self, "controller_action_scale", {
             name: _scale_pair(f"task.controller_action_scale.{name}", pair) for name, pair in per_controller.items()})
         if isinstance(self.action_scale, str):
             if self.action_scale not in ACTION_SCALE_CHOICES:
-                raise ValueError(f"task.action_scale must be [m, rad] or one of {', '.join(ACTION_SCALE_CHOICES)}, "
+                raise ConfigError(f"task.action_scale must be [m, rad] or one of {', '.join(ACTION_SCALE_CHOICES)}, "
                                  f"got {self.action_scale!r}")
         elif isinstance(self.action_scale, Mapping):
-            raise ValueError("task.action_scale takes [m, rad] for every controller; per controller set "
+            raise ConfigError("task.action_scale takes [m, rad] for every controller; per controller set "
                              f"task.controller_action_scale.<controller> (got {self.action_scale!r})")
         else:
             object.__setattr__(self, "action_scale", _scale_pair("task.action_scale", self.action_scale))
         for key in ("reset_xy_range", "reset_yaw_range"):
             if not 0.0 <= getattr(self, key) < np.inf:
-                raise ValueError(f"task.{key} must be finite and >= 0, got {getattr(self, key)}")
+                raise ConfigError(f"task.{key} must be finite and >= 0, got {getattr(self, key)}")
         _ = self.motion_limits  # validates the limit groups
         if set(self.workspace) != {"low", "high"}:
-            raise ValueError(f"task.workspace needs exactly the keys low and high, got {sorted(self.workspace)}")
+            raise ConfigError(f"task.workspace needs exactly the keys low and high, got {sorted(self.workspace)}")
         WorkspaceBox(np.zeros(3), np.eye(3), self.workspace["low"], self.workspace["high"])  # validates
 
     def action_scale_for(self, controller: str) -> tuple[float, float]:
@@ -137,7 +138,7 @@ class TaskParams:
         try:
             return MotionLimits.from_groups(**self.reference_limits)
         except TypeError as err:
-            raise ValueError(f"task.reference_limits: {err}") from None
+            raise ConfigError(f"task.reference_limits: {err}") from None
 
     @classmethod
     def load(cls, name: str, overrides: Mapping[str, Any] | None = None) -> TaskParams:
@@ -165,11 +166,11 @@ class InsertionTask:
 
     def __post_init__(self):
         if len(self.pins) != len(self.pin_holes):
-            raise ValueError(f"{self.name}: pins and pin_holes differ in length")
+            raise ConfigError(f"{self.name}: pins and pin_holes differ in length")
         if self.params is None:
             object.__setattr__(self, "params", TaskParams.load(self.name))
         if self.success_depth > self.slab_thickness:
-            raise ValueError(f"{self.name}: success_depth exceeds the hole depth")
+            raise ConfigError(f"{self.name}: success_depth exceeds the hole depth")
 
     def configured(self, overrides: Mapping[str, Any] | None) -> InsertionTask:
         """This task with ``overrides`` of its ``conf/task`` parameters (e.g. ``{"episode_length": 50}``)."""
@@ -281,14 +282,14 @@ class InsertionTask:
             own = self.holes[self.pin_holes[0]]
             others = [h for j, h in enumerate(self.holes) if j not in self.pin_holes]
             if not others:
-                raise ValueError(f"task {self.name} has no other hole for a wrong_slot sample")
+                raise ConfigError(f"task {self.name} has no other hole for a wrong_slot sample")
             h = others[rng.integers(len(others))]
             depth = rng.uniform(2e-3, self.slab_thickness)
             return p + [h.x - own.x, h.y - own.y, self.slab_thickness - depth] + jitter, yaw @ R
         if kind == "free":
             return self.reset_tcp_pose(*rng.uniform(-self.reset_xy_range, self.reset_xy_range, 2),
                                        rng.uniform(-self.reset_yaw_range, self.reset_yaw_range))
-        raise ValueError(f"unknown pose kind {kind!r}; valid: {', '.join(NEAR_MISS_LABELS)}")
+        raise ConfigError(f"unknown pose kind {kind!r}; valid: {', '.join(NEAR_MISS_LABELS)}")
 
     # -- success test ---------------------------------------------------------------------
     def evaluate(self, model: mujoco.MjModel, data: mujoco.MjData) -> TaskStatus:

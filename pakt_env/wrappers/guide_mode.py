@@ -20,6 +20,8 @@ from collections.abc import Callable
 import gymnasium as gym
 import numpy as np
 
+from pakt_env.errors import ConfigError
+
 
 class GuideMode(gym.Wrapper):
     """Kinesthetic guidance with force injection for :class:`~pakt_env.envs.PaktEnv`."""
@@ -45,7 +47,7 @@ class GuideMode(gym.Wrapper):
         """Apply a constant wrench (6,) [N, Nm] at the TCP, world axes (zeros to let go)."""
         wrench = np.asarray(wrench, dtype=float)
         if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
-            raise ValueError(f"wrench must be 6 finite values, got {wrench}")
+            raise ConfigError(f"wrench must be 6 finite values, got {wrench}")
         self.env.unwrapped.set_hand_wrench(wrench)
 
     def set_wrench_callback(self, fn: Callable[..., np.ndarray]) -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from pakt_env.errors import ConfigError
 from pakt_env.operators.devices import InputDevice
 
 
@@ -26,7 +27,7 @@ class SpaceMouseIntervention(gym.Wrapper):
     def step(self, action):
         reading = np.asarray(self.device.read(), dtype=np.float64)
         if reading.shape != (6,) or not np.all(np.isfinite(reading)):
-            raise ValueError(f"device reading must be 6 finite values, got {reading}")
+            raise ConfigError(f"device reading must be 6 finite values, got {reading}")
         intervened = bool(np.any(reading != 0.0))
         if intervened:
             action = np.clip(reading, -1.0, 1.0)

@@ -24,6 +24,7 @@ from tensordict import TensorDict
 from torchrl.data import LazyMemmapStorage, LazyTensorStorage, ReplayBuffer
 from torchrl.data.replay_buffers.samplers import RandomSampler
 
+from pakt_env.errors import ConfigError
 from pakt_env.io import atomic_write_json
 from pakt_rl.agent.transitions import TRANSITION_FIELDS
 
@@ -126,7 +127,7 @@ class FrameOnceBuffer:
             return
         nxt = transitions["next"]
         if set(transitions.keys()) != set(nxt.keys()) | {"next", *TRANSITION_FIELDS}:
-            raise ValueError(f"transition fields {sorted(transitions.keys())} are not the observation fields "
+            raise ConfigError(f"transition fields {sorted(transitions.keys())} are not the observation fields "
                              f"{sorted(nxt.keys())} + next + {list(TRANSITION_FIELDS)}")
         obs = transitions.select(*nxt.keys())
         newest = self.storage[(self._cursor - 1) % self.capacity]["frame"].unsqueeze(0) if self._len else None
@@ -167,7 +168,7 @@ class FrameOnceBuffer:
 
     def load(self, path: Path, meta: dict) -> None:
         if meta["capacity"] != self.capacity:
-            raise ValueError(f"{path} holds a buffer of capacity {meta['capacity']}; this one has {self.capacity} "
+            raise ConfigError(f"{path} holds a buffer of capacity {meta['capacity']}; this one has {self.capacity} "
                              "(resume with the buffer_capacity the run started with)")
         self._len, self._cursor = meta["slots"], meta["cursor"]
         self._first[:] = True
@@ -196,7 +197,7 @@ class RLPDBuffers:
     def __init__(self, capacity: int, batch_size: int, generator: torch.Generator,
                  demo_fraction: float, scratch_dir: str | None = None, frame_once: bool = False):
         if not 0.0 < demo_fraction < 1.0:
-            raise ValueError(f"demo_fraction must be in (0, 1), got {demo_fraction}")
+            raise ConfigError(f"demo_fraction must be in (0, 1), got {demo_fraction}")
         self.batch_size, self.capacity = batch_size, capacity
         self.n_demo = int(round(batch_size * demo_fraction))
         self.n_online = batch_size - self.n_demo
@@ -247,7 +248,7 @@ class RLPDBuffers:
         for name, buffer in (("demo", self.demo), ("online", self.online)):
             meta = _read_meta(path, name)
             if meta["layout"] != buffer.layout:
-                raise ValueError(f"{path / name} holds a {meta['layout']} buffer; this run stores {buffer.layout} "
+                raise ConfigError(f"{path / name} holds a {meta['layout']} buffer; this run stores {buffer.layout} "
                                  "(written by another version of pakt: resume with that version)")
             buffer.load(path / name, meta)
 

@@ -20,6 +20,7 @@ the task is done, as the paper's operator does.
 from __future__ import annotations
 
 import io
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,7 @@ from torch import nn
 
 from pakt_env.envs import PaktEnv
 from pakt_env.envs.pakt_env import CAMERAS
+from pakt_env.errors import ConfigError, MissingFileError
 from pakt_env.io import atomic_write_bytes
 from pakt_env.operators import KinestheticOperator, Switch
 from pakt_env.tasks.base import NEAR_MISS_LABELS
@@ -101,7 +103,7 @@ def collect_labelled_frames(env: PaktEnv, dead_man: Switch, success: Switch, n_p
     :func:`collect_dataset`'s fields; ``kind`` is 0 for positives and -1 (not known) for negatives.
     More than ``max_steps`` steps raise ``TimeoutError``."""
     if env.obs_mode != "pixels":
-        raise ValueError("labelled frames need an env with obs_mode='pixels'")
+        raise ConfigError("labelled frames need an env with obs_mode='pixels'")
     guidance = DeadManGuidance(env, dead_man)
     episode = 0
     guidance.reset(seed=seed)
@@ -262,11 +264,20 @@ def classifier_reward(path: str | Path, device: str | torch.device = "cpu") -> t
 
 
 def load_classifier(path: str | Path, encoder_weights: str | None = None) -> tuple[SuccessClassifier, dict]:
-    blob = torch.load(Path(path), weights_only=False)
-    weights = encoder_weights or blob["meta"].get("encoder_weights")
-    model = SuccessClassifier(blob["meta"]["image_size"], weights)
-    missing, unexpected = model.load_state_dict(blob["state"], strict=False)
+    """A classifier saved by :func:`save_classifier` and its ``meta`` (threshold, image size)."""
+    path = Path(path)
+    if not path.is_file():
+        raise MissingFileError(f"no classifier at {path} (pakt-train-classifier writes classifier.pt)")
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+        meta, state = blob["meta"], blob["state"]
+        image_size = meta["image_size"]
+    except (KeyError, TypeError, RuntimeError, EOFError, pickle.UnpicklingError) as err:
+        raise ConfigError(f"{path} is not a PAKT classifier of this version ({err})") from None
+    weights = encoder_weights or meta.get("encoder_weights")
+    model = SuccessClassifier(image_size, weights)
+    missing, unexpected = model.load_state_dict(state, strict=False)
     if unexpected or any(not k.startswith("encoder.") for k in missing) or (missing and not weights):
-        raise ValueError(f"{path}: classifier state does not match "
-                         f"(missing {missing[:3]}, unexpected {unexpected[:3]})")
-    return model.eval(), blob["meta"]
+        raise ConfigError(f"{path}: classifier state does not match "
+                          f"(missing {missing[:3]}, unexpected {unexpected[:3]})")
+    return model.eval(), meta

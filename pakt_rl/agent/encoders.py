@@ -24,6 +24,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from pakt_env.errors import ConfigError, MissingFileError
+
 
 def same_padding(size: int, kernel: int, stride: int) -> tuple[int, int]:
     """Flax ``SAME`` padding (before, after) of one spatial dimension."""
@@ -196,7 +198,7 @@ def load_encoder_weights(net: ResNet10, path: str | Path) -> None:
     """Load a state dict from a local ``.safetensors`` or ``.pt`` file; every key must match."""
     path = Path(path)
     if not path.exists():
-        raise FileNotFoundError(f"encoder weights {path} not found")
+        raise MissingFileError(f"encoder weights {path} not found")
     if path.suffix == ".safetensors":
         from safetensors.torch import load_file
 
@@ -205,4 +207,4 @@ def load_encoder_weights(net: ResNet10, path: str | Path) -> None:
         state = torch.load(path, map_location="cpu", weights_only=True)
     missing, unexpected = net.load_state_dict(state, strict=False)
     if missing or unexpected:
-        raise ValueError(f"{path}: missing keys {missing[:5]}..., unexpected keys {unexpected[:5]}...")
+        raise ConfigError(f"{path}: missing keys {missing[:5]}..., unexpected keys {unexpected[:5]}...")

@@ -13,6 +13,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from pakt_env.errors import ConfigError
 from pakt_rl.agent.rlpd import RLPDAgent
 from pakt_rl.agent.transitions import ObservationFields
 
@@ -21,7 +22,7 @@ class Policy:
     def __init__(self, agent: RLPDAgent, fields: ObservationFields, actor: torch.nn.Module | None = None,
                  stores: bool = True):
         if bool(agent.cameras) != fields.pixels:
-            raise ValueError(f"agent has {agent.cameras} cameras but the observation fields "
+            raise ConfigError(f"agent has {agent.cameras} cameras but the observation fields "
                              f"{'include' if fields.pixels else 'exclude'} pixels")
         self.agent, self.fields, self.stores = agent, fields, stores
         self.actor = agent.actor if actor is None else actor

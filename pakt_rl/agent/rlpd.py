@@ -22,6 +22,7 @@ spatial embeddings.
 # ruff: noqa: E402
 from __future__ import annotations
 
+from pakt_env.errors import ConfigError
 from pakt_rl.extra import require_rl_extra
 
 require_rl_extra()  # before the imports below: a missing extra is named in one line
@@ -91,21 +92,21 @@ class RLPDConfig:
     def __post_init__(self):
         hidden = tuple(self.hidden)
         if not hidden or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in hidden):
-            raise ValueError(f"agent.hidden must be positive integer widths, got {self.hidden}")
+            raise ConfigError(f"agent.hidden must be positive integer widths, got {self.hidden}")
         object.__setattr__(self, "hidden", hidden)
         if self.image_features not in IMAGE_FEATURES:
-            raise ValueError(f"agent.image_features must be one of {IMAGE_FEATURES}, got {self.image_features!r}")
+            raise ConfigError(f"agent.image_features must be one of {IMAGE_FEATURES}, got {self.image_features!r}")
         if self.actor_critic_reduction not in ("mean", "min"):
-            raise ValueError("agent.actor_critic_reduction must be 'mean' or 'min', "
+            raise ConfigError("agent.actor_critic_reduction must be 'mean' or 'min', "
                              f"got {self.actor_critic_reduction!r}")
         if not 0 < self.gamma < 1 or not 0 < self.tau <= 1:
-            raise ValueError("agent.gamma must be in (0, 1) and agent.tau in (0, 1]")
+            raise ConfigError("agent.gamma must be in (0, 1) and agent.tau in (0, 1]")
         if isinstance(self.cached_crops, bool) or not isinstance(self.cached_crops, int) or self.cached_crops < 1:
-            raise ValueError(f"agent.cached_crops must be an integer >= 1, got {self.cached_crops!r}")
+            raise ConfigError(f"agent.cached_crops must be an integer >= 1, got {self.cached_crops!r}")
         if self.critic_actor_ratio < 1 or self.n_critics < 2:
-            raise ValueError("agent.critic_actor_ratio >= 1 and agent.n_critics >= 2 required")
+            raise ConfigError("agent.critic_actor_ratio >= 1 and agent.n_critics >= 2 required")
         if not (self.lr > 0 and self.init_temperature > 0 and 0 < self.std_min < self.std_max):
-            raise ValueError("agent.lr and agent.init_temperature must be positive, 0 < agent.std_min < agent.std_max")
+            raise ConfigError("agent.lr and agent.init_temperature must be positive, 0 < agent.std_min < agent.std_max")
 
     def for_device(self, device: torch.device) -> tuple[RLPDConfig, str | None]:
         """This config with ``image_features="auto"`` resolved for ``device``, and a sentence
@@ -142,7 +143,7 @@ class RLPDAgent(torch.nn.Module):
                  image_size: int = 128, generator: torch.Generator | None = None):
         super().__init__()
         if cameras and config.image_features == "auto":
-            raise ValueError("agent.image_features='auto' must be resolved for the device first: "
+            raise ConfigError("agent.image_features='auto' must be resolved for the device first: "
                              "RLPDConfig.for_device(device)")
         self.config, self.obs_dim, self.act_dim = config, obs_dim, act_dim
         self.cameras = cameras

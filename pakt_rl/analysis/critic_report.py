@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pakt_env.errors import ConfigError, command_line
 from pakt_env.io import atomic_write_json
 
 
@@ -48,7 +49,7 @@ def critic_bias(checkpoint: str | Path, later_fraction: float = 0.5) -> dict:
     policy, cfg = load_policy(checkpoint)
     agent = policy.agent
     if agent.cameras:
-        raise ValueError(f"{checkpoint}: the critic report reads state-observation runs only")
+        raise ConfigError(f"{checkpoint}: the critic report reads state-observation runs only")
     online = saved_online_buffer(checkpoint)
     flat = {k: online[k].numpy().reshape(len(online), -1)[:, 0] for k in ("reward", "terminated", "truncated",
                                                                           "intervention")}
@@ -72,6 +73,7 @@ def critic_bias(checkpoint: str | Path, later_fraction: float = 0.5) -> dict:
             "entropy_term": float((-agent.alpha * log_prob).mean()), **splits}
 
 
+@command_line("python -m pakt_rl.analysis.critic_report")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", required=True, help="a comparison's folder of <condition>_seed<seed>/ runs")

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pakt_env.errors import command_line
 from pakt_env.io import atomic_write_json
 from pakt_env.operators.intervention import InterventionMonitor
 from pakt_env.tasks import get_task
@@ -66,6 +67,7 @@ def statistics(files: list[Path], monitor: InterventionMonitor) -> dict:
     }
 
 
+@command_line("python -m pakt_rl.analysis.demo_report")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", required=True)

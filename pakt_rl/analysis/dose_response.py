@@ -23,6 +23,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from pakt_env.errors import ConfigError, command_line
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
 from pakt_env.tasks import TaskParams
 from pakt_rl.analysis.experiment import LETTERS, finished_runs, fmt, markdown, relative_changes, run_row, summary_table
@@ -77,7 +78,7 @@ def critic_biases(files: list[Path], folders: list[Path]) -> dict[tuple[str, str
         owner = next((f for f in folders if Path(report["runs"]).resolve() == f.resolve()
                       or Path(report["runs"]).parts[-3:] == f.resolve().parts[-3:]), None)
         if owner is None:
-            raise ValueError(f"{path} reports on {report['runs']}, which is none of the --runs folders")
+            raise ConfigError(f"{path} reports on {report['runs']}, which is none of the --runs folders")
         for run, entry in report["table"].items():
             found[(str(owner), run)] = entry["policy"]["bias"]
     return found
@@ -93,7 +94,7 @@ def collect(task: str, folders: list[Path], bias_files: list[Path]) -> list[dict
         for run in finished_runs(folder):
             config = json.loads((run / "config.json").read_text())
             if config["task"]["name"] != task:
-                raise ValueError(f"{run} is a {config['task']['name']} run, not {task}")
+                raise ConfigError(f"{run} is a {config['task']['name']} run, not {task}")
             condition, seed = run.name.split("_seed")
             row = run_row(run, condition, int(seed))
             row.update(scale_mm=translation_scale_mm(config), folder=str(folder), run=run.name,
@@ -201,6 +202,7 @@ def report(task: str, rows: list[dict], curves: dict, trials: int) -> tuple[str,
     return "\n".join(md) + "\n", {"best_scale": best, "table": table, "relative_changes": changes}
 
 
+@command_line("python -m pakt_rl.analysis.dose_response")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)

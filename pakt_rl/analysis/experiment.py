@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from pakt_env.config import load_config
+from pakt_env.errors import MissingFileError, command_line
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
 from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_rl.config import CONDITIONS, TrainConfig
@@ -89,10 +90,10 @@ def load_result(run_dir: Path) -> dict:
     if (run_dir / "result.json").exists():
         return json.loads((run_dir / "result.json").read_text())
     if not (run_dir / "summary.json").exists():
-        raise FileNotFoundError(f"{run_dir}: no result.json or summary.json (run not finished?)")
+        raise MissingFileError(f"{run_dir}: no result.json or summary.json (run not finished?)")
     summary = json.loads((run_dir / "summary.json").read_text())
     if "final_eval" not in summary:
-        raise FileNotFoundError(f"{run_dir}: summary.json has no final evaluation (run interrupted?)")
+        raise MissingFileError(f"{run_dir}: summary.json has no final evaluation (run interrupted?)")
     return {**summary, "final_success_rate": summary["final_eval"]["success_rate"],
             "final_cycle_time_s": summary["final_eval"]["cycle_time_s"]}
 
@@ -359,6 +360,7 @@ def learned_reward_table(rows: list[dict]) -> list[str]:
     return md
 
 
+@command_line("pakt-experiment")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="peg")
@@ -385,10 +387,7 @@ def main(argv: list[str] | None = None) -> None:
         for s in args.seeds:  # seed-major: every condition of a seed before the next seed
             for c in args.conditions:
                 run_condition(args.task, c, s, args.env_steps, args.trials, out, overrides, args.stop_at_success)
-    try:
-        rows = [run_row(out / f"{c}_seed{s}", c, s) for s in args.seeds for c in args.conditions]
-    except FileNotFoundError as err:
-        raise SystemExit(f"pakt-experiment: error: {err}") from None
+    rows = [run_row(out / f"{c}_seed{s}", c, s) for s in args.seeds for c in args.conditions]
     table = summary_table(rows, args.conditions)
     changes = relative_changes(args.task, table)
     md = markdown(args.task, args, rows, table, changes)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from pakt_env.envs import PaktEnv
+from pakt_env.errors import command_line
 from pakt_env.io import atomic_write_json
 from pakt_rl.config import CONDITIONS, TrainConfig
 
@@ -62,6 +63,7 @@ def buffer_motion(checkpoint: str | Path) -> dict:
     return out
 
 
+@command_line("python -m pakt_rl.analysis.motion_report")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", required=True)

@@ -25,6 +25,7 @@ import numpy as np
 
 from pakt_env.config import load_config
 from pakt_env.envs import PaktEnv
+from pakt_env.errors import command_line
 from pakt_env.io import atomic_write_json
 
 if TYPE_CHECKING:
@@ -80,6 +81,7 @@ def _named_checkpoint(text: str) -> tuple[str, str]:
     return name, path
 
 
+@command_line("python -m pakt_rl.analysis.rollout_report")
 def main(argv: list[str] | None = None) -> None:
     from pakt_env.tasks import get_task
     from pakt_rl.training.checkpoints import load_policy

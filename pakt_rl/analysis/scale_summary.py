@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pakt_env.errors import ConfigError, command_line
 from pakt_env.io import atomic_write_json, atomic_write_text
 from pakt_env.tasks import TASKS
 from pakt_rl.analysis.dose_response import MIN_SUCCESS
@@ -36,7 +37,7 @@ def parse_cells(cells: str) -> dict[float, list[int]]:
     for cell in cells.split():
         scale, _, seeds = cell.partition(":")
         if not seeds:
-            raise ValueError(f"cell {cell!r}: expected SCALE:SEED[,SEED...], e.g. 3.5:0,1,2")
+            raise ConfigError(f"cell {cell!r}: expected SCALE:SEED[,SEED...], e.g. 3.5:0,1,2")
         out[float(scale)] = [int(s) for s in seeds.split(",")]
     return out
 
@@ -129,7 +130,7 @@ def summarize(reports: dict[str, dict], motion: dict, planned: dict[float, list[
         for c, scale in report["best_scale"].items():
             protocol = [float(s) for s in curves[c] if float(s) not in planned]
             if len(protocol) > 1:
-                raise ValueError(f"{task} {c}: several scales outside the study's cells ({protocol}); "
+                raise ConfigError(f"{task} {c}: several scales outside the study's cells ({protocol}); "
                                  "expected the protocol's one")
             best = curves[c][str(scale)]
             cycle = best["final_cycle_time_s"]
@@ -207,6 +208,7 @@ def markdown(summary: dict, decision: dict, absent: list[str] = ()) -> str:
     return "\n".join(md)
 
 
+@command_line("python -m pakt_rl.analysis.scale_summary")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)

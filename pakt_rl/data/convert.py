@@ -23,6 +23,7 @@ import numpy as np
 import safetensors.torch
 import torch
 
+from pakt_env.errors import ConfigError, MissingFileError, command_line
 from pakt_env.io import atomic_write_bytes
 from pakt_rl.agent.encoders import ResNet10
 
@@ -65,7 +66,8 @@ def convert_flax_params(params: dict) -> dict[str, torch.Tensor]:
     missing = sorted("/".join(k) for k in names if k not in flat)
     unexpected = sorted("/".join(k) for k in flat if k not in names)
     if missing or unexpected:
-        raise ValueError(f"not a HIL-SERL ResNet-10 parameter tree: missing {missing[:4]}, unexpected {unexpected[:4]}")
+        raise ConfigError(f"not a HIL-SERL ResNet-10 parameter tree: missing {missing[:4]}, "
+                          f"unexpected {unexpected[:4]}")
     reference = ResNet10().state_dict()
     state = {}
     for flax_key, ours in names.items():
@@ -73,24 +75,25 @@ def convert_flax_params(params: dict) -> dict[str, torch.Tensor]:
         if value.ndim == 4:  # (kh, kw, in, out) -> (out, in, kh, kw)
             value = value.transpose(3, 2, 0, 1)
         if tuple(value.shape) != tuple(reference[ours].shape):
-            raise ValueError(f"{'/'.join(flax_key)}: shape {value.shape} does not fit "
+            raise ConfigError(f"{'/'.join(flax_key)}: shape {value.shape} does not fit "
                              f"{ours} {tuple(reference[ours].shape)}")
         state[ours] = torch.from_numpy(np.ascontiguousarray(value))
     return state
 
 
+@command_line("pakt-convert-resnet10")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("pickle", type=Path, help="HIL-SERL resnet10_params.pkl")
     parser.add_argument("--out", type=Path, default=Path("resnet10.safetensors"))
     args = parser.parse_args(argv)
     if not args.pickle.exists():
-        raise SystemExit(f"{args.pickle} not found")
+        raise MissingFileError(f"{args.pickle} not found")
     with args.pickle.open("rb") as f:
         try:
             params = pickle.load(f)
         except ModuleNotFoundError as e:
-            raise SystemExit(f"{args.pickle} holds {e.name} objects: pip install jax to unpickle it") from e
+            raise ConfigError(f"{args.pickle} holds {e.name} objects: pip install jax to unpickle it") from None
     state = convert_flax_params(params)
     ResNet10().load_state_dict(state)  # strict: every key fits
     atomic_write_bytes(args.out, safetensors.torch.save(state))

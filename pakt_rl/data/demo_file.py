@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from pakt_env.errors import ConfigError, MissingFileError
+
 FORMAT = "pakt-demos"
 FORMAT_VERSION = 2
 SEPARATOR = "."
@@ -58,19 +60,19 @@ def write_demo_file(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[
 
 def read_demo_file(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any], list[dict[str, Any]]]:
     """``(arrays, meta, episodes)`` of a demonstration file; a file of another format or
-    version raises ``ValueError`` naming it."""
+    version raises :class:`~pakt_env.errors.ConfigError` naming it."""
     from safetensors import safe_open
     from safetensors.numpy import load_file
 
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"no demonstration file at {path}")
+        raise MissingFileError(f"no demonstration file at {path}")
     try:
         with safe_open(str(path), framework="np") as f:
             metadata = f.metadata() or {}
     except Exception as err:  # safetensors raises its own error types for a foreign file
-        raise ValueError(f"{path}: not a safetensors demonstration file ({err})") from None
+        raise ConfigError(f"{path}: not a safetensors demonstration file ({err})") from None
     if metadata.get("format") != FORMAT or metadata.get("format_version") != str(FORMAT_VERSION):
-        raise ValueError(f"{path}: not a {FORMAT} file of format version {FORMAT_VERSION} "
+        raise ConfigError(f"{path}: not a {FORMAT} file of format version {FORMAT_VERSION} "
                          f"(found {metadata.get('format')!r} version {metadata.get('format_version')!r})")
     return load_file(str(path)), json.loads(metadata["meta"]), json.loads(metadata["episodes"])

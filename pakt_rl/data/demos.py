@@ -10,17 +10,18 @@ import torch
 from tensordict import TensorDict
 
 from pakt_env.envs import PaktEnv
+from pakt_env.errors import LinkError, PaktError
 from pakt_env.operators import InputDevice, Switch
 from pakt_env.operators.session import OperatorSession
 from pakt_rl.agent.transitions import ObservationFields, transition
 from pakt_rl.data.demo_file import SEPARATOR, read_demo_file, write_demo_file
 
 
-class DemonstrationError(RuntimeError):
+class DemonstrationError(PaktError, RuntimeError):
     """The simulated operator did not succeed often enough (e.g. episodes too short)."""
 
 
-class DemonstrationsInterrupted(ConnectionError):
+class DemonstrationsInterrupted(LinkError):
     """The robot's control server stopped answering; ``demos`` holds the demonstrations finished
     before (the one in progress is dropped), in :func:`record_demos`' form."""
 

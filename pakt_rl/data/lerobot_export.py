@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pakt_env.errors import ConfigError, command_line
 from pakt_rl.data.demo_file import decode_state, read_demo_file
 
 CAMERAS = ("wrist_1", "wrist_2")  # the order of the ``pixels`` field (pakt_env.envs.pakt_env.CAMERAS)
@@ -47,7 +48,7 @@ def lerobot_dataset_class():
         try:
             from ledataset.datasets.lerobot_dataset import LeRobotDataset
         except ImportError:
-            raise ImportError("the LeRobot export needs LeRobot's dataset library in this environment "
+            raise ConfigError("the LeRobot export needs LeRobot's dataset library in this environment "
                               "(README 'Datasets': lerobot or lerobot-dataset)") from None
     return LeRobotDataset
 
@@ -71,11 +72,11 @@ def export(demo_file: str | Path, out: str | Path, repo_id: str | None = None, i
     """Write the demonstrations of ``demo_file`` as a LeRobot dataset under ``out`` (a new
     folder) and return the opened dataset."""
     if images not in ("video", "image"):
-        raise ValueError(f"images must be 'video' or 'image', got {images!r}")
+        raise ConfigError(f"images must be 'video' or 'image', got {images!r}")
     arrays, meta, episodes = read_demo_file(demo_file)
     out = Path(out)
     if out.exists():
-        raise FileExistsError(f"{out} exists; LeRobot writes a new dataset folder")
+        raise ConfigError(f"{out} exists; LeRobot writes a new dataset folder")
     pixels = arrays.get("pixels")
     LeRobotDataset = lerobot_dataset_class()
     dataset = LeRobotDataset.create(repo_id or f"pakt/{meta['task']}_{meta['operator']}", fps=FPS, root=out,
@@ -100,6 +101,7 @@ def export(demo_file: str | Path, out: str | Path, repo_id: str | None = None, i
     return dataset
 
 
+@command_line("pakt-export-lerobot")
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("demos", help="a demos.safetensors file (pakt-record-demos, or a pakt-train run folder's)")
@@ -109,10 +111,7 @@ def main(argv: list[str] | None = None) -> None:
                         help="store the wrist cameras as videos (LeRobot's default) or as PNG frames")
     args = parser.parse_args(argv)
     os.environ.setdefault("HF_HUB_OFFLINE", "1")  # a local dataset: never ask the hub
-    try:
-        dataset = export(args.demos, args.out, args.repo_id, args.images)
-    except (ValueError, FileNotFoundError, FileExistsError, ImportError) as err:
-        raise SystemExit(f"pakt-export-lerobot: error: {err}") from None
+    dataset = export(args.demos, args.out, args.repo_id, args.images)
     print(f"{dataset.meta.total_episodes} episodes, {dataset.meta.total_frames} frames at {FPS} fps -> {args.out}")
 
 

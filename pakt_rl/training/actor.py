@@ -37,6 +37,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 
+from pakt_env.errors import LinkError
 from pakt_env.remote.client import ServerUnavailable
 from pakt_rl.agent.policy import Policy
 from pakt_rl.agent.transitions import ObservationFields, transition
@@ -91,7 +92,7 @@ class Evaluated(NamedTuple):
 Event = ActedStep | EpisodeCut | Evaluated
 
 
-class ActorLost(ConnectionError):
+class ActorLost(LinkError):
     """The acting process exited or stopped answering; everything it streamed was received."""
 
 

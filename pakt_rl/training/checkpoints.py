@@ -8,6 +8,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
+from pakt_env.errors import ConfigError, MissingFileError
 from pakt_env.tasks import get_task
 from pakt_rl.agent.buffers import saved_transitions
 from pakt_rl.agent.policy import Policy
@@ -22,12 +23,12 @@ def load_policy(checkpoint: str | Path) -> tuple[Policy, TrainConfig]:
     if path.is_dir():
         path = path / "state.pt"
     if not path.is_file():
-        raise FileNotFoundError(f"no checkpoint at {path} (give a run's checkpoint/ folder or its state.pt)")
+        raise MissingFileError(f"no checkpoint at {path} (give a run's checkpoint/ folder or its state.pt)")
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
         cfg = TrainConfig.from_mapping(state["config"], "checkpoint config")
     except (KeyError, RuntimeError, EOFError, ValueError) as err:
-        raise ValueError(f"{path} is not a PAKT checkpoint of this version ({err})") from None
+        raise ConfigError(f"{path} is not a PAKT checkpoint of this version ({err})") from None
     agent = make_agent(cfg)
     agent.load_state_dict_full(state["agent"])
     return Policy(agent, ObservationFields(get_task(cfg.task_name, cfg.task), pixels=cfg.pixels), stores=False), cfg

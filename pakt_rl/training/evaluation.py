@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from pakt_env.envs import PaktEnv
+from pakt_env.errors import ConfigError
 from pakt_rl.agent.classifier import RewardConfusion
 from pakt_rl.agent.policy import Policy
 
@@ -44,11 +45,18 @@ def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: in
     return rows
 
 
+def check_rollouts(rollouts, name: str = "rollouts") -> None:
+    """An evaluation's count must be a whole number >= 1 (``name``: the option that gave it)."""
+    if isinstance(rollouts, bool) or not isinstance(rollouts, int) or rollouts < 1:
+        raise ConfigError(f"{name} must be a whole number >= 1, got {rollouts!r}")
+
+
 def evaluate(policy: Policy, env: PaktEnv, rollouts: int, seed: int, frames: list | None = None,
              on_step=None) -> dict:
     """Success rate (ground truth) and mean cycle time [s] of the successful ones (failures and
     timeouts excluded, as the paper defines it) over :func:`deterministic_rollouts`; with a
     learned reward (``env.reward_fn``) also its ``reward_confusion`` report over all their steps."""
+    check_rollouts(rollouts)
     rows = deterministic_rollouts(policy, env, rollouts, seed, frames, on_step)
     cycle_times = [r["steps"] * env.robot.policy_dt for r in rows if r["success"]]
     result = {"success_rate": len(cycle_times) / rollouts,

@@ -13,6 +13,7 @@ import torch
 
 from pakt_env.envs import PaktEnv
 from pakt_env.envs.pakt_env import ACTION_DIM, CAMERAS
+from pakt_env.errors import ConfigError
 from pakt_env.operators.session import OperatorSession
 from pakt_rl.agent.rlpd import RLPDAgent
 from pakt_rl.agent.transitions import StateEncoder
@@ -46,7 +47,7 @@ def make_training_env(cfg: TrainConfig) -> PaktEnv:
 
     reward_fn, image_size = classifier_reward(cfg.classifier, cfg.torch_device)
     if cfg.pixels and image_size != cfg.image_size:
-        raise ValueError(f"classifier was trained on {image_size} px images, policy uses {cfg.image_size}")
+        raise ConfigError(f"classifier was trained on {image_size} px images, policy uses {cfg.image_size}")
     if not cfg.pixels:
         log.info("classifier reward: the env renders the wrist images for the classifier; "
                  "the policy observes the state")

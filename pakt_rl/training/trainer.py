@@ -46,6 +46,7 @@ from tensordict import TensorDict
 
 from pakt_env.envs import PaktEnv
 from pakt_env.envs.pakt_env import ACTION_DIM
+from pakt_env.errors import ConfigError, LinkError
 from pakt_env.io import atomic_write_bytes, atomic_write_json, existing_dir, replace_dir
 from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_env.remote.client import ServerUnavailable
@@ -72,7 +73,7 @@ from pakt_rl.training.setup import make_agent
 log = logging.getLogger(__name__)
 
 
-class LinkLost(ConnectionError):
+class LinkLost(LinkError):
     """The robot's control server stopped answering; the run's checkpoint holds every
     transition up to the last completed step."""
 
@@ -139,7 +140,7 @@ class Trainer:
             raise RuntimeError(f"mode={cfg.mode} spawns acting processes, which re-run the main script; {where} "
                                'would start training again in each. Put it under `if __name__ == "__main__":`.')
         if cfg.out_dir is None:
-            raise ValueError("TrainConfig.out_dir must be set (the CLI sets it to Hydra's run directory)")
+            raise ConfigError("TrainConfig.out_dir must be set (the CLI sets it to Hydra's run directory)")
         self.cfg = cfg
         self.out = Path(cfg.out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
@@ -224,7 +225,7 @@ class Trainer:
         stored = TrainConfig.from_mapping(state["config"], "checkpoint config")
         if (stored.task_name, stored.obs, stored.controller["name"]) != (self.cfg.task_name, self.cfg.obs,
                                                                          self.cfg.controller["name"]):
-            raise ValueError(f"{folder} holds a {stored.task_name}/{stored.controller['name']}/obs={stored.obs} run; "
+            raise ConfigError(f"{folder} holds a {stored.task_name}/{stored.controller['name']}/obs={stored.obs} run; "
                              f"this run is {self.cfg.task_name}/{self.cfg.controller['name']}/obs={self.cfg.obs}: "
                              "use another run folder")
         self.agent.load_state_dict_full(state["agent"])
@@ -253,10 +254,10 @@ class Trainer:
             demos = load_demos(path)
             meta = demos["meta"]
             if meta["task"] != cfg.task_name:
-                raise ValueError(f"{path} holds {meta['task']} demonstrations; this run trains {cfg.task_name}")
+                raise ConfigError(f"{path} holds {meta['task']} demonstrations; this run trains {cfg.task_name}")
             if meta["obs"] != cfg.obs or (cfg.pixels and meta["image_size"] != cfg.image_size):
                 need = f"obs={cfg.obs}" + (f" at {cfg.image_size} px" if cfg.pixels else "")
-                raise ValueError(f"{path} holds obs={meta['obs']} demonstrations "
+                raise ConfigError(f"{path} holds obs={meta['obs']} demonstrations "
                                  f"(image size {meta.get('image_size')}); this run needs {need}")
             log.info("loaded %d demonstrations from %s", len(demos["episodes"]), path)
         else:
@@ -302,7 +303,7 @@ class Trainer:
                  needed / 1e9, self.cfg.buffer_capacity, free / 1e9, self.out)
         if needed > free:
             fits = int(self.cfg.buffer_capacity * free / needed)
-            raise ValueError(f"pixel replay buffers need {needed / 1e9:.1f} GB at buffer_capacity="
+            raise ConfigError(f"pixel replay buffers need {needed / 1e9:.1f} GB at buffer_capacity="
                              f"{self.cfg.buffer_capacity}, {free / 1e9:.1f} GB are free under {self.out}: "
                              f"set buffer_capacity<={fits} or free disk space")
 

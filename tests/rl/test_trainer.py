@@ -151,12 +151,14 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
     assert report["trials"] == 2 and report["controller"] == "pakt" and 0.0 <= report["success_rate"] <= 1.0
     assert np.isfinite(report["success_rate"])
     assert (ev / "eval.mp4").stat().st_size > 1000
-    # User errors: one line, a non-zero exit status, no traceback, no empty run folder left
-    # behind. All four in one process (each CLI start costs seconds), each call as a user's.
+    # User errors: one line, exit status 2 (Hydra's own: 1), no traceback, no empty run folder left
+    # behind. All in one process (each CLI start costs seconds), each call as a user's.
     ckpt = f"checkpoint={run / 'checkpoint'}"
     cases = ((("+task=ram", ckpt), "was trained on peg, not ram"),
              (("+task=peg", ckpt, "obs=pixels"), "obs=state, not obs=pixels"),
              (("+task=peg", f"checkpoint={tmp_path / 'nope'}"), "no checkpoint at"),
+             (("+task=peg", ckpt, "trials=0"), "trials must be a whole number >= 1, got 0"),
+             (("+task=peg", ckpt, "trials=-1"), "trials must be a whole number >= 1, got -1"),
              (("+task=nope", ckpt), "Could not find 'task/nope'"))
     script = (
         "import contextlib, io, json, sys\n"
@@ -177,7 +179,8 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
     results = [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
     assert len(results) == len(cases), out.stdout[-2000:]
     for (args, message), result in zip(cases, results):
-        assert result["code"] not in (0, None) and message in result["stderr"], (args, result["stderr"][-2000:])
+        assert result["code"] == (1 if "+task=nope" in args else 2), (args, result)
+        assert message in result["stderr"], (args, result["stderr"][-2000:])
         assert "Traceback" not in result["stderr"]
         assert not bad.exists()
 
