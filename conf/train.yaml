@@ -23,8 +23,8 @@ device: auto            # "auto": cuda if available, else cpu
 mode: sync              # sync: acting and learning in one process (reproducible); async: acting in its own
                         # process (pakt_rl.training.actor: on a robot cell the robot's only client, at the
                         # robot's period while this process learns; weights pushed every publish_interval
-                        # steps); distributed: `actors` acting processes on Ray (TorchRL RayCollector) feed
-                        # this learner (simulation only)
+                        # steps); distributed: `actors` acting processes on Ray (pakt_rl.training.acting)
+                        # feed this learner (simulation only)
 async_frames_per_batch: 1   # env steps per batch a Ray acting process sends (distributed)
 actors: 1               # acting processes of mode=distributed, each with its own env and operator
 ray_address: null       # mode=distributed: null starts a local Ray instance on 127.0.0.1; "auto" or

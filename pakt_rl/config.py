@@ -78,12 +78,6 @@ def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Ma
     return kwargs
 
 
-# Settings added after runs were stored, with the value that means "as before".
-ADDED_SETTINGS = {"server": None, "stop_at_eval_success": None, "cameras": {"name": "link"}, "actors": 1,
-                  "ray_address": None, "server_keys": None, "live_view": 0,
-                  "pose_reward": None}
-
-
 @dataclass(frozen=True)
 class TrainConfig:
     """Fields of ``conf/train.yaml`` (documented there). The groups stay plain mappings (they
@@ -237,9 +231,9 @@ class TrainConfig:
     # -- construction -----------------------------------------------------------------------------
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], where: str = "config") -> TrainConfig:
-        """From a composed config (``OmegaConf.to_container``) or a checkpoint's stored config.
-        Configs stored before a setting existed get the value that reproduces their behaviour."""
-        return build_dataclass(cls, {**ADDED_SETTINGS, **values}, where)
+        """From a composed config (``OmegaConf.to_container``) or a checkpoint's stored config
+        (of this checkpoint version: :data:`~pakt_rl.training.checkpoints.CHECKPOINT_VERSION`)."""
+        return build_dataclass(cls, values, where)
 
     @classmethod
     def compose(cls, task: str, overrides: Sequence[str] = (), **fields) -> TrainConfig:

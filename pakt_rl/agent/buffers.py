@@ -254,9 +254,7 @@ class RLPDBuffers:
 
 
 def _read_meta(path: Path, name: str) -> dict:
-    meta = json.loads((path / f"{name}.json").read_text())
-    meta.setdefault("layout", TransitionBuffer.layout)  # written before the layouts had names
-    return meta
+    return json.loads((path / f"{name}.json").read_text())
 
 
 def saved_transitions(path: str | os.PathLike, name: str = "online") -> TensorDict:

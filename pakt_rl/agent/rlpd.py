@@ -87,7 +87,7 @@ class RLPDConfig:
     bottleneck: int
     proprio_dim: int
     crop_padding: int
-    cached_crops: int = 1  # the value of configs stored before it existed (conf/agent/rlpd.yaml sets it)
+    cached_crops: int
 
     def __post_init__(self):
         hidden = tuple(self.hidden)

@@ -85,12 +85,9 @@ CURVES = (("success", "training success (with interventions)"),
 
 
 def load_result(run_dir: Path) -> dict:
-    """A finished run's figures from the final evaluation in its ``summary.json`` (or the
-    ``result.json`` that runs of earlier versions wrote)."""
-    if (run_dir / "result.json").exists():
-        return json.loads((run_dir / "result.json").read_text())
+    """A finished run's figures from the final evaluation in its ``summary.json``."""
     if not (run_dir / "summary.json").exists():
-        raise MissingFileError(f"{run_dir}: no result.json or summary.json (run not finished?)")
+        raise MissingFileError(f"{run_dir}: no summary.json (run not finished?)")
     summary = json.loads((run_dir / "summary.json").read_text())
     if "final_eval" not in summary:
         raise MissingFileError(f"{run_dir}: summary.json has no final evaluation (run interrupted?)")

@@ -65,6 +65,7 @@ from pakt_rl.training.actor import (
     ProcessActing,
     policy_period_stats,
 )
+from pakt_rl.training.checkpoints import CHECKPOINT_TAG, read_checkpoint
 from pakt_rl.training.curves import plot_curves
 from pakt_rl.training.journal import StepJournal, read_journal
 from pakt_rl.training.runtime import keep_freed_memory
@@ -199,8 +200,8 @@ class Trainer:
         tmp = Path(tempfile.mkdtemp(dir=self.out, prefix=".checkpoint."))
         try:
             self.buffers.save(tmp / "buffers")
-            state = {"agent": self.agent.state_dict_full(), "acting_actor": self.acting_actor.state_dict(),
-                     "acting_weights": self.acting_weights,
+            state = {**CHECKPOINT_TAG, "agent": self.agent.state_dict_full(),
+                     "acting_actor": self.acting_actor.state_dict(), "acting_weights": self.acting_weights,
                      "counters": self.counters,
                      "demo_time_s": self.demo_time_s, "demo_mean_steps": self.demo_mean_steps,
                      "torch_rng": torch.get_rng_state(),
@@ -221,26 +222,24 @@ class Trainer:
         folder = existing_dir(self.checkpoint_dir)
         if folder is None:
             return False
-        state = torch.load(folder / "state.pt", map_location="cpu", weights_only=True)
-        stored = TrainConfig.from_mapping(state["config"], "checkpoint config")
+        state, stored = read_checkpoint(folder)
         if (stored.task_name, stored.obs, stored.controller["name"]) != (self.cfg.task_name, self.cfg.obs,
                                                                          self.cfg.controller["name"]):
             raise ConfigError(f"{folder} holds a {stored.task_name}/{stored.controller['name']}/obs={stored.obs} run; "
                              f"this run is {self.cfg.task_name}/{self.cfg.controller['name']}/obs={self.cfg.obs}: "
                              "use another run folder")
         self.agent.load_state_dict_full(state["agent"])
-        # The weights last published to the acting side (a checkpoint before it was kept: the actor's).
-        self.acting_actor.load_state_dict(state.get("acting_actor", self.agent.actor.state_dict()))
-        self.counters = {**fresh_counters(), **state["counters"]}  # a counter added since: from zero
+        self.acting_actor.load_state_dict(state["acting_actor"])  # the weights last published to the acting side
+        self.counters = state["counters"]
         self.demo_time_s = state["demo_time_s"]
-        self._set_demo_time(state.get("demo_mean_steps"))
+        self._set_demo_time(state["demo_mean_steps"])
         torch.set_rng_state(state["torch_rng"])
         self.generator.set_state(state["generator"])
         self.rng.bit_generator.state = state["numpy_rng"]
         # The gradient step of the weights last published (their staleness counts from it).
-        self._acting_weights = int(state.get("acting_weights", self.agent.gradient_steps))
+        self._acting_weights = int(state["acting_weights"])
         if self.actor is not None:  # acting here: its operator's draws and its episodes' reset seeds go on
-            self.actor.session.set_random_state(state.get("operator_rng"))  # absent in checkpoints before it was kept
+            self.actor.session.set_random_state(state["operator_rng"])
             self.actor.episode, self.actor.env_step = self.counters["episode"], self.counters["env_step"]
             self.actor.weights = self._acting_weights
         self.buffers.load(folder / "buffers")

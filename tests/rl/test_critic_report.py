@@ -80,5 +80,6 @@ def test_update_keeps_reported_runs_and_adds_those_that_still_have_a_checkpoint(
     assert sorted(table) == ["baseline_seed0", "pakt_seed0"] and table["pakt_seed0"] == first["pakt_seed0"]
     assert table["baseline_seed0"] == first["pakt_seed0"]  # the same run copied: the same figures
     assert "hybrid_seed0     no checkpoint: not reported" in capsys.readouterr().out
-    with pytest.raises(FileNotFoundError, match="no checkpoint"):  # without --update every run is computed
+    with pytest.raises(SystemExit) as stopped:  # without --update every run is computed
         main(["--runs", str(runs), "--out", str(tmp_path / "all.json")])
+    assert stopped.value.code == 2 and "hybrid_seed0/checkpoint" in capsys.readouterr().err
