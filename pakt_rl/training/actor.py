@@ -360,9 +360,13 @@ class ProcessActing:
                                          budget, env_step, self.commands, self.queue, os.getpid()))
         self.process.start()
         self.acting = False
-        message = self._next(START_TIMEOUT_S)
+        try:
+            message = self._next(START_TIMEOUT_S)
+        except ActorLost as lost:  # not a lost link: it never ran, and rerunning would not help
+            raise RuntimeError(f"{lost} before it was ready; its own message above says why (a script that "
+                               'builds a Trainer with mode=async needs `if __name__ == "__main__":`)') from None
         if message[0] != "ready":
-            raise ActorLost(f"the acting process sent {message[0]!r} before it was ready")
+            raise RuntimeError(f"the acting process sent {message[0]!r} before it was ready")
         self.pid = message[1]
 
     def _next(self, timeout: float | None = None) -> tuple:

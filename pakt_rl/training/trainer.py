@@ -23,7 +23,6 @@ signal the interrupted episode starts again from its reset.
 
 from __future__ import annotations
 
-import ast
 import copy
 import csv
 import io
@@ -97,30 +96,6 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 FINAL_EVAL_SEED = 999_000  # the same evaluation reset states for every run and condition
 
 
-def _unguarded_main_call() -> str | None:
-    """``file:line`` of the main script's module-level statement that is running this code,
-    when that statement is not inside ``if __name__ == "__main__":`` (a spawned acting process
-    would re-run it); None otherwise (a guarded script, a console entry point, ``-m``, tests)."""
-    main = sys.modules.get("__main__")
-    path = getattr(main, "__file__", None)
-    frame = sys._getframe(1)
-    while frame is not None and not (frame.f_globals is getattr(main, "__dict__", None)
-                                     and frame.f_code.co_name == "<module>"):
-        frame = frame.f_back
-    if path is None or frame is None or not Path(path).is_file():
-        return None
-    line = frame.f_lineno
-
-    def is_main_guard(test) -> bool:
-        return (isinstance(test, ast.Compare) and isinstance(test.left, ast.Name) and test.left.id == "__name__"
-                and any(isinstance(c, ast.Constant) and c.value == "__main__" for c in test.comparators))
-
-    for node in ast.walk(ast.parse(Path(path).read_text())):
-        if isinstance(node, ast.If) and is_main_guard(node.test) and node.lineno <= line <= node.end_lineno:
-            return None
-    return f"{path}:{line}"
-
-
 def _exit_if_reimported_by_a_spawned_process() -> None:
     """A process spawned for acting (``mode=async``/``distributed``) first re-runs the main
     script; a script that builds a Trainer outside ``if __name__ == "__main__":`` would then
@@ -137,9 +112,6 @@ def _exit_if_reimported_by_a_spawned_process() -> None:
 class Trainer:
     def __init__(self, cfg: TrainConfig):
         _exit_if_reimported_by_a_spawned_process()
-        if cfg.mode != "sync" and (where := _unguarded_main_call()) is not None:
-            raise RuntimeError(f"mode={cfg.mode} spawns acting processes, which re-run the main script; {where} "
-                               'would start training again in each. Put it under `if __name__ == "__main__":`.')
         if cfg.out_dir is None:
             raise ConfigError("TrainConfig.out_dir must be set (the CLI sets it to Hydra's run directory)")
         self.cfg = cfg

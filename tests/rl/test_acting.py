@@ -78,10 +78,13 @@ def _script(tmp_path, body: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=180)
 
 
-def test_an_async_script_without_main_guard_is_refused_before_any_process_starts(tmp_path):
+def test_an_async_script_without_main_guard_stops_with_the_reason_instead_of_training_twice(tmp_path):
+    """The spawned acting process re-runs the unguarded script: its Trainer ends that process with
+    the reason, and the script's own run stops at once (no hang, no second run, no resume advice)."""
     done = _script(tmp_path, "train()\n")
-    assert done.returncode == 1
-    assert "train_script.py:6 would start training again" in done.stderr and '__name__ == "__main__"' in done.stderr
+    assert done.returncode == 1 and "summary" not in done.stdout
+    assert "a Trainer was built while an acting process re-ran" in done.stderr
+    assert "exited (status 1) before it was ready" in done.stderr and "rerun" not in done.stderr
 
 
 def test_an_async_script_with_main_guard_trains(tmp_path):
@@ -91,7 +94,7 @@ def test_an_async_script_with_main_guard_trains(tmp_path):
 
 
 def test_a_trainer_built_while_a_spawned_process_reruns_the_script_ends_that_process(tmp_path):
-    """The backstop inside the acting process (for code the script check cannot see)."""
+    """The check inside the acting process, alone (no acting process is started)."""
     script = tmp_path / "child.py"
     script.write_text("import multiprocessing\nmultiprocessing.current_process()._inheriting = True\n"
                       "from pakt_rl.training.trainer import Trainer\nTrainer(None)\n")
