@@ -82,7 +82,7 @@ def fresh_counters() -> dict:
     """A run's counters before its first step (checkpointed, summed over resumes)."""
     return {"env_step": 0, "episode": 0, "cumulative_interventions": 0, "cumulative_takeovers": 0,
             "takeovers_by_reason": dict.fromkeys(TAKEOVER_REASONS, 0), "wall_s": 0.0,
-            "reward_confusion": RewardConfusion().counts, "guided_steps_clipped": 0}
+            "reward_confusion": RewardConfusion().counts, "guided_steps_clipped": 0, "evaluation_due": None}
 
 
 CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "reward_success", "cycle_time_s", "interventions",
@@ -342,12 +342,19 @@ class Trainer:
             log_.expect_evaluation()
         log_.flush(self._row_base())  # an evaluated step's row waits for the result, with this step's counters
         if evaluating:
-            self.acting.request_evaluation(cfg.eval_rollouts, 10_000 + self.counters["env_step"],
-                                           self.counters["env_step"])
+            self._request_evaluation(self.counters["env_step"], log_)
         self._checkpoint_due = self._checkpoint_due or self.counters["env_step"] % cfg.checkpoint_period == 0
         self._between_episodes = step.done
         if not log_.awaiting_evaluation:
             self._checkpoint_between_episodes()
+
+    def _request_evaluation(self, due: int, log_: RunLog) -> None:
+        """Ask the acting side for the evaluation due at env step ``due`` (its reset seeds follow
+        from ``due``). It stays due in the counters until its result arrives, so a run stopped
+        before that (the robot's server or the acting process lost, a signal) asks again when resumed."""
+        self.counters["evaluation_due"] = due
+        log_.expect_evaluation()
+        self.acting.request_evaluation(self.cfg.eval_rollouts, 10_000 + due, due)
 
     def _checkpoint_between_episodes(self) -> None:
         """At the first episode end from each multiple of ``checkpoint_period`` on, once its row
@@ -381,6 +388,7 @@ class Trainer:
                 log_.update(self._episode_row(event.actor, False, False))
             self._between_episodes = True
         else:
+            self.counters["evaluation_due"] = None
             ev = event.result
             log_.update({"eval_success_rate": ev["success_rate"], "eval_cycle_time_s": ev["cycle_time_s"] or ""},
                         evaluation=True)
@@ -446,6 +454,10 @@ class Trainer:
                 self._replay(run_log)
                 self.journal = StepJournal(self.journal_path)
             acting = self._acting()
+            if self.counters["evaluation_due"] is not None:  # requested before the stop, never answered
+                log.info("the evaluation due at step %d did not finish before the stop: running it now",
+                         self.counters["evaluation_due"])
+                self._request_evaluation(self.counters["evaluation_due"], run_log)
             events = acting.events()
             while (self.counters["env_step"] < cfg.max_env_steps and self.agent.gradient_steps < cfg.max_gradient_steps
                    and self._stop_signal is None and self._reached is None):

@@ -119,6 +119,35 @@ def test_evaluations_fall_on_env_step_multiples_and_the_run_stops_at_the_success
     assert [s for s, _, _ in seen] == [30, 60, 90, 120, 150]
 
 
+def test_an_evaluation_the_link_cut_short_runs_first_when_the_run_resumes(tmp_path, monkeypatch):
+    """The robot's control server goes away during the evaluation due at step 60: the run stops
+    with its checkpoint (exit 75 in the CLI), and the same run resumed runs that evaluation (its
+    reset seeds those of step 60) before it acts again; the evaluations after it keep their steps."""
+    import pakt_rl.training.actor as actor_module
+    from pakt_env.remote.client import ServerUnavailable
+    from pakt_rl.training.trainer import LinkLost
+
+    seen, trainers = [], []
+
+    def evaluate_once_lost(policy, env, rollouts, seed, frames=None, on_step=None):
+        seen.append((trainers[-1].counters["env_step"], seed))
+        if len(seen) == 2:
+            raise ServerUnavailable("no reply from tcp://127.0.0.1:1 within 1 s")
+        return {"success_rate": 0.25, "cycle_time_s": 2.0}
+
+    monkeypatch.setattr(actor_module, "evaluate", evaluate_once_lost)
+    cfg = tiny(tmp_path, eval_period=30, eval_rollouts=2)
+    trainers.append(Trainer(cfg))
+    with pytest.raises(LinkLost, match="checkpoint written at env step 60"):
+        trainers[-1].run()
+    trainers.append(Trainer(cfg))
+    summary = trainers[-1].run()
+    assert seen == [(30, 10_030), (60, 10_060), (60, 10_060), (90, 10_090), (120, 10_120), (150, 10_150)]
+    assert summary["env_steps"] == 160
+    rows = [r for r in csv.DictReader((tmp_path / "progress.csv").open()) if r["eval_success_rate"]]
+    assert [int(r["env_step"]) for r in rows] == [30, 60, 90, 120, 150]
+
+
 def _cli(*args, cwd):
     code = f"import sys; from pakt_rl.cli import {args[0]} as m; sys.argv[0] = 'x'; m()"
     out = subprocess.run([sys.executable, "-c", code, *args[1:]], cwd=cwd, capture_output=True, text=True, timeout=900)
