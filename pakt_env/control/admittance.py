@@ -14,7 +14,19 @@ from numba import njit
 from pakt_env.control.lie import exp3, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.linalg import mm
-from pakt_env.control.packing import packed
+from pakt_env.control.packing import (
+    MOTION_A,
+    MOTION_P,
+    MOTION_R,
+    MOTION_SIZE,
+    MOTION_V,
+    matrix3,
+    packed,
+    packed_fields,
+    part,
+    scalar,
+    spans,
+)
 from pakt_env.errors import ConfigError
 from pakt_env.robot.params import as_vector
 
@@ -29,15 +41,17 @@ def _admittance_step(p, R, v, a, wrench, p_ee, R_ee, m_inv, d, k, dt, vmin, vmax
     R[:, :] = mm(exp3(v[3:] * dt), R)
 
 
-STATE_SIZE = 24  # p (3), R (9, row-major), v (6), a (6)
-PARAMS_SIZE = 31  # 1 / mass, damping, stiffness, dt, vel_min, vel_max
+STATE_SIZE = MOTION_SIZE  # the virtual pose, twist and acceleration (packing.MOTION_*)
+# The packed parameters: 1 / mass, damping, stiffness (6 each), tick dt [s], twist bounds (6 each).
+INVERSE_MASS, DAMPING, STIFFNESS, DT, VEL_MIN, VEL_MAX, PARAMS_SIZE = spans(6, 6, 6, 1, 6, 6)
 
 
 @njit(cache=True)
 def admittance_step(state, params, wrench, p_ee, R_ee):
     """:func:`_admittance_step` on the packed ``state`` and ``params`` of an :class:`Admittance`."""
-    _admittance_step(state[0:3], state[3:12].reshape(3, 3), state[12:18], state[18:24], wrench, p_ee, R_ee,
-                     params[0:6], params[6:12], params[12:18], params[18], params[19:25], params[25:31])
+    _admittance_step(part(state, MOTION_P), matrix3(state, MOTION_R), part(state, MOTION_V), part(state, MOTION_A),
+                     wrench, p_ee, R_ee, part(params, INVERSE_MASS), part(params, DAMPING), part(params, STIFFNESS),
+                     scalar(params, DT), part(params, VEL_MIN), part(params, VEL_MAX))
 
 
 class Admittance:
@@ -53,11 +67,12 @@ class Admittance:
             raise ConfigError("admittance damping and stiffness must be non-negative")
         self.limits = limits
         self.dt = float(dt)
-        self.params = packed(np.concatenate([1.0 / self.mass, self.damping, self.stiffness, [self.dt],
-                                             limits.vel_min, limits.vel_max]), params_storage, "admittance parameters")
+        self.params = packed_fields(PARAMS_SIZE, {
+            INVERSE_MASS: 1.0 / self.mass, DAMPING: self.damping, STIFFNESS: self.stiffness, DT: self.dt,
+            VEL_MIN: limits.vel_min, VEL_MAX: limits.vel_max}, params_storage, "admittance parameters")
         self.state = packed(np.zeros(STATE_SIZE), state_storage, "admittance state")
-        self.p, self.R = self.state[0:3], self.state[3:12].reshape(3, 3)
-        self.v, self.a = self.state[12:18], self.state[18:24]
+        self.p, self.R = part(self.state, MOTION_P), matrix3(self.state, MOTION_R)
+        self.v, self.a = part(self.state, MOTION_V), part(self.state, MOTION_A)
         self.R[:, :] = np.eye(3)
 
     def reset(self, p: np.ndarray, R: np.ndarray) -> None:

@@ -15,38 +15,54 @@ from numba import njit
 
 from pakt_env.control.hilserl import filter_target, hilserl_torque
 from pakt_env.control.impedance import c1_torque, c2_torque
-from pakt_env.control.packing import packed
+from pakt_env.control.packing import matrix3, packed, packed_fields, part, scalar, spans
 from pakt_env.control.params import ControllerParams
 from pakt_env.robot.model import RobotDynamics
 from pakt_env.robot.params import RobotParams
 
 LAW_C1, LAW_C2, LAW_HILSERL = 0, 1, 2
 
+# C1 / C2 (DesignedDampingLaw): state = nullspace configuration q_null (7) [rad], the damping's
+# modal basis (6x6 row-major); gains = stiffness, damping factors (6 each), nullspace stiffness
+# and damping.
+Q_NULL, MODAL_BASIS, DD_STATE_SIZE = spans(7, 36)
+DD_STIFFNESS, DD_DAMPING_FACTORS, DD_K_NULL, DD_D_NULL, DD_PARAMS_SIZE = spans(6, 6, 1, 1)
+# C3-C5 (HilSerlImpedance): state = q_null (7, the same span), the filtered target (3 + 9), the error
+# integral (6), the spring wrench K e after clipping (6); gains = stiffness, damping, clip negative /
+# positive, integral gain and clamp (6 each), target filter, nullspace stiffness and damping.
+HS_Q_NULL, P_FILTERED, R_FILTERED, ERROR_INTEGRAL, SPRING_WRENCH, HS_STATE_SIZE = spans(7, 3, 9, 6, 6)
+assert HS_Q_NULL == Q_NULL  # the common part reads q_null through Q_NULL for every law
+(HS_STIFFNESS, HS_DAMPING, HS_CLIP_NEGATIVE, HS_CLIP_POSITIVE, HS_INTEGRAL_GAIN, HS_INTEGRAL_CLAMP, HS_TARGET_FILTER,
+ HS_K_NULL, HS_D_NULL, HS_PARAMS_SIZE) = spans(6, 6, 6, 6, 6, 6, 1, 1, 1)
+
 
 @njit(cache=True)
 def controller_torque(law, state, params, q, dq, p, R, J, Jdot, C, Lam, JM_inv, twist, p_ref, R_ref, v_ref, a_ref):
     """Joint torque (7,) without gravity of the law ``law`` with packed ``state`` / ``params``
     (layouts: :class:`DesignedDampingLaw`, :class:`HilSerlImpedance`); updates the state."""
-    q_null = state[0:7]
+    q_null = part(state, Q_NULL)
     if law == LAW_HILSERL:
-        p_f, R_f = state[7:10], state[10:19].reshape(3, 3)
-        tau, spring = hilserl_torque(q, dq, p, R, J, C, twist, p_f, R_f, params[0:6], params[6:12],
-                                     params[12:18], params[18:24], params[24:30], state[19:25], params[30:36],
-                                     q_null, params[37], params[38])
-        state[25:31] = spring
-        filter_target(p_f, R_f, p_ref, R_ref, params[36])  # after the torque, as serl
+        p_f, R_f = part(state, P_FILTERED), matrix3(state, R_FILTERED)
+        tau, spring = hilserl_torque(q, dq, p, R, J, C, twist, p_f, R_f, part(params, HS_STIFFNESS),
+                                     part(params, HS_DAMPING), part(params, HS_CLIP_NEGATIVE),
+                                     part(params, HS_CLIP_POSITIVE), part(params, HS_INTEGRAL_GAIN),
+                                     part(state, ERROR_INTEGRAL), part(params, HS_INTEGRAL_CLAMP), q_null,
+                                     scalar(params, HS_K_NULL), scalar(params, HS_D_NULL))
+        part(state, SPRING_WRENCH)[:] = spring
+        filter_target(p_f, R_f, p_ref, R_ref, scalar(params, HS_TARGET_FILTER))  # after the torque, as serl
         return tau
-    Y = state[7:43].reshape(6, 6)
+    Y = part(state, MODAL_BASIS).reshape(6, 6)
+    K, zeta = part(params, DD_STIFFNESS), part(params, DD_DAMPING_FACTORS)
+    k_null, d_null = scalar(params, DD_K_NULL), scalar(params, DD_D_NULL)
     if law == LAW_C1:
-        return c1_torque(q, dq, p, R, J, Jdot, C, Lam, JM_inv, twist, p_ref, R_ref, v_ref, a_ref,
-                         params[0:6], params[6:12], Y, q_null, params[12], params[13])
-    return c2_torque(q, dq, p, R, J, C, Lam, JM_inv, twist, p_ref, R_ref, params[0:6], params[6:12], Y,
-                     q_null, params[12], params[13])
+        return c1_torque(q, dq, p, R, J, Jdot, C, Lam, JM_inv, twist, p_ref, R_ref, v_ref, a_ref, K, zeta, Y,
+                         q_null, k_null, d_null)
+    return c2_torque(q, dq, p, R, J, C, Lam, JM_inv, twist, p_ref, R_ref, K, zeta, Y, q_null, k_null, d_null)
 
 
 class CartesianController:
     """Common part: the ``config`` (a row of the paper's controller table), the packed state and
-    gains, and the nullspace configuration ``q_null`` (state[0:7], set on :meth:`reset`)."""
+    gains, and the nullspace configuration ``q_null`` (span :data:`Q_NULL`, set on :meth:`reset`)."""
 
     law_id: int
     state_size: int  # of the packed state and gains
@@ -57,7 +73,7 @@ class CartesianController:
         self.k_null = float(robot.nullspace_stiffness)
         self.d_null = float(robot.nullspace_damping)
         self.state = packed(np.zeros(self.state_size), state_storage, "controller state")
-        self.q_null = self.state[0:7]
+        self.q_null = part(self.state, Q_NULL)
         self.q_null[:] = robot.home_q
 
     def reset(self, dyn: RobotDynamics) -> None:
@@ -76,18 +92,19 @@ class CartesianController:
 class DesignedDampingLaw(CartesianController):
     """C1 (``law_id`` LAW_C1: fully compensated impedance tracking the reference generator's
     output) and C2 (LAW_C2: ``f = -D(Lam, K, zeta) xdot + K e`` on the raw target), both with
-    double-diagonalization damping whose modal basis (state[7:43]) is carried between ticks.
-    Params: stiffness (6), damping factors (6), nullspace stiffness, nullspace damping."""
+    double-diagonalization damping whose modal basis (span :data:`MODAL_BASIS`) is carried
+    between ticks; the layouts are :data:`Q_NULL` ... :data:`DD_PARAMS_SIZE`."""
 
-    state_size, params_size = 43, 14
+    state_size, params_size = DD_STATE_SIZE, DD_PARAMS_SIZE
 
     def __init__(self, params: ControllerParams, robot: RobotParams, *, state_storage: np.ndarray | None = None,
                  params_storage: np.ndarray | None = None):
         self.law_id = LAW_C1 if params.law == "c1" else LAW_C2
         super().__init__(params, robot, state_storage)
-        self.params = packed(np.concatenate([params.stiffness, params.damping_factors, [self.k_null, self.d_null]]),
-                             params_storage, "controller parameters")
-        self.modal_basis = self.state[7:43].reshape(6, 6)
+        self.params = packed_fields(DD_PARAMS_SIZE, {
+            DD_STIFFNESS: params.stiffness, DD_DAMPING_FACTORS: params.damping_factors, DD_K_NULL: self.k_null,
+            DD_D_NULL: self.d_null}, params_storage, "controller parameters")
+        self.modal_basis = part(self.state, MODAL_BASIS).reshape(6, 6)
         self.modal_basis[:, :] = np.eye(6)
 
     def reset(self, dyn):
@@ -98,23 +115,23 @@ class DesignedDampingLaw(CartesianController):
 class HilSerlImpedance(CartesianController):
     """C3 / C4 / C5 (see :mod:`pakt_env.control.hilserl`). State: ``q_null``, the filtered target
     ``p_filtered`` (3), ``R_filtered`` (9), ``error_integral`` (6) and ``spring_wrench`` (6, ``K e``
-    after clipping at the last tick). Params: stiffness, damping, clip negative / positive,
-    integral gain and clamp (6 each), target filter, nullspace stiffness and damping."""
+    after clipping at the last tick); the layouts are :data:`P_FILTERED` ... :data:`HS_PARAMS_SIZE`."""
 
     law_id = LAW_HILSERL
-    state_size, params_size = 31, 39
+    state_size, params_size = HS_STATE_SIZE, HS_PARAMS_SIZE
 
     def __init__(self, params: ControllerParams, robot: RobotParams, *, state_storage: np.ndarray | None = None,
                  params_storage: np.ndarray | None = None):
         super().__init__(params, robot, state_storage)
-        self.params = packed(np.concatenate([params.stiffness, params.damping, params.clip_negative,
-                                             params.clip_positive, params.integral_gain, params.integral_clamp,
-                                             [params.target_filter, self.k_null, self.d_null]]),
-                             params_storage, "controller parameters")
-        self.p_filtered = self.state[7:10]
-        self.R_filtered = self.state[10:19].reshape(3, 3)
-        self.error_integral = self.state[19:25]
-        self.spring_wrench = self.state[25:31]
+        self.params = packed_fields(HS_PARAMS_SIZE, {
+            HS_STIFFNESS: params.stiffness, HS_DAMPING: params.damping, HS_CLIP_NEGATIVE: params.clip_negative,
+            HS_CLIP_POSITIVE: params.clip_positive, HS_INTEGRAL_GAIN: params.integral_gain,
+            HS_INTEGRAL_CLAMP: params.integral_clamp, HS_TARGET_FILTER: params.target_filter,
+            HS_K_NULL: self.k_null, HS_D_NULL: self.d_null}, params_storage, "controller parameters")
+        self.p_filtered = part(self.state, P_FILTERED)
+        self.R_filtered = matrix3(self.state, R_FILTERED)
+        self.error_integral = part(self.state, ERROR_INTEGRAL)
+        self.spring_wrench = part(self.state, SPRING_WRENCH)
         self.R_filtered[:, :] = np.eye(3)
 
     def reset(self, dyn):

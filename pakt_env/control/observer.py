@@ -14,20 +14,21 @@ import numpy as np
 from numba import njit
 
 from pakt_env.control.linalg import mv
-from pakt_env.control.packing import packed
+from pakt_env.control.packing import packed, part, spans
 from pakt_env.errors import ConfigError
 from pakt_env.robot.model import RobotDynamics
 
-STATE_SIZE = 27  # p0 (7), integral (7), tau_ext (7), TCP wrench (6)
+# The packed state: initial momentum p0 (7), the integral (7), tau_ext (7) [Nm], TCP wrench (6) [N, Nm].
+P0, INTEGRAL, TAU_EXT, WRENCH, STATE_SIZE = spans(7, 7, 7, 6)
 
 
 @njit(cache=True)
 def observer_step(state, gain, dt, M, C, g, dq, tau_m, Lam, JM_inv):
     """Advance the packed ``state`` one tick with the motor torque ``tau_m`` applied over it."""
-    p0, integral, r = state[0:7], state[7:14], state[14:21]
+    p0, integral, r = part(state, P0), part(state, INTEGRAL), part(state, TAU_EXT)
     integral += (tau_m + mv(C.T, dq) - g + r) * dt
     r[:] = gain * (mv(M, dq) - p0 - integral)
-    state[21:27] = mv(Lam, mv(JM_inv, r))
+    part(state, WRENCH)[:] = mv(Lam, mv(JM_inv, r))
 
 
 class MomentumObserver:
@@ -40,8 +41,8 @@ class MomentumObserver:
         self.gain = float(gain)
         self.dt = float(dt)
         self.state = packed(np.zeros(STATE_SIZE), state_storage, "observer state")
-        self.p0, self.integral = self.state[0:7], self.state[7:14]
-        self.tau_ext, self.wrench = self.state[14:21], self.state[21:27]
+        self.p0, self.integral = part(self.state, P0), part(self.state, INTEGRAL)
+        self.tau_ext, self.wrench = part(self.state, TAU_EXT), part(self.state, WRENCH)
 
     def reset(self, dyn: RobotDynamics) -> None:
         """Start with zero estimate at the current momentum."""

@@ -16,7 +16,19 @@ from numba import njit
 from pakt_env.control.lie import exp3, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.linalg import mm
-from pakt_env.control.packing import packed
+from pakt_env.control.packing import (
+    MOTION_A,
+    MOTION_P,
+    MOTION_R,
+    MOTION_SIZE,
+    MOTION_V,
+    matrix3,
+    packed,
+    packed_fields,
+    part,
+    scalar,
+    spans,
+)
 from pakt_env.errors import ConfigError
 
 # Indices into the saturation counters: ticks on which any axis hit the bound.
@@ -53,15 +65,17 @@ def _reference_step(p, R, v, a, p_d, R_d, v_d, a_d, w, dt, vmin, vmax, amin, ama
     sat[SAT_JERK] += hit_j
 
 
-STATE_SIZE = 24  # p (3), R (9, row-major), v (6), a (6)
-PARAMS_SIZE = 32  # bandwidth, dt, vel_min, vel_max, acc_min, acc_max, jerk_max (6 each)
+STATE_SIZE = MOTION_SIZE  # the reference pose, twist and acceleration (packing.MOTION_*)
+# The packed parameters: bandwidth w [rad/s], tick dt [s], then the limits (6 each, base axes).
+BANDWIDTH, DT, VEL_MIN, VEL_MAX, ACC_MIN, ACC_MAX, JERK_MAX, PARAMS_SIZE = spans(1, 1, 6, 6, 6, 6, 6)
 
 
 @njit(cache=True)
 def reference_step(state, params, p_d, R_d, v_d, a_d, sat):
     """:func:`_reference_step` on the packed ``state`` and ``params`` of a :class:`ReferenceGenerator`."""
-    _reference_step(state[0:3], state[3:12].reshape(3, 3), state[12:18], state[18:24], p_d, R_d, v_d, a_d,
-                    params[0], params[1], params[2:8], params[8:14], params[14:20], params[20:26], params[26:32], sat)
+    _reference_step(part(state, MOTION_P), matrix3(state, MOTION_R), part(state, MOTION_V), part(state, MOTION_A),
+                    p_d, R_d, v_d, a_d, scalar(params, BANDWIDTH), scalar(params, DT), part(params, VEL_MIN),
+                    part(params, VEL_MAX), part(params, ACC_MIN), part(params, ACC_MAX), part(params, JERK_MAX), sat)
 
 
 class ReferenceGenerator:
@@ -79,12 +93,13 @@ class ReferenceGenerator:
         self.bandwidth = float(bandwidth)
         self.limits = limits
         self.dt = float(dt)
-        self.params = packed(np.concatenate([[self.bandwidth, self.dt], limits.vel_min, limits.vel_max,
-                                             limits.acc_min, limits.acc_max, limits.jerk_max]),
-                             params_storage, "reference parameters")
+        self.params = packed_fields(PARAMS_SIZE, {
+            BANDWIDTH: self.bandwidth, DT: self.dt, VEL_MIN: limits.vel_min, VEL_MAX: limits.vel_max,
+            ACC_MIN: limits.acc_min, ACC_MAX: limits.acc_max, JERK_MAX: limits.jerk_max}, params_storage,
+            "reference parameters")
         self.state = packed(np.zeros(STATE_SIZE), state_storage, "reference state")
-        self.p, self.R = self.state[0:3], self.state[3:12].reshape(3, 3)
-        self.v, self.a = self.state[12:18], self.state[18:24]
+        self.p, self.R = part(self.state, MOTION_P), matrix3(self.state, MOTION_R)
+        self.v, self.a = part(self.state, MOTION_V), part(self.state, MOTION_A)
         self.R[:, :] = np.eye(3)
         self.saturation = np.zeros(3, dtype=np.int64) if saturation_storage is None else saturation_storage
         self.saturation[:] = 0

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from pakt_env.control.packing import packed
+from pakt_env.control.packing import packed, packed_fields, part, scalar, spans
 from pakt_env.errors import ConfigError
 from pakt_env.robot.params import RobotParams
 
@@ -34,13 +34,15 @@ def _filter(tau, dq, gravity, hold_damping, last, max_step, limit):
     return refused
 
 
-PARAMS_SIZE = 9  # joint torque limits (7), hold damping, torque step per tick
+# The packed parameters: joint torque limits (7) [Nm], hold damping [Nm s/rad], torque step per tick [Nm].
+TORQUE_LIMIT, HOLD_DAMPING, MAX_STEP, PARAMS_SIZE = spans(7, 1, 1)
 
 
 @njit(cache=True)
 def safety_filter(params, last, tau, dq, gravity):
     """:func:`_filter` with the packed ``params`` of a :class:`TorqueSafetyLayer`."""
-    return _filter(tau, dq, gravity, params[7], last, params[8], params[0:7])
+    return _filter(tau, dq, gravity, scalar(params, HOLD_DAMPING), last, scalar(params, MAX_STEP),
+                   part(params, TORQUE_LIMIT))
 
 
 class TorqueSafetyLayer:
@@ -52,8 +54,8 @@ class TorqueSafetyLayer:
         self.limit = robot.joint_torque_limit.copy()
         self.hold_damping = float(robot.hold_damping)
         self.max_step = robot.torque_rate_limit * robot.control_dt
-        self.params = packed(np.concatenate([self.limit, [self.hold_damping, self.max_step]]), params_storage,
-                             "safety parameters")
+        self.params = packed_fields(PARAMS_SIZE, {TORQUE_LIMIT: self.limit, HOLD_DAMPING: self.hold_damping,
+                                                  MAX_STEP: self.max_step}, params_storage, "safety parameters")
         self.last = packed(np.zeros(7), state_storage, "safety state")
         self.faults = 0
         self.last_fault: str | None = None

@@ -41,7 +41,9 @@ from pakt_env.control.controllers import LAW_CLASSES, controller_torque, make_co
 from pakt_env.control.lie import compose_body_delta, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.observer import STATE_SIZE as OBSERVER_STATE_SIZE
+from pakt_env.control.observer import WRENCH as OBSERVER_WRENCH
 from pakt_env.control.observer import MomentumObserver, observer_step
+from pakt_env.control.packing import MOTION_A, MOTION_P, MOTION_R, MOTION_V, matrix3, packed_fields, part, scalar, spans
 from pakt_env.control.params import ControllerParams
 from pakt_env.control.reference import PARAMS_SIZE as REFERENCE_PARAMS_SIZE
 from pakt_env.control.reference import STATE_SIZE as REFERENCE_STATE_SIZE
@@ -62,20 +64,16 @@ MODE, LAW, HAS_REFERENCE, HAS_WORKSPACE, GRAVITY_BY_ROBOT, GUIDE_CLIPS, REFUSED,
     0, 1, 2, 3, 4, 5, 6, 7, 10)
 
 
-def _spans(*sizes: int) -> tuple:
-    """Consecutive ``[start, end)`` spans of blocks of these sizes, then the total size."""
-    ends = np.cumsum(sizes).tolist()
-    return (*((end - size, end) for size, end in zip(sizes, ends)), ends[-1])
-
-
 # The stack's state buffer: the span of each block's packed state (the policy target's pose and
-# twist, 18; the controller: room for the largest law; the law's torque command, 7) ...
-TARGET, OBSERVER, REFERENCE, ADMITTANCE, CONTROLLER, SAFETY, COMMAND, N_STATE = _spans(
-    18, OBSERVER_STATE_SIZE, REFERENCE_STATE_SIZE, ADMITTANCE_STATE_SIZE,
+# twist: the first three fields of packing.MOTION_*; the controller: room for the largest law;
+# the law's torque command, 7) ...
+TARGET, OBSERVER, REFERENCE, ADMITTANCE, CONTROLLER, SAFETY, COMMAND, N_STATE = spans(
+    MOTION_V[1], OBSERVER_STATE_SIZE, REFERENCE_STATE_SIZE, ADMITTANCE_STATE_SIZE,
     max(law.state_size for law in LAW_CLASSES.values()), 7, 7)
-# ... and its parameter buffer (TICK: observer gain, tick, 1 / policy period).
-TICK, REFERENCE_PARAMS, ADMITTANCE_PARAMS, WORKSPACE_PARAMS, CONTROLLER_PARAMS, SAFETY_PARAMS, N_PARAMS = _spans(
-    3, REFERENCE_PARAMS_SIZE, ADMITTANCE_PARAMS_SIZE, WORKSPACE_PARAMS_SIZE,
+# ... and its parameter buffer (TICK: the observer gain, the tick [s], 1 / policy period [1/s]).
+OBSERVER_GAIN, TICK_DT, POLICY_RATE, TICK_SIZE = spans(1, 1, 1)
+TICK, REFERENCE_PARAMS, ADMITTANCE_PARAMS, WORKSPACE_PARAMS, CONTROLLER_PARAMS, SAFETY_PARAMS, N_PARAMS = spans(
+    TICK_SIZE, REFERENCE_PARAMS_SIZE, ADMITTANCE_PARAMS_SIZE, WORKSPACE_PARAMS_SIZE,
     max(law.params_size for law in LAW_CLASSES.values()), SAFETY_PARAMS_SIZE)
 
 
@@ -88,40 +86,40 @@ def _stack_tick(chain, dyn, q, dq, tau_m, flags, state, params):
     parameters (:data:`TARGET` ...); ``flags`` as :data:`MODE` ... :data:`SATURATION`."""
     chain_dynamics(chain, q, dq, dyn)
     p, R, J, Jdot, M, M_inv, C, g, Lam, JM_inv, twist = unpack(dyn)
-    tick = params[TICK[0]:TICK[1]]
-    observer = state[OBSERVER[0]:OBSERVER[1]]
-    reference = state[REFERENCE[0]:REFERENCE[1]]
-    observer_step(observer, tick[0], tick[1], M, C, g, dq, tau_m, Lam, JM_inv)
+    tick = part(params, TICK)
+    observer = part(state, OBSERVER)
+    reference = part(state, REFERENCE)
+    observer_step(observer, scalar(tick, OBSERVER_GAIN), scalar(tick, TICK_DT), M, C, g, dq, tau_m, Lam, JM_inv)
     zero6 = np.zeros(6)
     if flags[MODE] == GUIDE:
-        admittance = state[ADMITTANCE[0]:ADMITTANCE[1]]
-        admittance_step(admittance, params[ADMITTANCE_PARAMS[0]:ADMITTANCE_PARAMS[1]], observer[21:27], p, R)
-        p_d, R_d = admittance[0:3], admittance[3:12].reshape(3, 3)
-        v_d, a_d = admittance[12:18], admittance[18:24]
+        admittance = part(state, ADMITTANCE)
+        admittance_step(admittance, part(params, ADMITTANCE_PARAMS), part(observer, OBSERVER_WRENCH), p, R)
+        p_d, R_d = part(admittance, MOTION_P), matrix3(admittance, MOTION_R)
+        v_d, a_d = part(admittance, MOTION_V), part(admittance, MOTION_A)
         if flags[HAS_WORKSPACE]:
             wall = np.zeros(6, dtype=np.bool_)
-            if clip_to_box(p_d, R_d, params[WORKSPACE_PARAMS[0]:WORKSPACE_PARAMS[1]], wall):
+            if clip_to_box(p_d, R_d, part(params, WORKSPACE_PARAMS), wall):
                 for i in range(6):
                     if wall[i]:  # the virtual pose stops at the wall: no twist or acceleration into it
                         v_d[i] = 0.0
                         a_d[i] = 0.0
                 flags[GUIDE_CLIPS] += 1
     else:
-        target = state[TARGET[0]:TARGET[1]]
-        p_d, R_d, v_d, a_d = target[0:3], target[3:12].reshape(3, 3), target[12:18], zero6
+        target = part(state, TARGET)
+        p_d, R_d, v_d, a_d = part(target, MOTION_P), matrix3(target, MOTION_R), part(target, MOTION_V), zero6
         if flags[HAS_REFERENCE]:  # C2-C5 track the raw target and ignore the twist
-            v_d[:] = pose_error(p_d, R_d, reference[0:3], reference[3:12].reshape(3, 3)) * tick[2]
+            v_d[:] = pose_error(p_d, R_d, part(reference, MOTION_P), matrix3(reference, MOTION_R)) * scalar(
+                tick, POLICY_RATE)
     if flags[HAS_REFERENCE]:
-        reference_step(reference, params[REFERENCE_PARAMS[0]:REFERENCE_PARAMS[1]], p_d, R_d, v_d, a_d,
+        reference_step(reference, part(params, REFERENCE_PARAMS), p_d, R_d, v_d, a_d,
                        flags[SATURATION:SATURATION + 3])
-        p_d, R_d, v_d, a_d = reference[0:3], reference[3:12].reshape(3, 3), reference[12:18], reference[18:24]
-    command = state[COMMAND[0]:COMMAND[1]]
-    command[:] = controller_torque(flags[LAW], state[CONTROLLER[0]:CONTROLLER[1]],
-                                   params[CONTROLLER_PARAMS[0]:CONTROLLER_PARAMS[1]], q, dq, p, R, J, Jdot, C, Lam,
-                                   JM_inv, twist, p_d, R_d, v_d, a_d)
+        p_d, R_d = part(reference, MOTION_P), matrix3(reference, MOTION_R)
+        v_d, a_d = part(reference, MOTION_V), part(reference, MOTION_A)
+    command = part(state, COMMAND)
+    command[:] = controller_torque(flags[LAW], part(state, CONTROLLER), part(params, CONTROLLER_PARAMS), q, dq, p, R,
+                                   J, Jdot, C, Lam, JM_inv, twist, p_d, R_d, v_d, a_d)
     gravity = np.zeros(7) if flags[GRAVITY_BY_ROBOT] else g
-    flags[REFUSED] = safety_filter(params[SAFETY_PARAMS[0]:SAFETY_PARAMS[1]], state[SAFETY[0]:SAFETY[1]], command,
-                                   dq, gravity)
+    flags[REFUSED] = safety_filter(part(params, SAFETY_PARAMS), part(state, SAFETY), command, dq, gravity)
 
 
 def _finite_vector(name: str, value, size: int) -> np.ndarray:
@@ -178,10 +176,12 @@ class ControlStack:
                                         params_storage=self._slot(SAFETY_PARAMS, True))
         if workspace is not None:  # its values are copied: the box is fixed for the stack's life
             self._slot(WORKSPACE_PARAMS, True)[:] = workspace.params
-        self._slot(TICK, True)[:] = [self.observer.gain, dt, 1.0 / self.robot.policy_dt]
+        self._slot(TICK, True)[:] = packed_fields(TICK_SIZE, {
+            OBSERVER_GAIN: self.observer.gain, TICK_DT: dt, POLICY_RATE: 1.0 / self.robot.policy_dt}, None, "tick")
         self.dyn = RobotDynamics()
         target = self._slot(TARGET)  # policy target: pose (p, R) and twist
-        self.p_target, self.R_target, self.v_target = target[0:3], target[3:12].reshape(3, 3), target[12:18]
+        self.p_target, self.R_target = part(target, MOTION_P), matrix3(target, MOTION_R)
+        self.v_target = part(target, MOTION_V)
         self.R_target[:, :] = np.eye(3)
         self.command = self._slot(COMMAND)  # the control law's torque of the last tick, without gravity
         self._flags[LAW] = self.controller.law_id
@@ -193,7 +193,7 @@ class ControlStack:
 
     def _slot(self, span: tuple[int, int], params: bool = False) -> np.ndarray:
         """The view of a block's span in the state (or parameter) buffer."""
-        return (self._params if params else self._state)[span[0]:span[1]]
+        return part(self._params if params else self._state, span)
 
     # -- lifecycle ----------------------------------------------------------------------
     def reset(self, state: RobotState) -> None:

@@ -14,6 +14,7 @@ from numba import njit
 
 from pakt_env.control.lie import exp3, log3
 from pakt_env.control.linalg import mm
+from pakt_env.control.packing import matrix3, packed_fields, part, spans
 from pakt_env.errors import ConfigError
 from pakt_env.robot.params import as_vector
 
@@ -44,13 +45,15 @@ def clip_pose(p, R, p_c, R_c, lo, hi, clipped):
     return any_clipped or rot_clipped
 
 
-PARAMS_SIZE = 24  # centre position (3), centre rotation (9, row-major), low (6), high (6)
+# The packed parameters: centre position (3) [m], centre rotation (9, row-major), low and high (6 each).
+CENTER_P, CENTER_R, LOW, HIGH, PARAMS_SIZE = spans(3, 9, 6, 6)
 
 
 @njit(cache=True)
 def clip_to_box(p, R, params, clipped):
     """:func:`clip_pose` with the packed ``params`` of a :class:`WorkspaceBox`."""
-    return clip_pose(p, R, params[0:3], params[3:12].reshape(3, 3), params[12:18], params[18:24], clipped)
+    return clip_pose(p, R, part(params, CENTER_P), matrix3(params, CENTER_R), part(params, LOW), part(params, HIGH),
+                     clipped)
 
 
 class WorkspaceBox:
@@ -63,7 +66,8 @@ class WorkspaceBox:
         self.high = as_vector("workspace high", high, 6)
         if np.any(self.low > 0) or np.any(self.high < 0):
             raise ConfigError(f"workspace box must contain its centre: low {self.low} <= 0 <= high {self.high}")
-        self.params = np.concatenate([self.center_p, self.center_R.ravel(), self.low, self.high])
+        self.params = packed_fields(PARAMS_SIZE, {CENTER_P: self.center_p, CENTER_R: self.center_R, LOW: self.low,
+                                                  HIGH: self.high}, None, "workspace parameters")
         self.last_clipped = np.zeros(6, dtype=np.bool_)
 
     def clip(self, p: np.ndarray, R: np.ndarray) -> bool:
