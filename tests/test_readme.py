@@ -23,11 +23,15 @@ def test_readme_quick_start_runs_and_guide_mode_moves_the_robot_along_the_pushed
     guide = namespace["guide"]
     assert info["intervention"], "an engaged GuideMode step must report an intervention"
     after = namespace["obs"]["tcp_pose"][2]
+    moved_to = guide.unwrapped.state.ctrl_p.copy()  # the controller's TCP, as the stored action measures it
     start, _ = guide.reset(seed=0)
     # -5 N along world z at the TCP: the admittance moves the robot down, and the stored action
-    # (a body-frame delta normalized by the action scale) is finite and within the action space.
+    # (a body-frame delta normalized by the action scale) is that motion: its length, scaled,
+    # is the distance the TCP moved (a norm: the frame does not matter).
     assert after < start["tcp_pose"][2] - 1e-4
-    assert np.all(np.isfinite(info["intervene_action"])) and np.all(np.abs(info["intervene_action"]) <= 1.0)
+    moved = np.linalg.norm(moved_to - guide.unwrapped.state.ctrl_p)
+    stored = np.linalg.norm(info["intervene_action"][:3] * guide.unwrapped.action_scale[:3])
+    assert stored == pytest.approx(moved, abs=1e-6)
 
 
 @pytest.mark.parametrize("link", re.findall(r"\]\(([^)#]+)", README.read_text()) if README.exists() else [])

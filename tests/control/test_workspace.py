@@ -24,6 +24,10 @@ def test_clip_is_a_projection_onto_the_box():
         clipped = box.clip(p1, R1)
         off = np.r_[p1 - box.center_p, log3(R1 @ box.center_R.T)]
         assert np.all(off >= LOW - 1e-12) and np.all(off <= HIGH + 1e-12)
+        # The nearest point of the box, axis by axis: each offset clipped to its own bounds (a
+        # clip that moved an outside pose anywhere else inside the box would fail here).
+        before = np.r_[p - box.center_p, log3(R @ box.center_R.T)]
+        np.testing.assert_allclose(off, np.clip(before, LOW, HIGH), atol=1e-9)
         assert clipped == (not inside)
         if inside:
             assert np.array_equal(p1, p) and np.array_equal(R1, R)

@@ -4,13 +4,41 @@ import numpy as np
 import pytest
 
 from pakt_env.bench.operators import kinesthetic_demo, spacemouse_demo
+from pakt_env.envs import PaktEnv
+from pakt_env.operators import KinestheticOperator
+from pakt_env.wrappers import GuideMode
 
 
 @pytest.mark.parametrize("task", ["peg", "busbar"])
 def test_kinesthetic_operator_inserts(task):
-    env, poses, actions, _, info = kinesthetic_demo(task, seed=3)
-    assert info["success"]
-    assert np.abs(actions).max() <= 1.0
+    env, poses, actions, clipped, info = kinesthetic_demo(task, seed=3)
+    assert info["success"] and len(actions) < env.unwrapped.task.episode_length
+
+
+@pytest.mark.parametrize("task", ["peg", "busbar"])
+def test_each_stored_guide_action_is_the_realized_motion(task):
+    """Each stored action of a guided demonstration, scaled by the env's action scale, is the
+    distance the controller's TCP moved over its step (between the poses of the periods' last
+    ticks; a norm, so the body frame of the action does not matter); on the steps the env
+    reports clipped it is at the bound and short of the motion."""
+    env = GuideMode(PaktEnv(task, obs_mode="state"))
+    operator = KinestheticOperator(env, seed=3)
+    env.reset(seed=3)
+    operator.engage(env)
+    poses, actions, clipped = [env.unwrapped.state.ctrl_p.copy()], [], []
+    for _ in range(env.unwrapped.task.episode_length):
+        _, _, terminated, truncated, info = env.step(np.zeros(6))
+        poses.append(env.unwrapped.state.ctrl_p.copy())
+        actions.append(info["intervene_action"])
+        clipped.append(info["guide_clipped"] > 0)
+        if terminated or truncated:
+            break
+    actions, clipped = np.array(actions), np.array(clipped)
+    assert info["success"] and clipped.any() and not clipped.all()
+    moved = np.linalg.norm(np.diff(poses, axis=0), axis=1)
+    stored = np.linalg.norm(actions[:, :3] * env.unwrapped.action_scale[:3], axis=1)
+    np.testing.assert_allclose(stored[~clipped], moved[~clipped], atol=1e-6)
+    assert (np.abs(actions[clipped]).max(axis=1) == 1.0).all() and (stored[clipped] < moved[clipped]).all()
 
 
 @pytest.mark.parametrize("task", ["ram", "limit_fixture"])

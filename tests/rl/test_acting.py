@@ -56,7 +56,6 @@ def test_async_training_stores_interventions_in_both_buffers(tmp_path):
     assert sum(trainer.counters["takeovers_by_reason"].values()) == trainer.counters["cumulative_takeovers"] > 0
     demos = len(load_demos(tmp_path / "demos.safetensors")["transitions"])
     assert len(trainer.buffers.demo) == demos + int(corrective.sum())
-    assert online["action"].abs().max() <= 1.0
     at_bound = int((corrective & (online["action"].abs() == 1.0).any(-1)).sum())
     assert summary["guided_steps_clipped"] == at_bound > 0
     # Consecutive stored steps chain: next observation of one step is the observation of the next.

@@ -97,16 +97,30 @@ def test_update_keeps_critic_out_of_the_actor_step_and_polyak_averages_targets()
 
 def test_batches_are_exactly_half_demo_half_online_and_interventions_go_to_both():
     buffers = RLPDBuffers(1000, 256, torch.Generator().manual_seed(0), 0.5)
-    buffers.add_demo(transitions(50, seed=1))
+    demos = transitions(50, seed=1)
+    buffers.add_demo(demos)
     flags = torch.zeros(40, dtype=torch.bool)
     flags[:10] = True
-    buffers.add(transitions(40, intervention=flags, seed=2))
+    online = transitions(40, intervention=flags, seed=2)
+    buffers.add(online)
     assert len(buffers.online) == 40 and len(buffers.demo) == 60
     batch = buffers.sample()
     assert batch.batch_size == torch.Size([256]) and batch["from_demo"].sum() == 128
-    online_obs = buffers.online[:]["observation"]
-    online_part = batch[~batch["from_demo"]]["observation"]
-    assert all((online_obs == o).all(-1).any() for o in online_part)
+
+    def rows_of(part, source):  # the index in ``source`` of each observation of ``part``
+        match = (part["observation"][:, None] == source["observation"][None]).all(-1)
+        assert match.any(1).all(), "a sampled transition is in neither buffer"
+        return match.float().argmax(1)
+
+    # The online half draws from every online step, the demo half from the demonstrations and
+    # the 10 intervened steps only (never an uncorrected policy step).
+    online_rows = rows_of(batch[~batch["from_demo"]], online)
+    demo_source = torch.cat([demos["observation"], online["observation"][:10]])
+    demo_rows = rows_of(batch[batch["from_demo"]], {"observation": demo_source})
+    assert len(set(online_rows.tolist())) > 30 and online_rows.max() >= 10
+    assert (demo_rows >= 50).any() and (demo_rows < 50).any()  # both kinds of demo transition drawn
+    sampled_demo = batch[batch["from_demo"]]
+    assert torch.equal(sampled_demo["action"], torch.cat([demos["action"], online["action"][:10]])[demo_rows])
 
 
 @pytest.mark.parametrize("frame_once", [False, True])

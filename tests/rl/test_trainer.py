@@ -53,7 +53,8 @@ def test_interventions_are_stored_with_the_operator_action_in_both_buffers(tmp_p
     assert {w for r in episodes for w in r["takeover_reasons"].split()} <= set(by_reason)
 
 
-def test_a_crashed_run_resumes_from_its_checkpoint(tmp_path):
+def test_a_finished_run_extends_from_its_checkpoint_to_a_larger_budget(tmp_path):
+    """(A killed run's resume: tests/rl/test_interruption.py.)"""
     first = Trainer(tiny(tmp_path, max_env_steps=80))
     first.run()
     steps, grads = first.counters["env_step"], first.agent.gradient_steps

@@ -72,8 +72,9 @@ def _solid_offset(task) -> float:
 
 @pytest.mark.parametrize("name", list(TASKS))
 def test_contact_at_rest_is_stable_and_pressing_does_not_tunnel(name):
-    """Seated part, robot holding: no jitter. Then a 15 N push down beside the hole: the part
-    stays on the slab surface (penetration below 0.2 mm, no tunnelling)."""
+    """Seated part, robot holding: no jitter. Then a 15 N push down beside the hole from 1 mm
+    above: the part comes down onto the slab surface, which carries the push, and stays on it
+    (penetration below 0.2 mm, no tunnelling)."""
     env = PaktEnv(name, obs_mode="state")
     env.reset(seed=0)
     p, R = env.task.goal_tcp_pose()
@@ -89,11 +90,15 @@ def test_contact_at_rest_is_stable_and_pressing_does_not_tunnel(name):
     _place(env, beside, R)
     env.stack.reset(env.plant.read_state())
     env.set_guiding(True)
-    env.set_hand_wrench(np.array([0, 0, -15.0, 0, 0, 0]))
+    push = 15.0  # [N], down
+    env.set_hand_wrench(np.array([0, 0, -push, 0, 0, 0]))
+    support = []  # the slab's upward force on the robot and its part [N]
     for _ in range(10):
         env.step(np.zeros(6))
-    assert env.status.depth > -0.002  # it is pressing on the surface ...
-    assert env.status.depth < 2e-4  # ... and not sinking into it
+        support.append(env.plant.contact_wrench()[2])
+    assert env.status.depth > -2e-4  # it moved the 1 mm down onto the surface ...
+    assert env.status.depth < 2e-4  # ... and does not sink into it
+    assert 0.5 * push < np.mean(support[5:]) < 1.5 * push  # ... and the surface carries the push
     assert env.status.label in ("misaligned", "free")
 
 
