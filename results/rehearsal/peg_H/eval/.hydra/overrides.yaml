@@ -1,0 +1,6 @@
+- +task=peg
+- checkpoint=/work/main/results/rehearsal/peg_H/train/checkpoint
+- trials=100
+- server=tcp://127.0.0.1:5612
+- server_keys={server_public:/work/main/results/rehearsal/peg_H/keys/server.key,client_secret:/work/main/results/rehearsal/peg_H/keys/policy-pc.key_secret}
+- out=/work/main/results/rehearsal/peg_H/eval.json
