@@ -90,8 +90,10 @@ def test_gravity_is_not_added_twice():
     assert np.linalg.norm(backend.tcp_pose()[0] - p0) > 5e-3
 
 
-def test_torque_rate_and_magnitude_limits_hold_under_a_large_command(robot_params):
-    backend, stack = make()
+def test_torque_rate_and_magnitude_limits_bind_and_hold_under_a_large_command(robot_params):
+    """C2 tracks a 47 cm step of its raw target (no reference generator in front): the law asks
+    for more than the joints can give, so both limits bind, and neither is ever exceeded."""
+    backend, stack = make("c2")
     sent = []
     stack.command_pose(backend.tcp_pose()[0] + np.array([0.3, -0.3, -0.2]), backend.tcp_pose()[1])
     for _ in range(500):
@@ -100,8 +102,11 @@ def test_torque_rate_and_magnitude_limits_hold_under_a_large_command(robot_param
         backend.tick()
         sent.append(tau)
     sent = np.array(sent)
-    assert np.all(np.abs(sent) <= robot_params.joint_torque_limit + 1e-12)
-    assert np.abs(np.diff(sent, axis=0)).max() <= robot_params.torque_rate_limit * 1e-3 + 1e-12
+    limit, step_limit = robot_params.joint_torque_limit, robot_params.torque_rate_limit * robot_params.control_dt
+    assert np.all(np.abs(sent) <= limit + 1e-12)
+    assert np.abs(np.diff(sent, axis=0)).max() <= step_limit + 1e-12
+    np.testing.assert_allclose(np.abs(sent).max(axis=0), limit)  # every joint reached its limit
+    assert np.abs(np.diff(sent, axis=0)).max() == pytest.approx(step_limit)
 
 
 @pytest.mark.parametrize("bad", [np.full(6, np.nan), np.r_[0, 0, np.inf, 0, 0, 0], np.zeros(5), np.zeros((6, 1))])

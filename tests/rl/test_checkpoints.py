@@ -2,6 +2,7 @@
 is refused by name, by pakt-eval's loader and by a resume alike (one reader)."""
 
 import shutil
+from pathlib import Path
 
 import pytest
 import torch
@@ -45,3 +46,36 @@ def test_a_file_that_is_not_a_checkpoint_is_refused(tmp_path):
     (tmp_path / "state.pt").write_bytes(b"not a torch file")
     with pytest.raises(ConfigError, match="is not a PAKT checkpoint"):
         read_checkpoint(tmp_path)
+
+
+def test_a_crash_while_a_checkpoint_replaces_the_last_one_resumes_from_the_last_one(tiny_run, tmp_path, monkeypatch):
+    """The new checkpoint folder is moved in only after the previous one was moved aside to
+    ``checkpoint.old``: a crash between the two moves leaves ``checkpoint.old`` complete, and
+    the resumed run starts from it (its step, its networks), not from nothing."""
+    import os
+
+    import pakt_env.io
+
+    run = tmp_path / "run"
+    shutil.copytree(tiny_run, run)
+    trainer = Trainer(train_config(run, **TINY))
+    assert trainer.try_resume()
+    before = {k: v.clone() for k, v in trainer.agent.state_dict().items()}
+    trainer.counters["env_step"] += 1  # what the new checkpoint would have held
+    replace = os.replace
+
+    def crash_before_the_new_folder_moves_in(src, dst):
+        if Path(dst) == run / "checkpoint" and (run / "checkpoint.old").exists():
+            raise KeyboardInterrupt  # the process dies here, between the two moves
+        replace(src, dst)
+
+    monkeypatch.setattr(pakt_env.io.os, "replace", crash_before_the_new_folder_moves_in)
+    with pytest.raises(KeyboardInterrupt):
+        trainer.save_checkpoint()
+    monkeypatch.undo()
+    assert not (run / "checkpoint").exists() and (run / "checkpoint.old" / "state.pt").exists()
+    assert not list(run.glob(".checkpoint.*"))  # the unfinished new one is gone
+    resumed = Trainer(train_config(run, **TINY))
+    assert resumed.try_resume()
+    assert resumed.counters["env_step"] == TINY["max_env_steps"]
+    assert all(torch.equal(before[k], v) for k, v in resumed.agent.state_dict().items())
