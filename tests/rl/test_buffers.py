@@ -66,13 +66,18 @@ def test_corrective_subsets_and_interleaved_actors_keep_their_own_observations()
     assert_same(buffers.demo[:], online[online["intervention"]])
 
 
-def test_a_wrapped_ring_samples_only_whole_transitions_of_what_it_still_holds():
+@pytest.mark.parametrize("chunks", ["steps", "episodes", "all_at_once"])
+def test_a_wrapped_ring_samples_only_whole_transitions_of_what_it_still_holds(chunks):
+    """The same 52 steps added step by step, an episode per extend (14 slots into a ring of 20:
+    the second extend wraps within one call) or in one extend of 56 slots (more than the ring):
+    the ring ends up holding the same transitions."""
     data = episodes([13, 13, 13, 13], seed=5)
     by_id = {int(t["observation"][0]): t for ep in data for t in ep}
     buffer = FrameOnceBuffer(20, torch.Generator().manual_seed(1))
-    for ep in data:
-        for step in ep.split(1):
-            buffer.extend(step)
+    parts = {"steps": [step for ep in data for step in ep.split(1)], "episodes": data,
+             "all_at_once": [torch.cat(data)]}[chunks]
+    for part in parts:
+        buffer.extend(part)
     # 56 frames written into 20 slots: the last 20 frames are the last episode's 14 and the
     # previous episode's last 6, whose first (oldest) slot lost its observation.
     held = [int(t["observation"][0]) for t in buffer[:]]
