@@ -164,11 +164,29 @@ def test_supervisor_override_changes_when_the_operator_takes_over():
     assert first_takeover() == 20 and first_takeover("supervisor.stall_steps=3") == 3
 
 
-def test_agent_override_reaches_the_networks_and_the_target():
-    cfg = compose("agent.hidden=[32,16]", "agent.gamma=0.5")
+def test_agent_override_reaches_the_networks_and_the_target(monkeypatch):
+    """agent.hidden sizes the networks; agent.gamma discounts the critic's target: with the target
+    critics' next value fixed at 1, no entropy term and the critics' estimate at 0, the critic
+    loss is that of the target r + reward_bias + gamma."""
+    import torch
+    from tensordict import TensorDict
+
+    cfg = compose("obs=state", "agent.hidden=[32,16]", "agent.gamma=0.5", "agent.entropy_backup=false")
     agent = make_agent(cfg)
     widths = [m.out_features for m in agent.actor.modules() if hasattr(m, "out_features")]
-    assert widths[:2] == [32, 16] and agent.config.gamma == 0.5
+    assert widths[:2] == [32, 16]
+    n, critics = 4, 2
+    reward = torch.tensor([0.0, 1.0, 0.0, 1.0])
+    batch = TensorDict({"reward": reward, "terminated": torch.zeros(n, dtype=torch.bool),
+                        "action": torch.zeros(n, 6)}, batch_size=[n])
+    monkeypatch.setattr(agent, "observation", lambda batch, **kwargs: None)
+    monkeypatch.setattr(agent.actor, "sample", lambda obs: (torch.zeros(n, 6), torch.zeros(n)))
+    monkeypatch.setattr(agent.target_critic, "forward", lambda obs, action: torch.ones(critics, n))
+    monkeypatch.setattr(agent.critic, "forward", lambda obs, action: torch.zeros(critics, n))
+    loss, _ = agent.critic_loss(batch)
+    target = reward + agent.config.reward_bias + agent.config.gamma
+    assert agent.config.gamma == 0.5
+    torch.testing.assert_close(loss, critics * (target ** 2).mean())
 
 
 @pytest.mark.parametrize("override, match", [

@@ -206,14 +206,14 @@ def test_state_encoder_maps_the_reset_spread_to_order_one():
 
 def test_the_default_critic_target_has_the_papers_entropy_term(monkeypatch):
     """Paper L_Q: y = r + gamma (1 - done) (min_i Qbar_i(o', a') - alpha log pi(a'|o'))."""
-    agent = RLPDAgent(3, 2, RLPDConfig.load(hidden=(16,)))
+    agent = RLPDAgent(3, 2, RLPDConfig.load(hidden=(16,), gamma=0.9))
     assert agent.config.entropy_backup  # the default follows the paper, not HIL-SERL
     batch = transitions(4)
     log_prob = torch.tensor([-1.0, 0.5, 2.0, -3.0])
     monkeypatch.setattr(agent.actor, "sample", lambda obs: (torch.zeros(4, 2), log_prob))
     next_q = agent.target_critic(agent.observation(batch, next_=True), torch.zeros(4, 2)).detach()
     soft_v = next_q.min(0).values - agent.alpha.detach() * log_prob
-    y = batch["reward"] + 0.97 * (1 - batch["terminated"].float()) * soft_v
+    y = batch["reward"] + agent.config.reward_bias + agent.config.gamma * (1 - batch["terminated"].float()) * soft_v
     q = agent.critic(agent.observation(batch), batch["action"])
     expected = ((q - y) ** 2).mean(dim=1).sum()
     loss, _ = agent.critic_loss(batch)
