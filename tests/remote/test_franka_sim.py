@@ -152,10 +152,11 @@ def test_a_stalled_loop_is_a_reported_reflex_recovered_only_on_request(robot, en
     env.reset(seed=5)
     env.step(np.zeros(6))
     server.send_signal(signal.SIGSTOP)  # the control loop stalls (a frozen control PC)
-    time.sleep(0.15)
+    time.sleep(0.15)  # at least: the robot stops after 20 missed 1 ms cycles
     server.send_signal(signal.SIGCONT)
-    time.sleep(0.3)
-    state = env.link.state()
+    deadline = time.monotonic() + 10.0  # the server reports the reflex when it runs again
+    while not (state := env.link.state()).server["fault"] and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert state.server["fault"] and "communication_constraints_violation" in state.server["fault"]
     with pytest.raises(ServerError, match="robot fault.*send recover"):
         env.step(np.zeros(6))  # nothing moves until someone recovers explicitly

@@ -4,6 +4,7 @@ Every server binds 127.0.0.1 only; every serving loop is bounded by a stop event
 
 import threading
 import time
+import types
 
 import numpy as np
 import pytest
@@ -137,19 +138,33 @@ def test_one_client_owns_the_robot_until_it_releases_it(server):
         b.close()
 
 
-def test_a_silent_owner_keeps_its_session_until_another_client_takes_the_lapsed_lease(server):
-    a, b = RawClient(server.address, "a"), RawClient(server.address, "b")
+def test_a_silent_owner_keeps_its_session_until_another_client_takes_the_lapsed_lease(monkeypatch):
+    """On a server clock the test moves (a 30 s lease, aged in jumps of 31 s): no sleep, and no
+    stall of a loaded machine between two requests can lapse the lease by accident."""
+    from pakt_env.remote import server as server_module
+
+    offset = [0.0]
+    monkeypatch.setattr(server_module, "time", types.SimpleNamespace(
+        perf_counter=lambda: time.perf_counter() + offset[0], sleep=time.sleep, monotonic=time.monotonic))
+    srv = ControlServer("tcp://127.0.0.1:*", lease_s=30.0)
+    stop = threading.Event()
+    thread = threading.Thread(target=srv.serve, args=(stop,), daemon=True)
+    thread.start()
+    a, b = RawClient(srv.address, "a"), RawClient(srv.address, "b")
     try:
         assert a.configure()["type"] == "ok" and reset_pose(a)["type"] == "state"
-        time.sleep(0.7)  # past the 0.5 s lease; nobody else asked: the owner goes on
+        offset[0] += 31.0  # past the lease; nobody else asked: the owner goes on
         assert a.ask({"type": "step", "delta": None})["type"] == "state"
         assert b.configure()["type"] == "error"  # within the lease again after that step
-        time.sleep(0.7)
+        offset[0] += 31.0
         assert b.configure()["type"] == "ok"  # lapsed: b takes the robot, a's session has ended
         assert "owned by client 'b'" in a.ask({"type": "step", "delta": None})["error"]
     finally:
         a.close()
         b.close()
+        stop.set()
+        thread.join(timeout=5)
+        srv.close()
 
 
 def test_a_request_above_the_size_limit_is_not_read_and_the_server_goes_on(server):
