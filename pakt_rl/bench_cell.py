@@ -29,8 +29,8 @@ MODES = ("sync", "async")
 
 def cell_run(obs: str, mode: str, env_steps: int, out: Path, training_starts: int, task: str = "peg") -> dict:
     """One run of ``env_steps`` against a fresh real-time server; its figures once training began."""
+    from pakt_env.bench.server_process import local_server
     from pakt_env.remote.client import server_report
-    from pakt_env.remote.server import local_server
     from pakt_rl.config import TrainConfig
     from pakt_rl.training.actor import policy_period_stats
     from pakt_rl.training.trainer import Trainer

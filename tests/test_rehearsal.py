@@ -17,7 +17,7 @@ pytest.importorskip("zmq")
 
 
 def test_the_short_rehearsal_runs_every_stage_and_survives_each_kill(tmp_path):
-    from pakt_env.remote.server import free_loopback_address
+    from pakt_env.bench.server_process import free_loopback_address
 
     port = free_loopback_address().rsplit(":", 1)[1]
     view = free_loopback_address().rsplit(":", 1)[1]

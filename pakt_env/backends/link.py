@@ -87,6 +87,21 @@ class RobotLink(abc.ABC):
         """Release the link's resources."""
 
 
+def task_stack(task, controller: str, robot, *, controller_params=None,
+               gravity_by_robot: bool) -> tuple[ControlStack, PandaModel]:
+    """The run's control stack for ``task`` (an :class:`~pakt_env.tasks.base.InsertionTask`):
+    ``controller`` (a ``conf/controller`` name, ``controller_params`` overriding its keys) with the
+    task's motion limits and workspace box on the model of ``robot`` (a
+    :class:`~pakt_env.robot.RobotParams`) carrying the task's payload; the one place a robot link
+    of any backend, simulated or real, gets its stack."""
+    from pakt_env.control.params import ControllerParams
+
+    model = PandaModel(robot, payload=task.payload)
+    stack = ControlStack(ControllerParams.load(controller, controller_params), task.motion_limits, robot=robot,
+                         model=model, gravity_by_robot=gravity_by_robot, workspace=task.workspace_box())
+    return stack, model
+
+
 class StackLink(RobotLink):
     """The control stack on a robot backend in this process; ticks at the caller's pace."""
 

@@ -16,11 +16,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from pakt_env.backends.link import LinkState, StackLink
+from pakt_env.backends.link import LinkState, StackLink, task_stack
 from pakt_env.backends.mujoco_plant import MujocoPanda, PlantFidelity
-from pakt_env.control.params import ControllerParams
-from pakt_env.control.stack import ControlStack
-from pakt_env.robot import PandaModel, RobotParams
+from pakt_env.robot import RobotParams
 from pakt_env.tasks.base import InsertionTask
 from pakt_env.tasks.geometry import look_at_quat
 
@@ -43,10 +41,8 @@ class SimulatedRobot(StackLink):
         self.plant = MujocoPanda(robot, timestep=physics_timestep, gravity_by_robot=gravity_by_robot,
                                  fidelity=PlantFidelity.load(plant.get("name", "perfect"), plant),
                                  scene=self._build_scene)
-        model = PandaModel(robot, payload=task.payload)
-        stack = ControlStack(ControllerParams.load(controller, controller_params), task.motion_limits,
-                             robot=robot, model=model, gravity_by_robot=gravity_by_robot,
-                             workspace=task.workspace_box())
+        stack, model = task_stack(task, controller, robot, controller_params=controller_params,
+                                  gravity_by_robot=gravity_by_robot)
         super().__init__(stack, self.plant, model, robot.ticks_per_action)
         self._renderer: mujoco.Renderer | None = None
 

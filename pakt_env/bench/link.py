@@ -1,7 +1,7 @@
 """The control-server link over loopback: env steps/s through a lockstep server against the
 embedded simulation, and a real-time server's 1 kHz loop (tick periods, late and missed ticks)
 while a client steps it at 10 Hz, then its hold after the client goes silent. The servers run
-as their own processes (``python -m pakt_env.remote.server``) on 127.0.0.1. Writes
+as their own processes (``python -m pakt_env.remote.cli``) on 127.0.0.1. Writes
 ``link.json`` and ``link.png`` (tick periods per policy step). ``--fuzz N`` instead sends ``N``
 hostile requests (:mod:`pakt_env.remote.fuzz`, half as the owner) to a lockstep server and
 writes ``fuzz.json``: requests answered per second, replies by type, and whether the server
@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
+from pakt_env.bench.server_process import local_server
 from pakt_env.envs import PaktEnv
 from pakt_env.errors import command_line
 from pakt_env.io import atomic_save_figure, atomic_write_json
-from pakt_env.remote.server import local_server
 
 
 def steps_per_second(env: PaktEnv, n: int) -> float:

@@ -1,7 +1,9 @@
 """The control-server link: the 1 kHz stack beside the robot, the env and the policy elsewhere.
 
 :mod:`~pakt_env.remote.protocol` (versioned JSON messages), :mod:`~pakt_env.remote.server`
-(``pakt-control-server``) and :mod:`~pakt_env.remote.client` (:class:`RemoteRobot`, the env's
-robot link over the network). Uses ZeroMQ (pyzmq): brokerless, one REQ/REP pair per robot,
+(the server: requests, sessions, the real-time loop), :mod:`~pakt_env.remote.robots` (what a
+``configure`` request builds: each backend's robot link), :mod:`~pakt_env.remote.cli`
+(``pakt-control-server``), :mod:`~pakt_env.remote.keys` (CURVE) and
+:mod:`~pakt_env.remote.client` (:class:`RemoteRobot`, the env's robot link over the network). Uses ZeroMQ (pyzmq): brokerless, one REQ/REP pair per robot,
 reconnects transparently, and is a single well-kept wheel on every platform.
 """

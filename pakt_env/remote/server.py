@@ -47,132 +47,27 @@ and checked), nor against anyone with the control PC's keys or root on it.
 
 from __future__ import annotations
 
-import argparse
 import datetime
 import gc
 import logging
-import math
 import os
 import secrets
-import socket
-import subprocess
 import sys
 import threading
 import time
 from collections import deque
-from contextlib import contextmanager
 
 import numpy as np
 
-from pakt_env.errors import ConfigError, PaktError, command_line
+from pakt_env.errors import ConfigError
 from pakt_env.remote import protocol
-from pakt_env.remote.keys import ServerKeys, is_local, write_key_pair
+from pakt_env.remote.keys import ServerKeys, is_local
 from pakt_env.remote.protocol import ProtocolError
+from pakt_env.remote.robots import BACKENDS, REAL_TIME_ONLY, SIMULATED, check_config
 
 log = logging.getLogger(__name__)
 
 LATE_S = 0.5e-3  # a tick that starts this much after its deadline is late
-CONFIG_KEYS = ("task", "task_params", "controller", "controller_params", "robot_params", "plant_params",
-               "gravity_by_robot", "physics_timestep")
-
-
-def simulated_link(config: dict):
-    """The MuJoCo backend: the task's simulated robot built from a ``configure`` message."""
-    from pakt_env.backends.simulated import SimulatedRobot
-    from pakt_env.robot import RobotParams
-    from pakt_env.tasks import get_task
-
-    task = get_task(config["task"], config["task_params"] or None)
-    return SimulatedRobot(task, config["controller"], robot=RobotParams.load(**(config["robot_params"] or {})),
-                          controller_params=config["controller_params"] or None,
-                          plant_params=config["plant_params"] or None,
-                          gravity_by_robot=bool(config["gravity_by_robot"]),
-                          physics_timestep=float(config["physics_timestep"]))
-
-
-def franka_link(config: dict, robot_ip: str | None, commanded_torque: bool = False, hardware_name: str = "fr3"):
-    """A real Franka (``hardware_name`` ``fr3``: pylibfranka; ``panda``: panda-python): the run's
-    stack with the robot compensating gravity, reset moves with ``conf/hardware/<name>.yaml``'s
-    conservative limits. The client's plant settings (simulation only) are ignored."""
-    from pakt_env.backends.franka import CollisionBehavior
-    from pakt_env.backends.link import RealRobot
-    from pakt_env.config import load_config
-    from pakt_env.control.limits import MotionLimits
-    from pakt_env.control.params import ControllerParams
-    from pakt_env.control.stack import ControlStack
-    from pakt_env.robot import PandaModel, RobotParams
-    from pakt_env.tasks import get_task
-
-    if not robot_ip:
-        raise ProtocolError(f"the {hardware_name} backend needs the robot's address (pakt-control-server --robot-ip)")
-    task = get_task(config["task"], config["task_params"] or None)
-    hardware = load_config(f"hardware/{hardware_name}")
-    robot = RobotParams.load(**{**(config["robot_params"] or {}), "torque_rate_limit": hardware["torque_rate_limit"]})
-    model = PandaModel(robot, payload=task.payload)
-    stack = ControlStack(ControllerParams.load(config["controller"], config["controller_params"] or None),
-                         task.motion_limits, robot=robot, model=model, gravity_by_robot=True,
-                         workspace=task.workspace_box())
-    gravity_of = None
-    if commanded_torque:  # a simulator whose tau_J mirrors the command: add the compensated gravity
-        gravity_model = PandaModel(robot, payload=task.payload)
-        gravity_of = lambda q: gravity_model.update(q, np.zeros(7)).g  # noqa: E731
-    collision = CollisionBehavior.load(robot=hardware_name)
-    if hardware_name == "panda":
-        from pakt_env.backends.panda import PandaBackend
-
-        backend = PandaBackend(robot_ip, collision=collision, torque_rate_limit=robot.torque_rate_limit,
-                               gravity_of=gravity_of, reply_budget_s=hardware["reply_budget_s"])
-    else:
-        from pakt_env.backends.franka import FrankaBackend
-
-        backend = FrankaBackend(robot_ip, collision=collision, torque_rate_limit=robot.torque_rate_limit,
-                                gravity_of=gravity_of)
-    link = RealRobot(stack, backend, model, robot.ticks_per_action,
-                     reset_limits=MotionLimits.from_groups(**hardware["reset_limits"]),
-                     reset_bandwidth=ControllerParams.load("pakt").reference_bandwidth,
-                     tolerance=tuple(hardware["reset_tolerance"]), timeout_s=hardware["reset_timeout_s"])
-    link.warm_up()  # load every compiled kernel of the loop before the robot waits for torques
-    backend.start()
-    stack.reset(backend.read_state())
-    return link
-
-
-def check_config(config: dict) -> None:
-    """Refuse a ``configure.config`` with missing or unknown keys, or values that would stall or
-    break the server, naming key and bound: ``physics_timestep`` within
-    :data:`~pakt_env.remote.protocol.PHYSICS_TIMESTEP_BOUNDS` and an integer number of simulator
-    steps per 1 ms tick; the groups must be objects (or null). The backend checks the rest."""
-    missing = [k for k in CONFIG_KEYS if k not in config]
-    unknown = [k for k in config if k not in CONFIG_KEYS]
-    if missing or unknown:
-        raise ProtocolError(f"configure.config: missing {missing}, unknown {unknown}")
-    low, high = protocol.PHYSICS_TIMESTEP_BOUNDS
-    dt = config["physics_timestep"]
-    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or not low <= dt <= high:
-        raise ProtocolError(f"configure.config.physics_timestep must be a number in [{low:g}, {high:g}] s, got {dt!r}")
-    substeps = 1e-3 / dt
-    if abs(substeps - round(substeps)) > 1e-9 * substeps:
-        raise ProtocolError(f"configure.config.physics_timestep must divide the 1 ms tick, got {dt!r}")
-    for key in ("task_params", "controller_params", "robot_params", "plant_params"):
-        if config[key] is not None and not isinstance(config[key], dict):
-            raise ProtocolError(f"configure.config.{key} must be an object or null, got {type(config[key]).__name__}")
-    for key in ("task", "controller"):
-        if not isinstance(config[key], str):
-            raise ProtocolError(f"configure.config.{key} must be a name, got {config[key]!r}")
-    gravity = config["gravity_by_robot"]
-    if not isinstance(gravity, bool):
-        raise ProtocolError(f"configure.config.gravity_by_robot must be true or false, got {gravity!r}")
-
-
-BACKENDS = {"mujoco": lambda config, options: simulated_link(config),
-            "fr3": lambda config, options: franka_link(config, options.get("robot_ip"),
-                                                       options.get("commanded_torque", False), "fr3"),
-            "panda": lambda config, options: franka_link(config, options.get("robot_ip"),
-                                                         options.get("commanded_torque", False), "panda")}
-REAL_TIME_ONLY = ("fr3", "panda")  # a robot's clock does not wait for commands
-SIMULATED = ("mujoco",)  # backends that report the simulator's ground truth (contact, task success)
-
-
 def raise_to_realtime_priority() -> str:
     """Run the calling thread under ``SCHED_FIFO`` at its highest priority, as libfranka's own
     control loop does (``setCurrentThreadToHighestSchedulerPriority``), so that other processes
@@ -402,72 +297,86 @@ class ControlServer:
         return {"type": "image", "shape": list(image.shape)}, [np.ascontiguousarray(image, dtype=np.uint8).tobytes()]
 
     def _dispatch(self, message: dict) -> dict:
+        """The reply to a decoded request of the owner (or a read-only one): its handler's."""
         kind = message["type"]
-        if kind == "hello":
-            return {"type": "ok", "server": "pakt-control-server", "backend": self.backend,
-                    "mode": "realtime" if self.realtime else "lockstep", "version": protocol.VERSION,
-                    "ground_truth": self.backend in SIMULATED, "owner": self.owner, "lease_s": self.lease_s,
-                    "simulated_person": self.simulated_person}
-        if kind == "configure":
-            config, client = message.get("config"), message.get("client")
-            if not isinstance(config, dict):
-                raise ProtocolError("configure.config must be an object")
-            check_config(config)
-            if not isinstance(client, str) or not 0 < len(client) <= 200:
-                raise ProtocolError(f"configure.client must name the client (1-200 characters), got {client!r}")
-            self._end_session()  # the previous owner's (lapsed, or its own) session ends here
-            self._configure(config)
-            self.session = secrets.token_hex(16)
-            self.owner = {"client": client,
-                          "since": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
-            self.owner_seen = time.perf_counter()
-            log.info("robot configured; owner %r", client)
-            return {"type": "ok", "session": self.session}
-        if kind == "release":
-            self._end_session()
-            return {"type": "ok"}
-        if self.link is None:
-            raise ProtocolError(f"{kind} before configure")
-        if self.fault is not None and kind in ("reset", "step", "guide"):
-            raise ProtocolError(f"robot fault: {self.fault}; send recover first")
-        if kind == "reset":
-            p, R = protocol.vector(message, "p", 3), protocol.rotation(message, "R")
-            with self.lock:
-                self.holding = False
-                self.period_end = None  # the first step after a reset starts its own period
+        if kind not in ("hello", "configure", "release"):
+            if self.link is None:
+                raise ProtocolError(f"{kind} before configure")
+            if self.fault is not None and kind in ("reset", "step", "guide"):
+                raise ProtocolError(f"robot fault: {self.fault}; send recover first")
+        return self.HANDLERS[kind](self, message)
+
+    def _hello(self, message: dict) -> dict:
+        return {"type": "ok", "server": "pakt-control-server", "backend": self.backend,
+                "mode": "realtime" if self.realtime else "lockstep", "version": protocol.VERSION,
+                "ground_truth": self.backend in SIMULATED, "owner": self.owner, "lease_s": self.lease_s,
+                "simulated_person": self.simulated_person}
+
+    def _configure_request(self, message: dict) -> dict:
+        """A new session: the previous owner's ends, the backend's robot is built from ``config``."""
+        config, client = message.get("config"), message.get("client")
+        if not isinstance(config, dict):
+            raise ProtocolError("configure.config must be an object")
+        check_config(config)
+        if not isinstance(client, str) or not 0 < len(client) <= 200:
+            raise ProtocolError(f"configure.client must name the client (1-200 characters), got {client!r}")
+        self._end_session()  # the previous owner's (lapsed, or its own) session ends here
+        self._configure(config)
+        self.session = secrets.token_hex(16)
+        self.owner = {"client": client,
+                      "since": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+        self.owner_seen = time.perf_counter()
+        log.info("robot configured; owner %r", client)
+        return {"type": "ok", "session": self.session}
+
+    def _release(self, message: dict) -> dict:
+        self._end_session()
+        return {"type": "ok"}
+
+    def _reset(self, message: dict) -> dict:
+        p, R = protocol.vector(message, "p", 3), protocol.rotation(message, "R")
+        with self.lock:
+            self.holding = False
+            self.period_end = None  # the first step after a reset starts its own period
+            self.last_command = time.perf_counter()
+            if self.link.teleports or not self.realtime:
+                return self._state(self.link.reset(p, R))
+            self.link.begin_reset(p, R)  # the control loop moves the robot there
+            while self.link.moving and self.fault is None:
                 self.last_command = time.perf_counter()
-                if self.link.teleports or not self.realtime:
-                    return self._state(self.link.reset(p, R))
-                self.link.begin_reset(p, R)  # the control loop moves the robot there
-                while self.link.moving and self.fault is None:
-                    self.last_command = time.perf_counter()
-                    if not self.lock.wait(timeout=1.0):
-                        raise RuntimeError("the control loop stopped ticking")
-                if self.fault is not None:
-                    raise ProtocolError(f"robot fault during the reset move: {self.fault}")
-                return self._state()
-        if kind == "step":
-            delta = None if message.get("delta") is None else protocol.vector(message, "delta", 6)
-            return self._step(delta)
-        if kind == "guide":
-            engaged = protocol.flag(message, "engaged")
-            with self.lock:
-                self.link.set_guiding(engaged)
-                if self.hand is not None:  # the person grabs the robot with the switch, lets go with it
-                    if engaged:
-                        self.hand.reset()
-                    self.link.set_hand_wrench(self.hand.wrench if engaged else np.zeros(6))
-                self.last_command = time.perf_counter()
-                return self._state()
-        if kind == "wrench":
-            wrench = protocol.vector(message, "wrench", 6)
-            with self.lock:
-                self.link.set_hand_wrench(wrench)
-            return {"type": "ok"}
-        if kind == "state":
-            with self.lock:
-                return self._state()
-        # recover: the robot's own error recovery only here, on request
+                if not self.lock.wait(timeout=1.0):
+                    raise RuntimeError("the control loop stopped ticking")
+            if self.fault is not None:
+                raise ProtocolError(f"robot fault during the reset move: {self.fault}")
+            return self._state()
+
+    def _step_request(self, message: dict) -> dict:
+        delta = None if message.get("delta") is None else protocol.vector(message, "delta", 6)
+        return self._step(delta)
+
+    def _guide(self, message: dict) -> dict:
+        engaged = protocol.flag(message, "engaged")
+        with self.lock:
+            self.link.set_guiding(engaged)
+            if self.hand is not None:  # the person grabs the robot with the switch, lets go with it
+                if engaged:
+                    self.hand.reset()
+                self.link.set_hand_wrench(self.hand.wrench if engaged else np.zeros(6))
+            self.last_command = time.perf_counter()
+            return self._state()
+
+    def _wrench(self, message: dict) -> dict:
+        wrench = protocol.vector(message, "wrench", 6)
+        with self.lock:
+            self.link.set_hand_wrench(wrench)
+        return {"type": "ok"}
+
+    def _state_request(self, message: dict) -> dict:
+        with self.lock:
+            return self._state()
+
+    def _recover(self, message: dict) -> dict:
+        """The robot's own error recovery: only here, on request."""
         with self.lock:
             if self.fault is not None and hasattr(self.link.backend, "recover"):
                 self.link.backend.recover()
@@ -477,6 +386,11 @@ class ControlServer:
             self.holding = False
             self.last_command = time.perf_counter()
             return self._state()
+
+    #: The handler of each request type but ``image`` (whose reply carries frames).
+    HANDLERS = {"hello": _hello, "configure": _configure_request, "release": _release, "reset": _reset,
+                "step": _step_request, "guide": _guide, "wrench": _wrench, "state": _state_request,
+                "recover": _recover}
 
     def _end_session(self) -> None:
         """No owner any more; a configured robot holds its measured pose."""
@@ -578,114 +492,3 @@ class ControlServer:
         if self.auth is not None:
             self.auth.stop()
             self.context.term()
-
-
-def warm_kernels() -> None:
-    """Load the stack's compiled kernels (both controller families) on a throwaway simulated
-    robot before serving: the first use after an install compiles them (one
-    to two minutes on 2 cores), which inside a request would outlast a client's timeout."""
-    for controller in ("pakt", "c5"):
-        link = simulated_link({"task": "peg", "task_params": None, "controller": controller, "controller_params": None,
-                               "robot_params": None, "plant_params": None, "gravity_by_robot": False,
-                               "physics_timestep": 5e-4})
-        try:
-            link.reset(*link.task.reset_tcp_pose())
-            link.step(np.full(6, 0.1))
-        finally:
-            link.close()
-
-
-def free_loopback_address() -> str:
-    """A ``tcp://127.0.0.1:PORT`` address with a port free right now."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return f"tcp://127.0.0.1:{s.getsockname()[1]}"
-
-
-@contextmanager
-def local_server(*args: str, startup_s: float = 300.0):
-    """A ``pakt-control-server`` process (``args``: its options) on a free loopback port, for
-    tests and benchmarks; yields ``(address, process)`` once it serves, kills it at exit. Its
-    log is drained in the background, so a talkative server never blocks on a full pipe."""
-    address = free_loopback_address()
-    proc = subprocess.Popen([sys.executable, "-m", "pakt_env.remote.server", "--address", address, *args],
-                            stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + startup_s
-        while "serving" not in proc.stderr.readline():
-            if proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"pakt-control-server did not start (exit status {proc.poll()})")
-        threading.Thread(target=proc.stderr.read, daemon=True).start()
-        yield address, proc
-    finally:
-        proc.kill()
-        proc.wait(timeout=10)
-
-
-def keygen_main(argv: list[str]) -> None:
-    parser = argparse.ArgumentParser(prog="pakt-control-server keygen",
-                                     description="write a CURVE key pair: DIR/NAME.key (public) and "
-                                                 "DIR/NAME.key_secret (readable by its owner only)")
-    parser.add_argument("folder")
-    parser.add_argument("--name", default="server", help="the pair's name (server, or a client machine's)")
-    args = parser.parse_args(argv)
-    try:
-        public, secret = write_key_pair(args.folder, args.name)
-    except FileExistsError as err:
-        parser.error(str(err))
-    print(f"public key {public} (hand it out), secret key {secret} (keep it on this machine)")
-
-
-@command_line("pakt-control-server")
-def main(argv: list[str] | None = None) -> None:
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["keygen"]:
-        keygen_main(argv[1:])
-        return
-    parser = argparse.ArgumentParser(prog="pakt-control-server", description=__doc__.split("\n\n")[0],
-                                     epilog="pakt-control-server keygen DIR --name NAME: write a CURVE key pair")
-    parser.add_argument("--address", default="tcp://127.0.0.1:5555",
-                        help="ZeroMQ endpoint to bind (default: loopback only; a robot network needs its interface)")
-    parser.add_argument("--backend", default="mujoco", choices=sorted(BACKENDS))
-    parser.add_argument("--realtime", action="store_true", help="tick at 1 kHz of wall time (default: lockstep)")
-    parser.add_argument("--heartbeat-periods", type=float, default=2.0,
-                        help="policy periods without a command before the server holds the pose")
-    parser.add_argument("--robot-ip", default=None, help="the robot's address (fr3 and panda backends)")
-    parser.add_argument("--commanded-torque", action="store_true",
-                        help="the robot's tau_J mirrors the command (franka-sim, franky-sim): add model gravity")
-    parser.add_argument("--lease-s", type=float, default=10.0,
-                        help="seconds of an owner's silence after which another client may configure the robot")
-    parser.add_argument("--period-slack-ms", type=float, default=20.0,
-                        help="realtime: a command this soon after the last step's reply keeps the fixed 100 ms "
-                             "schedule (its reply at the period's end); a later one starts its own period")
-    parser.add_argument("--simulated-person", action="store_true",
-                        help="rehearsal (simulated backend): a simulated person pushes the robot by hand while the "
-                             "client's dead-man switch holds guide mode")
-    parser.add_argument("--server-key", default=None, help="CURVE: this server's .key_secret file")
-    parser.add_argument("--client-keys", default=None, help="CURVE: folder of the admitted clients' public .key files")
-    args = parser.parse_args(argv)
-    if (args.server_key is None) != (args.client_keys is None):
-        parser.error("--server-key and --client-keys go together")
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
-    try:
-        keys = ServerKeys(args.server_key, args.client_keys) if args.server_key else None
-        server = ControlServer(args.address, backend=args.backend, realtime=args.realtime,
-                               heartbeat_periods=args.heartbeat_periods, robot_ip=args.robot_ip,
-                               commanded_torque=args.commanded_torque, lease_s=args.lease_s, keys=keys,
-                               period_slack_s=args.period_slack_ms / 1e3, simulated_person=args.simulated_person)
-    except (PaktError, OSError) as err:
-        parser.error(str(err))
-    log.info("loading the controller kernels (compiled once after an install: one to two minutes on 2 cores)")
-    warm_kernels()
-    log.info("serving %s (%s, %s%s%s)", server.address, args.backend, "realtime" if args.realtime else "lockstep",
-             ", CURVE" if keys else "", ", a simulated person" if args.simulated_person else "")
-    try:
-        server.serve()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        server.close()
-
-
-if __name__ == "__main__":
-    main()

@@ -28,10 +28,10 @@ pytest.importorskip("zmq")
 FRANKA_SIM_PYTHON = os.environ.get("PAKT_FRANKA_SIM_PYTHON")
 pytestmark = pytest.mark.skipif(not FRANKA_SIM_PYTHON, reason="PAKT_FRANKA_SIM_PYTHON (franka-sim's python) not set")
 
+from pakt_env.bench.server_process import local_server  # noqa: E402
 from pakt_env.config import load_config  # noqa: E402
 from pakt_env.envs import PaktEnv  # noqa: E402
 from pakt_env.remote.client import ServerError  # noqa: E402
-from pakt_env.remote.server import local_server  # noqa: E402
 from pakt_env.robot import PandaModel, RobotParams  # noqa: E402
 from pakt_env.tasks import get_task  # noqa: E402
 

@@ -10,9 +10,9 @@ import pytest
 
 zmq = pytest.importorskip("zmq")
 
+from pakt_env.bench.server_process import local_server  # noqa: E402
 from pakt_env.remote import protocol  # noqa: E402
 from pakt_env.remote.fuzz import CONFIG, Fuzzer  # noqa: E402
-from pakt_env.remote.server import local_server  # noqa: E402
 
 MESSAGES, BUDGET_S, REPLY_S = 400, 240.0, 30.0
 

@@ -13,10 +13,10 @@ import torch
 
 zmq = pytest.importorskip("zmq")
 
+from pakt_env.bench.server_process import local_server  # noqa: E402
 from pakt_env.envs import PaktEnv  # noqa: E402
 from pakt_env.remote import protocol  # noqa: E402
 from pakt_env.remote.client import ServerBusy, ServerError, ServerUnavailable  # noqa: E402
-from pakt_env.remote.server import local_server  # noqa: E402
 
 
 def test_protocol_refuses_malformed_messages_by_name():
@@ -267,7 +267,7 @@ def test_a_server_killed_mid_run_costs_no_collected_transition(tmp_path):
     import os
     import signal
 
-    from pakt_env.remote.server import free_loopback_address
+    from pakt_env.bench.server_process import free_loopback_address
     from pakt_rl.training.trainer import LinkLost, Trainer
     from tests.rl.helpers import TINY, train_config
 
@@ -318,7 +318,7 @@ def test_demonstrations_survive_a_server_killed_mid_recording():
     import os
     import signal
 
-    from pakt_env.remote.server import free_loopback_address
+    from pakt_env.bench.server_process import free_loopback_address
     from pakt_rl.data.demos import DemonstrationsInterrupted, record_demos
 
     address = free_loopback_address()

@@ -12,7 +12,8 @@ import pytest
 zmq = pytest.importorskip("zmq")
 
 from pakt_env.remote import protocol  # noqa: E402
-from pakt_env.remote.server import CONFIG_KEYS, ControlServer  # noqa: E402
+from pakt_env.remote.robots import CONFIG_KEYS  # noqa: E402
+from pakt_env.remote.server import ControlServer  # noqa: E402
 
 CONFIG = {"task": "peg", "task_params": {}, "controller": "pakt", "controller_params": {}, "robot_params": {},
           "plant_params": {}, "gravity_by_robot": False, "physics_timestep": 5e-4}
@@ -187,8 +188,8 @@ def test_curve_keys_admit_listed_clients_only_and_beyond_loopback_they_are_requi
     import stat
 
     from pakt_env.envs import PaktEnv
+    from pakt_env.remote.cli import main as server_main
     from pakt_env.remote.keys import ClientKeys, ServerKeys, write_key_pair
-    from pakt_env.remote.server import main as server_main
 
     server_public, server_secret = write_key_pair(tmp_path / "server", "server")
     client_public, client_secret = write_key_pair(tmp_path / "client", "policy-pc")
@@ -289,3 +290,7 @@ def test_a_request_that_cannot_even_be_queued_fails_within_the_timeout():
     assert not attempt.is_alive(), "the request waited in send"
     assert len(outcome) == 1 and "took no 'hello' request within 0.3 s" in outcome[0]
     assert link.socket is None  # and the link is closed
+
+
+def test_every_request_type_of_the_protocol_has_its_handler():
+    assert set(ControlServer.HANDLERS) | {"image"} == set(protocol.REQUESTS)

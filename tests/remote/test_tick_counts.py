@@ -6,8 +6,9 @@ import types
 
 import numpy as np
 
+from pakt_env.bench.server_process import free_loopback_address
 from pakt_env.remote import server as server_module
-from pakt_env.remote.server import LATE_S, ControlServer, free_loopback_address
+from pakt_env.remote.server import LATE_S, ControlServer
 
 DT = 1e-3
 
