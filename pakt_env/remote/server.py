@@ -47,42 +47,24 @@ and checked), nor against anyone with the control PC's keys or root on it.
 
 from __future__ import annotations
 
-import datetime
 import gc
 import logging
-import os
 import secrets
 import sys
 import threading
 import time
-from collections import deque
 
 import numpy as np
 
 from pakt_env.errors import ConfigError
 from pakt_env.remote import protocol
 from pakt_env.remote.keys import ServerKeys, is_local
+from pakt_env.remote.lease import Lease
 from pakt_env.remote.protocol import ProtocolError
+from pakt_env.remote.realtime import Schedule, raise_to_realtime_priority
 from pakt_env.remote.robots import BACKENDS, REAL_TIME_ONLY, SIMULATED, check_config
 
 log = logging.getLogger(__name__)
-
-LATE_S = 0.5e-3  # a tick that starts this much after its deadline is late
-def raise_to_realtime_priority() -> str:
-    """Run the calling thread under ``SCHED_FIFO`` at its highest priority, as libfranka's own
-    control loop does (``setCurrentThreadToHighestSchedulerPriority``), so that other processes
-    cannot delay a tick; returns the policy it runs under (logged, reported in ``info``). Needs
-    root or an ``rtprio`` limit (``/etc/security/limits.conf``); without them the thread keeps
-    the normal policy and a loaded machine can make the robot drop commands."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(os.sched_get_priority_max(os.SCHED_FIFO)))
-    except (AttributeError, OSError) as err:  # not Linux, or not permitted
-        log.warning("the 1 kHz loop keeps the normal scheduler (%s): give the user an rtprio limit "
-                    "(a real-time kernel's set-up) so that no other process can delay a tick", err)
-        return "normal"
-    log.info("the 1 kHz loop runs under SCHED_FIFO at priority %d", os.sched_getparam(0).sched_priority)
-    return "fifo"
-
 
 class ControlServer:
     """Serves one robot link at ``address`` (``tcp://127.0.0.1:5555``; bind another interface
@@ -121,10 +103,7 @@ class ControlServer:
         self.options = {"robot_ip": robot_ip, "commanded_torque": commanded_torque}
         self.fault: str | None = None
         self.heartbeat_periods = heartbeat_periods
-        self.lease_s = float(lease_s)
-        self.session: str | None = None  # the owner's token
-        self.owner: dict | None = None  # {"client", "since"} of the owner
-        self.owner_seen = 0.0  # perf_counter of the owner's last request
+        self.lease = Lease(lease_s)  # who owns the robot
         # A context of its own: the CURVE authenticator (ZAP handler) then guards this socket only.
         self.context = zmq.Context() if keys is not None else zmq.Context.instance()
         self.socket = self.context.socket(zmq.REP)
@@ -138,10 +117,8 @@ class ControlServer:
         self.ticks = 0
         self.holding = False
         self.holds = 0
-        self.late_ticks = self.missed_ticks = 0
-        self.max_late = 0.0
+        self.schedule: Schedule | None = None  # the 1 kHz loop's (realtime)
         self.scheduler = "normal"  # the 1 kHz loop's scheduling policy (raise_to_realtime_priority)
-        self.intervals: deque = deque(maxlen=10_000)
         self.last_command = time.perf_counter()  # the last step's reply (or another command)
         self.stepping = False
         self.period_end: int | None = None  # the tick at which the last step's period ended (realtime)
@@ -152,33 +129,18 @@ class ControlServer:
     # -- the 1 kHz loop (realtime) --------------------------------------------------------
     def _control_loop(self) -> None:
         robot = self.link.stack.robot
-        dt, timeout = robot.control_dt, self.heartbeat_periods * robot.policy_dt
+        timeout = self.heartbeat_periods * robot.policy_dt
         paced = self.link.backend.paced_by_robot  # the robot's readOnce keeps time
         if paced:  # a robot drops a command that misses its 1 ms cycle and stops after 20 in a row
             self.scheduler = raise_to_realtime_priority()
-        deadline = last_start = time.perf_counter()
+        schedule = self.schedule = Schedule(robot.control_dt, paced)
         while not self._stop.is_set():
             if self.fault is not None:  # stopped: nothing is commanded until an explicit recover
                 self._stop.wait(0.01)
-                deadline = last_start = time.perf_counter()
+                schedule.restart()
                 continue
-            now = time.perf_counter()
-            if now < deadline and not paced:
-                time.sleep(max(0.0, deadline - now - 2e-4))
-                while time.perf_counter() < deadline:  # the last 0.2 ms: spin
-                    pass
-                now = time.perf_counter()
-            late = now - deadline
-            if paced:  # the robot reports missed periods itself (backend.missed_ticks)
-                deadline = now
-            elif late > LATE_S:
-                self.late_ticks += 1
-                self.max_late = max(self.max_late, late)
-            if not paced and late > dt:  # whole periods behind: count them and restart the schedule here
-                self.missed_ticks += int(late / dt)
-                deadline = now
-            self.intervals.append(now - last_start)
-            last_start = now
+            schedule.wait()
+            now = schedule.last_start
             with self.lock:
                 silent = not self.stepping and now - self.last_command > timeout
                 if silent and not self.holding and not self.link.moving:
@@ -201,9 +163,9 @@ class ControlServer:
                 self.ticks += 1
                 self.lock.notify_all()
             if self.ticks == 1:  # the first tick loads the compiled kernels: the schedule starts after it
-                self.intervals.clear()
-                deadline = last_start = time.perf_counter()
-            deadline += dt
+                schedule.intervals.clear()
+                schedule.restart()
+            schedule.advance()
 
     def _on_fault(self, err: Exception) -> None:
         self.fault = str(err)
@@ -221,14 +183,11 @@ class ControlServer:
 
     def _server_info(self) -> dict:
         robot_missed = self.link.backend.missed_ticks if self.link is not None else 0
-        info = {"mode": "realtime" if self.realtime else "lockstep", "holding": self.holding, "holds": self.holds,
-                "ticks": self.ticks, "late_ticks": self.late_ticks, "missed_ticks": self.missed_ticks + robot_missed,
-                "max_late_ms": 1e3 * self.max_late, "fault": self.fault, "scheduler": self.scheduler}
-        if self.realtime and self.intervals:  # tick-to-tick periods of the last 10,000 ticks
-            ms = 1e3 * np.array(self.intervals)
-            info.update({f"tick_period_{name}_ms": float(np.percentile(ms, q))
-                         for name, q in (("p50", 50), ("p99", 99), ("p99.9", 99.9), ("max", 100))})
-        return info
+        timing = self.schedule.report() if self.schedule is not None else {
+            "late_ticks": 0, "missed_ticks": 0, "max_late_ms": 0.0}
+        return {"mode": "realtime" if self.realtime else "lockstep", "holding": self.holding, "holds": self.holds,
+                "ticks": self.ticks, **timing, "missed_ticks": timing["missed_ticks"] + robot_missed,
+                "fault": self.fault, "scheduler": self.scheduler}
 
     def _state(self, state=None) -> dict:
         state = state if state is not None else self.link.report()
@@ -243,7 +202,7 @@ class ControlServer:
         try:
             message = protocol.decode(raw, protocol.REQUESTS)
             kind = message["type"]
-            busy = self._not_the_owner(message)
+            busy = self.lease.refusal(message)
             if busy is not None:
                 return busy, []
             if kind == "image":
@@ -269,25 +228,6 @@ class ControlServer:
         except Exception as hold_err:  # the link itself is broken: report it as a fault
             self._on_fault(RuntimeError(f"{why} and the hold failed ({hold_err})"))
 
-    def _not_the_owner(self, message: dict) -> dict | None:
-        """The ``busy`` reply for a request that needs the owner's session and lacks it (None:
-        serve it). A lapsed owner's session ends only when another client configures."""
-        kind, now = message["type"], time.perf_counter()
-        if kind in protocol.READ_ONLY:
-            return None
-        if self.session is not None and message.get("session") == self.session:
-            self.owner_seen = now
-            return None
-        lapsed = self.session is not None and now - self.owner_seen > self.lease_s
-        if kind == "configure" and (self.session is None or lapsed):
-            return None
-        if self.session is None:
-            return {"type": "error", "error": f"{kind} before configure: no session (send configure first)"}
-        return {"type": "error", "owner": dict(self.owner),
-                "error": (f"busy: the robot is owned by client {self.owner['client']!r} since {self.owner['since']}; "
-                          f"its session ends with its release, or when another client configures after it has "
-                          f"been silent for {self.lease_s:g} s")}
-
     def _image(self, message: dict) -> tuple[dict, list[bytes]]:
         camera, size = protocol.image_request(message)
         if self.link is None:
@@ -309,7 +249,8 @@ class ControlServer:
     def _hello(self, message: dict) -> dict:
         return {"type": "ok", "server": "pakt-control-server", "backend": self.backend,
                 "mode": "realtime" if self.realtime else "lockstep", "version": protocol.VERSION,
-                "ground_truth": self.backend in SIMULATED, "owner": self.owner, "lease_s": self.lease_s,
+                "ground_truth": self.backend in SIMULATED, "owner": self.lease.owner,
+                "lease_s": self.lease.lease_s,
                 "simulated_person": self.simulated_person}
 
     def _configure_request(self, message: dict) -> dict:
@@ -322,12 +263,9 @@ class ControlServer:
             raise ProtocolError(f"configure.client must name the client (1-200 characters), got {client!r}")
         self._end_session()  # the previous owner's (lapsed, or its own) session ends here
         self._configure(config)
-        self.session = secrets.token_hex(16)
-        self.owner = {"client": client,
-                      "since": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
-        self.owner_seen = time.perf_counter()
+        session = self.lease.begin(client)
         log.info("robot configured; owner %r", client)
-        return {"type": "ok", "session": self.session}
+        return {"type": "ok", "session": session}
 
     def _release(self, message: dict) -> dict:
         self._end_session()
@@ -394,9 +332,9 @@ class ControlServer:
 
     def _end_session(self) -> None:
         """No owner any more; a configured robot holds its measured pose."""
-        if self.session is not None:
-            log.info("session of %r ended", self.owner["client"])
-        self.session = self.owner = None
+        owner = self.lease.end()
+        if owner is not None:
+            log.info("session of %r ended", owner["client"])
         self._hold_for_request("the session ended", logging.INFO)  # routine: a release, a new owner
 
     def _configure(self, config: dict) -> None:
@@ -412,9 +350,8 @@ class ControlServer:
             self.hand = KinestheticOperator(task=self.link.task, control_dt=self.link.robot.control_dt,
                                             seed=secrets.randbelow(2**31))
         self.fault = None
-        self.ticks = self.late_ticks = self.missed_ticks = self.holds = 0
-        self.holding, self.max_late = False, 0.0
-        self.intervals.clear()
+        self.ticks = self.holds = 0
+        self.holding, self.schedule = False, None
         self.last_command = time.perf_counter()
         if self.realtime:
             # pylibfranka's readOnce keeps the GIL while it waits: switch often enough that

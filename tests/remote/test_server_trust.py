@@ -142,10 +142,10 @@ def test_one_client_owns_the_robot_until_it_releases_it(server):
 def test_a_silent_owner_keeps_its_session_until_another_client_takes_the_lapsed_lease(monkeypatch):
     """On a server clock the test moves (a 30 s lease, aged in jumps of 31 s): no sleep, and no
     stall of a loaded machine between two requests can lapse the lease by accident."""
-    from pakt_env.remote import server as server_module
+    from pakt_env.remote import lease as lease_module
 
     offset = [0.0]
-    monkeypatch.setattr(server_module, "time", types.SimpleNamespace(
+    monkeypatch.setattr(lease_module, "time", types.SimpleNamespace(
         perf_counter=lambda: time.perf_counter() + offset[0], sleep=time.sleep, monotonic=time.monotonic))
     srv = ControlServer("tcp://127.0.0.1:*", lease_s=30.0)
     stop = threading.Event()

@@ -7,8 +7,9 @@ import types
 import numpy as np
 
 from pakt_env.bench.server_process import free_loopback_address
-from pakt_env.remote import server as server_module
-from pakt_env.remote.server import LATE_S, ControlServer
+from pakt_env.remote import realtime
+from pakt_env.remote.realtime import LATE_S
+from pakt_env.remote.server import ControlServer
 
 DT = 1e-3
 
@@ -48,8 +49,7 @@ class Link:
 
 def test_late_and_missed_ticks_are_counted_once_per_stall(monkeypatch):
     clock = Clock()
-    monkeypatch.setattr(server_module, "time", types.SimpleNamespace(perf_counter=clock.perf_counter,
-                                                                      sleep=clock.sleep))
+    monkeypatch.setattr(realtime, "time", types.SimpleNamespace(perf_counter=clock.perf_counter, sleep=clock.sleep))
     server = ControlServer(free_loopback_address(), realtime=True)
     try:
         costs = np.full(400, 1e-4)  # 0.1 ms of work per 1 ms tick: on time
@@ -58,9 +58,10 @@ def test_late_and_missed_ticks_are_counted_once_per_stall(monkeypatch):
         server.link, server.stepping = Link(server, clock, costs), True  # stepping: no heartbeat hold
         server._control_loop()
         assert server.ticks == len(costs) and server.fault is None
-        assert server.late_ticks == 4
-        assert server.missed_ticks == 2 * 4
-        assert 4.2e-3 < server.max_late < 4.4e-3
+        schedule = server.schedule
+        assert schedule.late_ticks == 4
+        assert schedule.missed_ticks == 2 * 4
+        assert 4.2e-3 < schedule.max_late < 4.4e-3
         info = server._server_info()
         assert (info["late_ticks"], info["missed_ticks"]) == (4, 8)
     finally:
