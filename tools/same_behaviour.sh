@@ -30,12 +30,15 @@ import csv, json, sys
 work = sys.argv[1]
 rows = [list(csv.DictReader(open(f"{work}/{side}/train/progress.csv"))) for side in ("before", "after")]
 assert len(rows[0]) == len(rows[1]), f"progress.csv rows: {len(rows[0])} vs {len(rows[1])}"
-diff = {k for a, b in zip(*rows) for k in a if k != "wall_s" and a[k] != b[k]}
+timing = lambda k: k == "wall_s" or k.startswith("policy_period_")  # noqa: E731 (measured on the wall clock)
+diff = {k for a, b in zip(*rows) for k in a if not timing(k) and a[k] != b[k]}
 summaries = [json.load(open(f"{work}/{side}/train/summary.json")) for side in ("before", "after")]
 evals = [json.load(open(f"{work}/{side}/eval.json")) for side in ("before", "after")]
-for s in summaries: s.pop("wall_s")
+for s in summaries:
+    s.pop("wall_s")
+    s["acting"] = {k: v for k, v in s.get("acting", {}).items() if not timing(k)}
 for e in evals: e.pop("checkpoint")
-print(f"progress.csv: {len(rows[0])} rows, columns that differ (wall_s excepted): {sorted(diff) or 'none'}")
+print(f"progress.csv: {len(rows[0])} rows, columns that differ (wall-clock ones excepted): {sorted(diff) or 'none'}")
 print("summary.json:", "identical" if summaries[0] == summaries[1] else "DIFFERS")
 print("eval.json:", "identical" if evals[0] == evals[1] else "DIFFERS")
 sys.exit(1 if diff or summaries[0] != summaries[1] or evals[0] != evals[1] else 0)
