@@ -34,6 +34,18 @@ def test_the_base_install_and_the_control_pc_extra_need_no_torch():
     assert extras["fr3"].isdisjoint(TRAINING_STACK) and "pylibfranka" in extras["fr3"]
 
 
+def test_the_base_install_carries_no_plotting_stack_and_the_benchmarks_name_their_extra():
+    base, extras = _requirements()
+    assert base.isdisjoint({"matplotlib", "scipy"}), base & {"matplotlib", "scipy"}
+    assert {"matplotlib", "scipy"} <= extras["bench"] and {"matplotlib", "scipy"} <= extras["rl"]
+    blocked = "import sys\nsys.modules['matplotlib'] = None\n"
+    code = "from pakt_env.bench.timing import main\nmain(['--ticks', '10'])\n"
+    out = subprocess.run([sys.executable, "-c", blocked + code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and out.stderr.strip().splitlines() == [
+        "pakt-bench-timing: error: pakt-bench-timing needs the 'bench' extra for its figures (matplotlib not "
+        "installed): pip install 'pakt[bench]'"], out.stderr[-2000:]
+
+
 def test_the_env_runs_without_the_training_stack_and_training_names_the_missing_extra():
     blocked = ("import sys\nfor name in ('torch', 'torchrl', 'tensordict', 'hydra', 'safetensors'):\n"
                "    sys.modules[name] = None\n")
@@ -55,27 +67,55 @@ def test_the_env_runs_without_the_training_stack_and_training_names_the_missing_
     assert "pip install 'pakt[rl]'" in lines[1] and "torch" in lines[1]
 
 
-def _pakt_rl_imports() -> dict[str, set[str]]:
-    """Module -> the pakt_rl modules it imports (lazy imports inside functions included), read
-    from the installed package's sources."""
+def _imports(package) -> dict[str, set[str]]:
+    """Module -> the modules of ``package`` it imports (lazy imports inside functions included),
+    read from the installed package's sources."""
     import ast
 
-    import pakt_rl
-
-    root = Path(pakt_rl.__file__).parent
-    names = {".".join(("pakt_rl", *p.relative_to(root).with_suffix("").parts)).removesuffix(".__init__"): p
+    top = package.__name__
+    root = Path(package.__file__).parent
+    names = {".".join((top, *p.relative_to(root).with_suffix("").parts)).removesuffix(".__init__"): p
              for p in root.rglob("*.py")}
     graph: dict[str, set[str]] = {}
     for name, path in names.items():
         deps: set[str] = set()
         for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("pakt_rl"):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith(top):
                 deps.add(node.module)
                 deps |= {f"{node.module}.{a.name}" for a in node.names if f"{node.module}.{a.name}" in names}
             elif isinstance(node, ast.Import):
-                deps |= {a.name for a in node.names if a.name.startswith("pakt_rl")}
+                deps |= {a.name for a in node.names if a.name.startswith(top)}
         graph[name] = deps - {name}
     return graph
+
+
+def _pakt_rl_imports() -> dict[str, set[str]]:
+    import pakt_rl
+
+    return _imports(pakt_rl)
+
+
+def test_the_controller_math_imports_no_robot_backend_simulator_or_env():
+    """``pakt_env.control`` is pure math: it reads the robot's model and the backend interface
+    (``pakt_env.robot``) and nothing that drives a robot or a simulator."""
+    import pakt_env
+
+    graph = _imports(pakt_env)
+    allowed = ("pakt_env.control", "pakt_env.robot", "pakt_env.errors", "pakt_env.config")  # config: YAML loading
+    control = {m: deps for m, deps in graph.items() if m.startswith("pakt_env.control")}
+    assert "pakt_env.control.stack" in control, "the package layout changed: update this test"
+    for module, deps in control.items():
+        bad = sorted(d for d in deps if not d.startswith(allowed))
+        assert not bad, f"{module} imports {bad}"
+    # The robot's model and the backend interface sit below both: only the SE(3) and linear
+    # algebra leaves of the math, no backend, simulator or env.
+    math_leaves = ("pakt_env.control.lie", "pakt_env.control.linalg")
+    for module, deps in graph.items():
+        if module.startswith("pakt_env.robot"):
+            bad = sorted(d for d in deps if d.startswith(("pakt_env.control", "pakt_env.backends", "pakt_env.envs",
+                                                          "pakt_env.remote", "pakt_env.tasks"))
+                         and not d.startswith(math_leaves))
+            assert not bad, f"{module} imports {bad}"
 
 
 def test_pakt_rl_has_no_import_circle_and_its_rooms_import_one_way():

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pakt_env.backends.base import RobotBackend, RobotState
 from pakt_env.config import build_with_overrides, load_config
 from pakt_env.errors import ConfigError, RobotError
+from pakt_env.robot.backend import RobotBackend, RobotState
 
 
 class FrankaFault(RobotError):

@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pakt_env.backends.base import RobotBackend
 from pakt_env.control.lie import pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.reference import ReferenceGenerator
 from pakt_env.control.stack import GUIDE, ControlStack
+from pakt_env.robot.backend import RobotBackend
 from pakt_env.robot.model import PandaModel
 
 

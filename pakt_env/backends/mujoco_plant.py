@@ -23,10 +23,10 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from pakt_env.backends.base import RobotBackend, RobotState
 from pakt_env.config import build_with_overrides, load_config
 from pakt_env.errors import ConfigError
 from pakt_env.robot.assets import panda_urdf
+from pakt_env.robot.backend import RobotBackend, RobotState
 from pakt_env.robot.params import RobotParams
 
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 2, 1  # robot geoms touch environment geoms only

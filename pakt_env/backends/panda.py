@@ -20,8 +20,8 @@ import threading
 
 import numpy as np
 
-from pakt_env.backends.base import RobotState
 from pakt_env.backends.franka import CollisionBehavior, FrankaFault, LibfrankaBackend
+from pakt_env.robot.backend import RobotState
 
 NO_FILTER_HZ = 1000.0  # libfranka's maximum cutoff frequency: its torque low-pass filter off
 

@@ -28,6 +28,7 @@ import numpy as np
 from pakt_env.backends.mujoco_plant import ENV_CONAFFINITY, ENV_CONTYPE, MujocoPanda, PlantFidelity
 from pakt_env.control.stack import ControlStack
 from pakt_env.errors import ConfigError, command_line
+from pakt_env.extras import require_bench_extra
 from pakt_env.io import atomic_save_figure, atomic_write_json, atomic_write_text
 from pakt_env.robot import RobotParams
 
@@ -384,6 +385,7 @@ def fidelity_table(study: dict) -> str:
 
 @command_line("pakt-bench-controllers")
 def main(argv: list[str] | None = None) -> None:
+    require_bench_extra("pakt-bench-controllers")
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/controllers", help="output folder")
     parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS)

@@ -22,6 +22,7 @@ import numpy as np
 from pakt_env.bench.server_process import local_server
 from pakt_env.envs import PaktEnv
 from pakt_env.errors import command_line
+from pakt_env.extras import require_bench_extra
 from pakt_env.io import atomic_save_figure, atomic_write_json
 
 
@@ -133,6 +134,7 @@ def plot(result: dict, path: Path) -> None:
 
 @command_line("pakt-bench-link")
 def main(argv: list[str] | None = None) -> None:
+    require_bench_extra("pakt-bench-link")
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/link")
     parser.add_argument("--task", default="peg")

@@ -25,6 +25,7 @@ from pakt_env.backends.mujoco_plant import MujocoPanda
 from pakt_env.backends.simulated import SimulatedRobot
 from pakt_env.control.stack import ControlStack
 from pakt_env.errors import command_line
+from pakt_env.extras import require_bench_extra
 from pakt_env.io import atomic_save_figure, atomic_write_json
 from pakt_env.robot import RobotParams
 from pakt_env.tasks import get_task
@@ -118,6 +119,7 @@ def measure(n_ticks: int, controller: str = "pakt", task: str | None = "peg", se
 
 @command_line("pakt-bench-timing")
 def main(argv: list[str] | None = None) -> None:
+    require_bench_extra("pakt-bench-timing")
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="results/timing")
     parser.add_argument("--ticks", type=int, default=100_000)

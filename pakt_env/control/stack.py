@@ -33,7 +33,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from pakt_env.backends.base import RobotBackend, RobotState
 from pakt_env.control.admittance import PARAMS_SIZE as ADMITTANCE_PARAMS_SIZE
 from pakt_env.control.admittance import STATE_SIZE as ADMITTANCE_STATE_SIZE
 from pakt_env.control.admittance import Admittance, admittance_step
@@ -53,6 +52,7 @@ from pakt_env.control.safety import TorqueSafetyLayer, safety_filter
 from pakt_env.control.workspace import PARAMS_SIZE as WORKSPACE_PARAMS_SIZE
 from pakt_env.control.workspace import WorkspaceBox, clip_to_box
 from pakt_env.errors import ConfigError
+from pakt_env.robot.backend import RobotBackend, RobotState
 from pakt_env.robot.chain import chain_dynamics, unpack
 from pakt_env.robot.model import PandaModel, RobotDynamics
 from pakt_env.robot.params import RobotParams
