@@ -53,6 +53,8 @@ pose_reward: null       # a tolerance [m]: success when the TCP is that close to
                         # free-space rehearsal on a robot without the task's fixture (franka-sim); null: off
 final_eval_trials: 100      # trials of the final evaluation (fixed reset states), written to summary.json
 progress: true          # tqdm progress bar
+logger: tensorboard     # where the scalars go besides progress.csv: tensorboard | csv | wandb | mlflow | none
+                        # (wandb, mlflow: their extras; WANDB_MODE=offline, MLFLOW_TRACKING_URI; pakt_rl.training.loggers)
 live_view: 0            # a TCP port: the cell's live view at http://127.0.0.1:PORT/ (wrist images, classifier,
                         # who acts, policy period, latest evaluation; loopback only); 0: off
 out_dir: null           # null: Hydra's run directory

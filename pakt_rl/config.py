@@ -11,6 +11,8 @@ types and their checks. The CLIs build it from their composed config
 # ruff: noqa: E402
 from __future__ import annotations
 
+from importlib.util import find_spec
+
 from pakt_env.errors import ConfigError
 from pakt_rl.extra import require_rl_extra
 
@@ -37,6 +39,8 @@ log = logging.getLogger(__name__)
 CONF_DIR = str(resources.files("pakt_env.conf"))
 OBS = ("state", "pixels")
 MODES = ("sync", "async", "distributed")
+LOGGERS = ("tensorboard", "csv", "wandb", "mlflow", "none")  # pakt_rl.training.loggers
+LOGGER_MODULES = {"wandb": "wandb", "mlflow": "mlflow"}  # logger -> the module its extra installs
 CONDITIONS = tuple(available("condition"))  # conf/condition/*.yaml
 CAMERA_SOURCES = tuple(available("cameras"))  # conf/cameras/*.yaml
 OPERATOR_MODELS = {"kinesthetic": ("hand", HandModel), "spacemouse": ("device", SpaceMouseModel),
@@ -56,6 +60,16 @@ def operator_model(operator: Mapping[str, Any]) -> HandModel | SpaceMouseModel |
     if unknown:
         raise ConfigError(f"unknown key operator.{unknown[0]}; valid: name, {key}")
     return cls.load(operator.get(key))
+
+
+def check_logger(kind: str) -> None:
+    """A known ``logger=`` whose package is installed, or a ConfigError naming the fix."""
+    if kind not in LOGGERS:
+        raise ConfigError(f"unknown logger {kind!r}; valid: {', '.join(LOGGERS)}")
+    module = LOGGER_MODULES.get(kind)
+    if module is not None and find_spec(module) is None:
+        raise ConfigError(f"logger={kind} needs the '{kind}' extra ({module} not installed): "
+                          f"pip install 'pakt[{kind}]'")
 
 
 def env_kwargs(task: Mapping[str, Any], controller: Mapping[str, Any], robot: Mapping[str, Any],
@@ -124,6 +138,7 @@ class TrainConfig:
     final_eval_trials: int
     progress: bool
     live_view: int
+    logger: str
     out_dir: str | None
 
     def __post_init__(self):
@@ -163,6 +178,7 @@ class TrainConfig:
         if self.pose_reward is not None and (self.classifier or not 0 < self.pose_reward < 0.1):
             raise ConfigError(f"pose_reward is a tolerance in (0, 0.1) m, instead of a classifier; got "
                              f"pose_reward={self.pose_reward} with classifier={self.classifier}")
+        check_logger(self.logger)
         if not 0 <= self.live_view <= 65535:
             raise ConfigError(f"live_view must be 0 (off) or a TCP port, got {self.live_view}")
         if self.live_view and self.mode == "distributed":

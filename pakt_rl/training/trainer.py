@@ -16,7 +16,7 @@ memmaps under ``<out>/replay``). The training reward is the ground-truth test or
 temperature, both buffers, counters, RNG states including the simulated operator's, wall time)
 are written atomically at the first episode end from every ``checkpoint_period`` env steps on
 and on SIGINT / SIGTERM; a rerun into the same folder resumes from the last one and cuts
-``progress.csv`` and TensorBoard back to its step, so the logs hold one history. Resumed from a
+``progress.csv`` and the TensorBoard log back to its step, so the logs hold one history. Resumed from a
 periodic checkpoint, a ``mode=sync`` run continues exactly as the uninterrupted run; after a
 signal the interrupted episode starts again from its reset.
 """
@@ -67,6 +67,7 @@ from pakt_rl.training.actor import (
 from pakt_rl.training.checkpoints import CHECKPOINT_TAG, read_checkpoint
 from pakt_rl.training.curves import plot_curves
 from pakt_rl.training.journal import StepJournal, read_journal
+from pakt_rl.training.loggers import make_logger
 from pakt_rl.training.runtime import keep_freed_memory
 from pakt_rl.training.setup import make_agent
 
@@ -89,7 +90,7 @@ CSV_FIELDS = ("env_step", "gradient_step", "episode", "success", "reward_success
               "cumulative_interventions", "intervention_rate", "takeovers", "takeover_reasons", "cumulative_takeovers",
               "eval_success_rate", "eval_cycle_time_s", "critic_loss", "actor_loss", "temperature",
               "weight_staleness", "policy_period_p50_ms", "policy_period_p99_ms", "policy_period_max_ms", "wall_s")
-ACTING_FIELDS = ("weight_staleness", "policy_period_p99_ms")  # TensorBoard's acting/ group
+ACTING_FIELDS = ("weight_staleness", "policy_period_p99_ms")  # the logger's acting/ group
 #: Columns measured on the wall clock: they differ between two otherwise identical runs.
 TIMING_FIELDS = ("policy_period_p50_ms", "policy_period_p99_ms", "policy_period_max_ms", "wall_s")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -437,7 +438,8 @@ class Trainer:
                  "unless cached)", cfg.task_name, cfg.controller["name"], cfg.operator_name, cfg.obs, cfg.mode,
                  cfg.max_env_steps)
         self.run_log = run_log = RunLog(self.out, self.counters["env_step"] if resumed else None, cfg.progress,
-                         f"{cfg.task_name}/{cfg.controller['name']}/{cfg.operator_name}", cfg.max_env_steps)
+                                        f"{cfg.task_name}/{cfg.controller['name']}/{cfg.operator_name}",
+                                        cfg.max_env_steps, cfg.logger)
         # Signals reach only the main thread; a run started from another thread is stopped by its caller.
         in_main = threading.current_thread() is threading.main_thread()
         previous = {s: signal.signal(s, self._on_signal) for s in STOP_SIGNALS} if in_main else {}
@@ -551,7 +553,8 @@ class EpisodeCounts:
 
 
 class RunLog:
-    """``progress.csv`` and TensorBoard of a run, and the acting side's statistics. A row is
+    """``progress.csv`` and the experiment logger (``logger=``, :mod:`pakt_rl.training.loggers`) of a
+    run, and the acting side's statistics. A row is
     written at an episode's end and at an evaluation; an evaluation requested at a step holds
     that step's row open until its result arrives (or the next step does). On resume
     (``resumed_at``: the checkpoint's env step) the rows and events written after the
@@ -559,8 +562,7 @@ class RunLog:
     the mean weight staleness (gradient steps between the acting weights and the learner when it
     took the step) and the policy period's p50 / p99 / max [ms] over the steps since the last row."""
 
-    def __init__(self, out: Path, resumed_at: int | None, progress: bool, desc: str, total: int):
-        from torch.utils.tensorboard import SummaryWriter
+    def __init__(self, out: Path, resumed_at: int | None, progress: bool, desc: str, total: int, logger: str):
         from tqdm import tqdm
 
         path = out / "progress.csv"
@@ -575,8 +577,7 @@ class RunLog:
         tmp.replace(path)
         self.file = path.open("a", newline="")
         self.csv = csv.DictWriter(self.file, CSV_FIELDS)
-        # purge_step drops TensorBoard events a killed run wrote after its checkpoint.
-        self.tensorboard = SummaryWriter(str(out / "tensorboard"), purge_step=resumed_at)
+        self.logger = make_logger(logger, out, desc.replace("/", "_"), resumed_at)  # besides progress.csv
         self.bar = tqdm(total=total, initial=resumed_at or 0, disable=not progress, desc=desc)
         self.row: dict | None = None  # the open row, written by flush with the counters of its step (base)
         self.base: dict = {}
@@ -630,9 +631,9 @@ class RunLog:
         self.file.flush()
         for key in ("success", "intervention_rate", "cumulative_interventions", "eval_success_rate",
                     "eval_cycle_time_s", "critic_loss", "temperature", "weight_staleness", "policy_period_p99_ms"):
-            if row.get(key, "") != "":
+            if row.get(key, "") != "" and self.logger is not None:
                 group = "eval" if key.startswith("eval") else "acting" if key in ACTING_FIELDS else "train"
-                self.tensorboard.add_scalar(f"{group}/{key}", row[key], row["env_step"])
+                self.logger.log_scalar(f"{group}/{key}", float(row[key]), step=row["env_step"])
 
     def acting_summary(self) -> dict:
         """This session's policy period statistics [ms] and weight staleness (gradient steps)."""
@@ -647,4 +648,5 @@ class RunLog:
             self._write()
         self.bar.close()
         self.file.close()
-        self.tensorboard.close()
+        if self.logger is not None:
+            self.logger.close()
