@@ -174,11 +174,11 @@ def train_main(cfg: DictConfig) -> None:
 def train_classifier_main(cfg: DictConfig) -> None:
     from pakt_rl.agent.classifier import (
         SuccessClassifier,
-        collect_dataset,
         evaluate_classifier,
         save_classifier,
         train_classifier,
     )
+    from pakt_rl.data.classifier_frames import collect_dataset
 
     task = _task(cfg)
     c = OmegaConf.to_container(cfg, resolve=True)
@@ -195,7 +195,7 @@ def train_classifier_main(cfg: DictConfig) -> None:
                                   image_size=cfg.image_size, task_params=task_params)
     elif cfg.labels == "person":
         from pakt_env.envs import PaktEnv
-        from pakt_rl.agent.classifier import collect_labelled_frames, never_success
+        from pakt_rl.data.classifier_frames import collect_labelled_frames, never_success
 
         if c["operator"]["name"] != "person":
             raise ConfigError("labels=person needs operator=person (its dead-man switch and success key)")

@@ -7,8 +7,47 @@ import numpy as np
 
 from pakt_env.envs import PaktEnv
 from pakt_env.errors import ConfigError
-from pakt_rl.agent.classifier import RewardConfusion
 from pakt_rl.agent.policy import Policy
+
+
+class RewardConfusion:
+    """The reward's success verdict against the ground-truth test, counted per 10 Hz step:
+    ``true_positive`` / ``false_positive`` / ``false_negative`` / ``true_negative``, and the
+    false positives by the ground-truth label of the state the verdict was given on
+    (``false_positive_by_kind``: :data:`~pakt_env.tasks.base.NEAR_MISS_LABELS` other than
+    success; where the policy "succeeds" without inserting). ``counts`` is plain data (a run's
+    checkpoint keeps it)."""
+
+    CELLS = ("true_positive", "false_positive", "false_negative", "true_negative")
+
+    def __init__(self, counts: dict | None = None):
+        self.counts = {**dict.fromkeys(self.CELLS, 0), "false_positive_by_kind": {}}
+        if counts:
+            self.merge(counts)
+
+    def add(self, verdict: bool, truth: bool, label: str) -> None:
+        cell = ("true_" if verdict == truth else "false_") + ("positive" if verdict else "negative")
+        self.counts[cell] += 1
+        if verdict and not truth:
+            kinds = self.counts["false_positive_by_kind"]
+            kinds[label] = kinds.get(label, 0) + 1
+
+    def merge(self, counts: dict) -> None:
+        for cell in self.CELLS:
+            self.counts[cell] += counts[cell]
+        kinds = self.counts["false_positive_by_kind"]
+        for label, n in counts["false_positive_by_kind"].items():
+            kinds[label] = kinds.get(label, 0) + n
+
+    def report(self) -> dict:
+        """The counts with ``steps``, ``precision`` and ``recall`` (None where undefined)."""
+        c = self.counts
+        predicted, actual = c["true_positive"] + c["false_positive"], c["true_positive"] + c["false_negative"]
+        return {**c, "false_positive_by_kind": dict(c["false_positive_by_kind"]),
+                "steps": sum(c[cell] for cell in self.CELLS),
+                "precision": c["true_positive"] / predicted if predicted else None,
+                "recall": c["true_positive"] / actual if actual else None}
+
 
 
 def deterministic_rollouts(policy: Policy, env: PaktEnv, rollouts: int, seed: int,

@@ -51,7 +51,6 @@ from pakt_env.operators.intervention import TAKEOVER_REASONS
 from pakt_env.remote.client import ServerUnavailable
 from pakt_env.tasks import get_task
 from pakt_rl.agent.buffers import RLPDBuffers
-from pakt_rl.agent.classifier import RewardConfusion
 from pakt_rl.agent.transitions import ObservationFields, transition
 from pakt_rl.config import TrainConfig
 from pakt_rl.data.demos import load_demos, record_demos, save_demos
@@ -66,6 +65,7 @@ from pakt_rl.training.actor import (
 )
 from pakt_rl.training.checkpoints import CHECKPOINT_TAG, read_checkpoint
 from pakt_rl.training.curves import plot_curves
+from pakt_rl.training.evaluation import RewardConfusion
 from pakt_rl.training.journal import StepJournal, read_journal
 from pakt_rl.training.loggers import make_logger
 from pakt_rl.training.runtime import keep_freed_memory

@@ -57,7 +57,7 @@ def test_a_person_records_demonstrations_accepted_by_the_envs_reward():
 
 
 def test_the_success_key_labels_frames_and_episodes_restart_at_their_length():
-    from pakt_rl.agent.classifier import collect_labelled_frames, never_success
+    from pakt_rl.data.classifier_frames import collect_labelled_frames, never_success
 
     env = PaktEnv(task="peg", obs_mode="pixels", image_size=16, task_params={"episode_length": 4},
                   reward_fn=never_success)

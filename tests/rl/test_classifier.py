@@ -9,12 +9,12 @@ from pakt_env.config import load_config
 from pakt_rl.agent.classifier import (
     ClassifierReward,
     SuccessClassifier,
-    collect_dataset,
     evaluate_classifier,
     load_classifier,
     save_classifier,
     train_classifier,
 )
+from pakt_rl.data.classifier_frames import collect_dataset
 
 pytestmark = pytest.mark.filterwarnings("ignore:vision encoder is RANDOMLY initialized")
 CFG = load_config("classifier")  # conf/classifier.yaml: the paper's classifier settings

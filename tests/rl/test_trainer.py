@@ -243,8 +243,8 @@ def test_experiment_script_writes_the_results_table(tmp_path):
 
 
 def test_runs_with_a_learned_reward_get_its_confusion_table():
-    from pakt_rl.agent.classifier import RewardConfusion
     from pakt_rl.analysis.experiment import learned_reward_table
+    from pakt_rl.training.evaluation import RewardConfusion
 
     training, evaluation = RewardConfusion(), RewardConfusion()
     for verdict, truth, label in ((True, True, "success"), (True, False, "incomplete"), (False, True, "success"),
