@@ -82,7 +82,9 @@ def run_loop(backend, ticks):
 
 def test_every_cycle_sends_the_torque_computed_from_its_own_state():
     robot = CycleRobot(period_s=2e-3)
-    backend = PandaBackend("sim", robot=robot, reply_budget_s=0.02)
+    # A budget no stall of a loaded test machine reaches: this test is about which state each
+    # command is computed from (the next one counts the cycles that miss the real budget).
+    backend = PandaBackend("sim", robot=robot, reply_budget_s=0.5)
     backend.start()
     run_loop(backend, 100)
     backend.close()
@@ -130,7 +132,7 @@ def test_commands_are_bounded_against_the_applied_torque_and_late_cycles_are_cou
 
 def test_a_reflex_is_reported_refuses_torques_and_recovers_only_on_request():
     robot = CycleRobot(period_s=1e-3, reflex_at=30)
-    backend = PandaBackend("sim", robot=robot, reply_budget_s=0.02)
+    backend = PandaBackend("sim", robot=robot, reply_budget_s=0.5)  # about the reflex, not the budget
     backend.start()
     with pytest.raises(FrankaFault, match=r"aborted by reflex.*joint_reflex"):
         run_loop(backend, 100)

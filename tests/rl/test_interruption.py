@@ -55,11 +55,11 @@ def test_sigint_checkpoints_sigkill_resumes_and_the_log_keeps_one_history(tmp_pa
     summary = json.loads((run / "summary.json").read_text())
     assert summary["interrupted"] == "SIGINT"
     assert interrupted_at == summary["env_steps"]  # the SIGINT checkpoint, not an older periodic one
-    assert 40 < interrupted_at < 200
+    assert interrupted_at > 40  # (how far past 40 depends on how fast the signal is handled: not bounded)
 
-    # 2. Resume, then kill -9 past the periodic checkpoint (the first episode end from step 200 on).
+    # 2. Resume, then kill -9 past the next periodic checkpoint (an episode end after the SIGINT's).
     proc = start(run)
-    wait_for(proc, lambda: (run / "checkpoint" / "state.pt").exists() and checkpoint_step(run) >= 200
+    wait_for(proc, lambda: (run / "checkpoint" / "state.pt").exists() and checkpoint_step(run) > interrupted_at
              and int(rows(run)[-1]["env_step"]) > checkpoint_step(run))
     proc.kill()
     out, _ = proc.communicate(timeout=60)
