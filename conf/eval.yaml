@@ -6,7 +6,7 @@ defaults:
   - _self_
 checkpoint: ???             # required: a run's checkpoint/ folder (pakt-train writes <run>/checkpoint)
 trials: 100                 # evaluation episodes without interventions (the paper's 100 trials)
-seed: 123456                # reset states of the trials are drawn from this seed
+seed: null                  # reset states of the trials; null: the run's own final evaluation (pakt_rl.seeds)
 server: null            # tcp://HOST:PORT of a pakt-control-server (robot or simulation); null: the embedded MuJoCo simulation
 server_keys: null       # CURVE keys for a server bound beyond loopback: {server_public: FILE.key, client_secret: FILE.key_secret}
 obs: null               # null: the checkpoint's; "state" / "pixels": refuse a checkpoint of the other mode

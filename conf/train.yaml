@@ -29,7 +29,7 @@ async_frames_per_batch: 1   # env steps per batch a Ray acting process sends (di
 actors: 1               # acting processes of mode=distributed, each with its own env and operator
 ray_address: null       # mode=distributed: null starts a local Ray instance on 127.0.0.1; "auto" or
                         # "ray://HEAD:10001" joins a running cluster (its actors may run on other machines)
-seed: 0                     # every random draw of the run: demonstrations, resets, networks, sampling, operator noise
+seed: 0                     # every random draw of the run, one seed tree (pakt_rl.seeds): demonstrations, resets, networks, sampling, operator noise
 threads: 1              # torch threads of this run (results/agent/threads.json); in a sweep n_jobs x threads
                         # must not exceed the machine's cores
 num_demos: 20               # demonstrations recorded (or loaded from demos_path) into the demo buffer before training
@@ -43,7 +43,7 @@ buffer_capacity: 200000 # per buffer (demo and online); with pixels it counts fr
 training_starts: 100    # online transitions
 updates_per_step: 1         # gradient steps per env step once training has started (the update-to-data ratio)
 publish_interval: 50    # env steps between actor publications to the acting side
-eval_period: 2000       # env steps (reset states seeded by the step: the same for every run)
+eval_period: 2000       # env steps (reset states from the seed tree at that step: the same for every condition of a seed)
 eval_rollouts: 5            # rollouts without interventions per evaluation
 stop_at_eval_success: null  # e.g. 0.99: end the run at the first evaluation with this success rate (pilots)
 checkpoint_period: 5000 # env steps: a checkpoint at the first episode end from each multiple on (SIGINT / SIGTERM also write one)

@@ -34,6 +34,7 @@ from pakt_env.errors import ConfigError, LinkError, PaktError, exit_with
 from pakt_env.io import atomic_write_json
 from pakt_rl.config import CONF_DIR, TrainConfig, env_kwargs, operator_model
 from pakt_rl.data.demos import DemonstrationsInterrupted, load_demos
+from pakt_rl.seeds import run_seed
 
 log = logging.getLogger("pakt")
 
@@ -184,14 +185,19 @@ def train_classifier_main(cfg: DictConfig) -> None:
     c = OmegaConf.to_container(cfg, resolve=True)
     task_params = c["task"]
     out = _run_dir()
+    draws = ("train", "heldout", "stand_in", "head", "batches")  # the command's branches of the seed tree
+
+    def draw(what: str) -> int:
+        return run_seed(cfg.seed, "classifier", draws.index(what))
+
     log.info("collecting %d + %d training frames and %d + %d held-out frames of %s (%s labels)", cfg.num_positives,
              cfg.num_negatives, cfg.heldout_positives, cfg.heldout_negatives, task, cfg.labels)
     if cfg.labels == "simulated":
         if cfg.server is not None or c["cameras"]["name"] != "link":
             raise ConfigError("labels=simulated places simulated states: server= and cameras= need labels=person")
-        train = collect_dataset(task, cfg.num_positives, cfg.num_negatives, seed=cfg.seed,
+        train = collect_dataset(task, cfg.num_positives, cfg.num_negatives, seed=draw("train"),
                                 image_size=cfg.image_size, task_params=task_params)
-        heldout = collect_dataset(task, cfg.heldout_positives, cfg.heldout_negatives, seed=cfg.seed + 1,
+        heldout = collect_dataset(task, cfg.heldout_positives, cfg.heldout_negatives, seed=draw("heldout"),
                                   image_size=cfg.image_size, task_params=task_params)
     elif cfg.labels == "person":
         from pakt_env.envs import PaktEnv
@@ -210,7 +216,7 @@ def train_classifier_main(cfg: DictConfig) -> None:
             if person.stand_in:  # a rehearsal: the stand-in guides the part in and presses the key when it is
                 from pakt_env.operators.stand_in import StandInPerson
 
-                stand_in = StandInPerson(env, hand=True, seed=cfg.seed)
+                stand_in = StandInPerson(env, hand=True, seed=draw("stand_in"))
                 stand_in.demonstrating = True
                 dead_man, success = stand_in.switches()["dead_man"], stand_in.switches()["success"]
             else:
@@ -218,16 +224,16 @@ def train_classifier_main(cfg: DictConfig) -> None:
             print(f"label {cfg.num_positives} success and {cfg.num_negatives} other frames: guide the robot while "
                   "holding the dead-man switch, hold the success key while the task is done")
             train = collect_labelled_frames(env, dead_man, success, cfg.num_positives, cfg.num_negatives,
-                                            seed=cfg.seed, max_steps=cfg.max_label_steps)
+                                            seed=draw("train"), max_steps=cfg.max_label_steps)
             print(f"now the held-out set: {cfg.heldout_positives} success and {cfg.heldout_negatives} other frames")
             heldout = collect_labelled_frames(env, dead_man, success, cfg.heldout_positives, cfg.heldout_negatives,
-                                              seed=cfg.seed + 1, max_steps=cfg.max_label_steps)
+                                              seed=draw("heldout"), max_steps=cfg.max_label_steps)
         finally:
             env.close()
     else:
         raise ConfigError(f"unknown labels {cfg.labels!r}; valid: simulated, person")
-    model = SuccessClassifier(cfg.image_size, cfg.encoder_weights, seed=cfg.seed)
-    losses = train_classifier(model, train, cfg.iterations, cfg.batch_size, cfg.lr, seed=cfg.seed)
+    model = SuccessClassifier(cfg.image_size, cfg.encoder_weights, seed=draw("head"))
+    losses = train_classifier(model, train, cfg.iterations, cfg.batch_size, cfg.lr, seed=draw("batches"))
     report = {"task": task, "train": {"n": int(len(train["label"])), "positives": int(train["label"].sum()),
                                       "final_loss": losses[-1]},
               "heldout": evaluate_classifier(model, heldout, cfg.threshold),
@@ -250,6 +256,7 @@ def eval_main(cfg: DictConfig) -> None:
     task = _task(cfg)
     check_rollouts(cfg.trials, "trials")
     policy, run = load_policy(cfg.checkpoint)
+    seed = run_seed(run.seed, "final_evaluation") if cfg.seed is None else cfg.seed  # default: the run's own
     if run.task_name != task:
         raise ConfigError(f"{cfg.checkpoint} was trained on {run.task_name}, not {task}")
     if cfg.obs is not None and cfg.obs != run.obs:
@@ -262,17 +269,17 @@ def eval_main(cfg: DictConfig) -> None:
     env = make_training_env(run)
     log.info("evaluating %s (%s, obs=%s) over %d trials", cfg.checkpoint, run.controller["name"], run.obs, cfg.trials)
     try:
-        result = evaluate(policy, env, cfg.trials, seed=cfg.seed)
+        result = evaluate(policy, env, cfg.trials, seed=seed)
     finally:
         env.close()  # a served robot is released for its next client
     report = {"task": task, "controller": run.controller["name"], "checkpoint": str(cfg.checkpoint),
-              "trials": cfg.trials, **result,
+              "trials": cfg.trials, "seed": seed, **result,
               "trained_with": {"task": run.task_name, "controller": run.controller["name"],
                                "operator": run.operator_name, "obs": run.obs}}
     out = Path(cfg.out) if cfg.out else _run_dir() / "eval.json"
     atomic_write_json(out, report)
     if cfg.video:
-        _video(policy, run, cfg.seed, out.with_suffix(".mp4"))
+        _video(policy, run, seed, out.with_suffix(".mp4"))
     print(f"{task}: success rate {_fmt(result['success_rate'])} over {cfg.trials} trials, "
           f"average cycle time of successes {_fmt(result['cycle_time_s'], unit=' s')} -> {out}")
 

@@ -23,19 +23,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pakt_env.config import load_config
 from pakt_env.envs import PaktEnv
 from pakt_env.errors import command_line
 from pakt_env.io import atomic_write_json
+from pakt_rl.seeds import run_seed
 
 if TYPE_CHECKING:
     from pakt_env.tasks.base import InsertionTask
     from pakt_rl.agent.policy import Policy
 
-EVAL_SEED = load_config("eval")["seed"]  # pakt-eval's default first reset seed
-
-
-def rollout_endings(policy: Callable, env: PaktEnv, rollouts: int, seed: int = EVAL_SEED,
+def rollout_endings(policy: Callable, env: PaktEnv, rollouts: int, seed: int,
                     critics: Mapping[str, Policy] | None = None) -> list[dict]:
     """One row per :func:`~pakt_rl.training.trainer.deterministic_rollouts` rollout, the final TCP position
     as its distance from the goal in the base xy plane and its height above the goal [mm]; with
@@ -89,7 +86,8 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--checkpoint", required=True)
     parser.add_argument("--rollouts", type=int, default=20)
-    parser.add_argument("--seed", type=int, default=EVAL_SEED)
+    parser.add_argument("--seed", type=int, default=None,
+                        help="the first rollout's reset seed (default: the run's final evaluation's, as pakt-eval)")
     parser.add_argument("--out", required=True)
     parser.add_argument("--critics", nargs="+", type=_named_checkpoint, default=[], metavar="NAME=CHECKPOINT",
                         help="runs whose critics value each rollout's first and last observation")
@@ -102,7 +100,8 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"--critics {name}: a {critic_run.task_name} run, the checkpoint is {run.task_name}")
         critics[name], critic_tasks[name] = critic, get_task(critic_run.task_name, critic_run.task)
     env = PaktEnv(**run.env_kwargs())
-    rows = rollout_endings(policy, env, args.rollouts, args.seed, critics)
+    seed = run_seed(run.seed, "final_evaluation") if args.seed is None else args.seed
+    rows = rollout_endings(policy, env, args.rollouts, seed, critics)
     ends = np.array([r["end_tcp_p"] for r in rows])
     for name, path in args.critics:
         for row, visits in zip(rows, buffer_visits(path, critic_tasks[name], ends), strict=True):

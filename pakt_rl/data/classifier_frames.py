@@ -22,6 +22,7 @@ from pakt_env.errors import ConfigError
 from pakt_env.operators import KinestheticOperator, Switch
 from pakt_env.tasks.base import NEAR_MISS_LABELS
 from pakt_env.wrappers import DeadManGuidance, GuideMode
+from pakt_rl.seeds import run_seed
 
 HOLD_STEPS = 10  # steps recorded after success with the part held seated
 
@@ -47,8 +48,8 @@ def collect_dataset(task: str, n_pos: int, n_neg: int, seed: int, image_size: in
     guide = GuideMode(env)
     episode = 0
     while len(images) < rollout_fraction * (n_pos + n_neg):
-        op = KinestheticOperator(guide, seed=seed * 7919 + episode)
-        guide.reset(seed=seed * 7919 + episode)
+        op = KinestheticOperator(guide, seed=run_seed(seed, "classifier", episode))
+        guide.reset(seed=run_seed(seed, "classifier", episode))
         op.engage(guide)
         held = 0
         for _ in range(env.task.episode_length):
@@ -93,7 +94,7 @@ def collect_labelled_frames(env: PaktEnv, dead_man: Switch, success: Switch, n_p
         raise ConfigError("labelled frames need an env with obs_mode='pixels'")
     guidance = DeadManGuidance(env, dead_man)
     episode = 0
-    guidance.reset(seed=seed)
+    guidance.reset(seed=run_seed(seed, "classifier", episode))
     images, labels = [], []
     count = {True: 0, False: 0}
     wanted = {True: n_pos, False: n_neg}
@@ -109,6 +110,6 @@ def collect_labelled_frames(env: PaktEnv, dead_man: Switch, success: Switch, n_p
                 return {"images": np.stack(images), "label": positive, "kind": np.where(positive, 0, -1)}
         if terminated or truncated:
             episode += 1
-            guidance.reset(seed=seed + episode)
+            guidance.reset(seed=run_seed(seed, "classifier", episode))
     raise TimeoutError(f"{count[True]} of {n_pos} positives and {count[False]} of {n_neg} negatives labelled in "
                        f"{max_steps} steps")

@@ -15,6 +15,7 @@ from pakt_env.operators import InputDevice, Switch
 from pakt_env.operators.session import OperatorSession
 from pakt_rl.agent.transitions import ObservationFields, transition
 from pakt_rl.data.demo_file import SEPARATOR, read_demo_file, write_demo_file
+from pakt_rl.seeds import run_seed
 
 
 class DemonstrationError(PaktError, RuntimeError):
@@ -47,7 +48,8 @@ def record_demos(env: PaktEnv, operator: str, num_demos: int, seed: int = 0, ope
     :class:`DemonstrationsInterrupted` with the finished ones."""
     from pakt_env.remote.client import ServerUnavailable
 
-    session = OperatorSession(env, operator, seed, model=operator_model, dead_man=dead_man, device=device)
+    session = OperatorSession(env, operator, run_seed(seed, "demonstrations"), model=operator_model, dead_man=dead_man,
+                              device=device)
     pixels = env.obs_mode == "pixels" if store_pixels is None else store_pixels
     fields = ObservationFields(env.task, pixels=pixels)
     rows, episodes, attempts = [], [], 0
@@ -80,7 +82,7 @@ def _record(session, env, fields, num_demos, seed, max_attempts, rows, episodes,
     """The attempts of :func:`record_demos`; ``attempts`` is a one-element counter (the attempt
     in progress included) so that an interrupted recording knows where it stood."""
     while len(episodes) < num_demos and attempts[0] < max_attempts:
-        episode_seed = seed * 100_003 + attempts[0]
+        episode_seed = run_seed(seed, "demonstrations", attempts[0])
         attempts[0] += 1
         first, _ = session.reset(seed=episode_seed)
         current = fields(first)

@@ -19,9 +19,6 @@ from pakt_rl.training.actor import ActedStep, Evaluated, actor_from_state, unwir
 from pakt_rl.training.evaluation import evaluate
 from pakt_rl.training.setup import make_training_env
 
-#: Reset and operator seeds of acting process ``i`` are offset by ``i`` times this.
-ACTOR_SEED_STRIDE = 100_003
-
 
 class RayWorker:
     """One acting process on Ray: an :class:`Actor` built from plain data (the run's config, the
@@ -30,7 +27,7 @@ class RayWorker:
     def __init__(self, config: dict, model_state: dict, acting_state: dict, weights: int, episode: int,
                  demo_mean_steps: float | None, actor_id: int):
         self.actor = actor_from_state(config, model_state, acting_state, weights, episode, demo_mean_steps,
-                                      actor_id=actor_id, seed_offset=ACTOR_SEED_STRIDE * actor_id)
+                                      actor_id=actor_id)
 
     def steps(self, frames: int) -> list[tuple[dict, tuple]]:
         out = []

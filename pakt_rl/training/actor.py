@@ -42,6 +42,7 @@ from pakt_env.remote.client import ServerUnavailable
 from pakt_rl.agent.policy import Policy
 from pakt_rl.agent.transitions import ObservationFields, transition
 from pakt_rl.config import TrainConfig
+from pakt_rl.seeds import run_seed
 from pakt_rl.training.evaluation import evaluate
 from pakt_rl.training.setup import make_agent, make_session, make_training_env
 
@@ -104,10 +105,8 @@ class Actor:
     on the training env on a robot cell (one robot), which cuts its running episode."""
 
     def __init__(self, cfg: TrainConfig, agent, acting_actor: torch.nn.Module, eval_actor: torch.nn.Module,
-                 episode: int = 0, demo_mean_steps: float | None = None, actor_id: int = 0, env_step: int = 0,
-                 seed_offset: int = 0):
+                 episode: int = 0, demo_mean_steps: float | None = None, actor_id: int = 0, env_step: int = 0):
         self.cfg, self.actor_id, self.episode, self.env_step = cfg, actor_id, episode, env_step
-        self.seed_offset = seed_offset  # several acting processes: their own resets and operator draws
         self.live_view = None
         if cfg.live_view:
             from pakt_rl.training.live_view import LiveView
@@ -117,7 +116,7 @@ class Actor:
         self.env = make_training_env(cfg)
         try:
             self.eval_env = self.env if cfg.one_cell else make_training_env(cfg)
-            self.session = make_session(cfg, self.env, cfg.seed + seed_offset)
+            self.session = make_session(cfg, self.env, run_seed(cfg.seed, "operator", actor_id))
         except BaseException:
             self.env.close()
             if self.live_view is not None:
@@ -133,7 +132,7 @@ class Actor:
         self._last_start: float | None = None
 
     def _episode_seed(self) -> int:
-        return self.cfg.seed * 1_000_003 + self.episode + self.seed_offset
+        return run_seed(self.cfg.seed, "training", self.actor_id, self.episode)
 
     def load_weights(self, state: dict, weights: int) -> None:
         """Act with ``state`` (the actor's state dict), published at gradient step ``weights``."""

@@ -54,6 +54,7 @@ from pakt_rl.agent.buffers import RLPDBuffers
 from pakt_rl.agent.transitions import ObservationFields, transition
 from pakt_rl.config import TrainConfig
 from pakt_rl.data.demos import load_demos, record_demos, save_demos
+from pakt_rl.seeds import run_seed
 from pakt_rl.training.actor import (
     ActedStep,
     Actor,
@@ -94,7 +95,6 @@ ACTING_FIELDS = ("weight_staleness", "policy_period_p99_ms")  # the logger's act
 #: Columns measured on the wall clock: they differ between two otherwise identical runs.
 TIMING_FIELDS = ("policy_period_p50_ms", "policy_period_p99_ms", "policy_period_max_ms", "wall_s")
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-FINAL_EVAL_SEED = 999_000  # the same evaluation reset states for every run and condition
 
 
 def _exit_if_reimported_by_a_spawned_process() -> None:
@@ -120,9 +120,9 @@ class Trainer:
         self.out.mkdir(parents=True, exist_ok=True)
         torch.set_num_threads(cfg.threads)  # chosen, not inherited (see conf/train.yaml)
         keep_freed_memory()  # pixel batches reuse freed memory instead of faulting in fresh pages
-        torch.manual_seed(cfg.seed)
-        self.generator = torch.Generator().manual_seed(cfg.seed)
-        self.rng = np.random.default_rng(cfg.seed)
+        agent_seed = run_seed(cfg.seed, "agent")  # the networks' initialization and the replay sampling
+        torch.manual_seed(agent_seed)
+        self.generator = torch.Generator().manual_seed(agent_seed)
         self.task = get_task(cfg.task_name, cfg.task)
         self.policy_dt = cfg.robot_params.policy_dt
         self.agent = make_agent(cfg, self.generator)
@@ -178,7 +178,7 @@ class Trainer:
                      "counters": self.counters,
                      "demo_time_s": self.demo_time_s, "demo_mean_steps": self.demo_mean_steps,
                      "torch_rng": torch.get_rng_state(),
-                     "generator": self.generator.get_state(), "numpy_rng": self.rng.bit_generator.state,
+                     "generator": self.generator.get_state(),
                      "operator_rng": self.actor.session.random_state() if self.actor is not None else None,
                      "config": self.cfg.as_dict()}
             buf = io.BytesIO()
@@ -208,7 +208,6 @@ class Trainer:
         self._set_demo_time(state["demo_mean_steps"])
         torch.set_rng_state(state["torch_rng"])
         self.generator.set_state(state["generator"])
-        self.rng.bit_generator.state = state["numpy_rng"]
         # The gradient step of the weights last published (their staleness counts from it).
         self._acting_weights = int(state["acting_weights"])
         if self.actor is not None:  # acting here: its operator's draws and its episodes' reset seeds go on
@@ -355,7 +354,7 @@ class Trainer:
         before that (the robot's server or the acting process lost, a signal) asks again when resumed."""
         self.counters["evaluation_due"] = due
         log_.expect_evaluation()
-        self.acting.request_evaluation(self.cfg.eval_rollouts, 10_000 + due, due)
+        self.acting.request_evaluation(self.cfg.eval_rollouts, run_seed(self.cfg.seed, "evaluation", due), due)
 
     def _checkpoint_between_episodes(self) -> None:
         """At the first episode end from each multiple of ``checkpoint_period`` on, once its row
@@ -517,14 +516,14 @@ class Trainer:
 
     def final_evaluation(self, trials: int) -> dict:
         """The run's final evaluation (``trials`` deterministic rollouts without interventions,
-        from the fixed seed :data:`FINAL_EVAL_SEED`, on the acting side's evaluation env), added
+        from the run's ``final_evaluation`` seed, :mod:`pakt_rl.seeds`, on the acting side's evaluation env), added
         to ``summary.json``; returns the summary. ``trials=0``: none (no rates)."""
         path = self.out / "summary.json"
         summary = json.loads(path.read_text())
         result = {"success_rate": None, "cycle_time_s": None}
         if trials > 0:
             log.info("final evaluation: %d trials without interventions", trials)
-            result = self._acting().evaluate_now(trials, FINAL_EVAL_SEED, "final")
+            result = self._acting().evaluate_now(trials, run_seed(self.cfg.seed, "final_evaluation"), "final")
         summary["final_eval"] = {"trials": trials, **result}
         atomic_write_json(path, summary)
         return summary

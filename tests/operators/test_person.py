@@ -58,6 +58,7 @@ def test_a_person_records_demonstrations_accepted_by_the_envs_reward():
 
 def test_the_success_key_labels_frames_and_episodes_restart_at_their_length():
     from pakt_rl.data.classifier_frames import collect_labelled_frames, never_success
+    from pakt_rl.seeds import run_seed
 
     env = PaktEnv(task="peg", obs_mode="pixels", image_size=16, task_params={"episode_length": 4},
                   reward_fn=never_success)
@@ -75,7 +76,7 @@ def test_the_success_key_labels_frames_and_episodes_restart_at_their_length():
     assert data["images"].shape == (7, 2, 16, 16, 3) and data["images"].any()
     assert data["label"].tolist() == [False, False, True, False, False, True, True]  # negatives stop at 4
     assert data["kind"].tolist() == [0 if x else -1 for x in data["label"]]
-    assert resets == [7, 8, 9]  # 9 steps in episodes of 4
+    assert resets == [run_seed(7, "classifier", k) for k in range(3)]  # 9 steps in episodes of 4: three episodes
     with pytest.raises(TimeoutError, match="0 of 1 positives and 2 of 2 negatives labelled in 5 steps"):
         collect_labelled_frames(PaktEnv(task="peg", obs_mode="pixels", image_size=16), ScriptedSwitch(lambda: False),
                                 ScriptedSwitch(lambda: False), n_pos=1, n_neg=2, max_steps=5)

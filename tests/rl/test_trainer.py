@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from pakt_rl.data.demos import load_demos
+from pakt_rl.seeds import run_seed
 from pakt_rl.training.trainer import TIMING_FIELDS, Trainer
 from tests.rl.helpers import TINY, train_config
 
@@ -106,9 +107,10 @@ def test_evaluations_fall_on_env_step_multiples_and_the_run_stops_at_the_success
     monkeypatch.setattr(actor_module, "evaluate", fake_evaluate)
     trainers.append(Trainer(tiny(tmp_path, eval_period=30, eval_rollouts=3, stop_at_eval_success=0.99)))
     summary = trainers[-1].run()
-    # Every 30 env steps (not gradient steps: training starts at 50), seeded by the env step;
-    # the third evaluation (1.0 >= 0.99) ends the run at step 90.
-    assert seen == [(30, 10_030, 3), (60, 10_060, 3), (90, 10_090, 3)]
+    # Every 30 env steps (not gradient steps: training starts at 50), seeded by the env step in the
+    # run's seed tree; the third evaluation (1.0 >= 0.99) ends the run at step 90.
+    seed = trainers[-1].cfg.seed
+    assert seen == [(s, run_seed(seed, "evaluation", s), 3) for s in (30, 60, 90)]
     assert summary["env_steps"] == 90 and summary["stopped_at_eval_success"] == 90
     rows = [r for r in csv.DictReader((tmp_path / "progress.csv").open()) if r["eval_success_rate"]]
     assert [(int(r["env_step"]), float(r["eval_success_rate"])) for r in rows] == [(30, 0.5), (60, 0.95), (90, 1.0)]
@@ -143,7 +145,7 @@ def test_an_evaluation_the_link_cut_short_runs_first_when_the_run_resumes(tmp_pa
         trainers[-1].run()
     trainers.append(Trainer(cfg))
     summary = trainers[-1].run()
-    assert seen == [(30, 10_030), (60, 10_060), (60, 10_060), (90, 10_090), (120, 10_120), (150, 10_150)]
+    assert seen == [(s, run_seed(cfg.seed, "evaluation", s)) for s in (30, 60, 60, 90, 120, 150)]
     assert summary["env_steps"] == 160
     rows = [r for r in csv.DictReader((tmp_path / "progress.csv").open()) if r["eval_success_rate"]]
     assert [int(r["env_step"]) for r in rows] == [30, 60, 90, 120, 150]
@@ -179,6 +181,10 @@ def test_train_and_eval_cli_end_to_end(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     report = json.loads((ev / "eval.json").read_text())
     assert report["trials"] == 2 and report["controller"] == "pakt" and 0.0 <= report["success_rate"] <= 1.0
+    # By default pakt-eval evaluates from the run's own final-evaluation seed: it reproduces it.
+    assert report["seed"] == run_seed(json.loads((run / "config.json").read_text())["seed"], "final_evaluation")
+    final = summary["final_eval"]
+    assert (report["success_rate"], report["cycle_time_s"]) == (final["success_rate"], final["cycle_time_s"])
     assert np.isfinite(report["success_rate"])
     assert (ev / "eval.mp4").stat().st_size > 1000
     # User errors: one line, exit status 2 (Hydra's own: 1), no traceback, no empty run folder left
