@@ -1,0 +1,13 @@
+- +task=peg
+- labels=person
+- operator=person
+- operator.stand_in=true
+- server=tcp://127.0.0.1:5613
+- server_keys={server_public:/work/main/results/rehearsal/peg_P_second/keys/server.key,client_secret:/work/main/results/rehearsal/peg_P_second/keys/policy-pc.key_secret}
+- task.episode_length=150
+- num_positives=300
+- num_negatives=300
+- heldout_positives=150
+- heldout_negatives=150
+- image_size=128
+- iterations=100

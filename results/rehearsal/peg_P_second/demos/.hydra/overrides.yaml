@@ -1,0 +1,13 @@
+- +task=peg
+- operator=person
+- operator.stand_in=true
+- operator.interface=hand
+- controller=pakt
+- obs=state
+- image_size=128
+- classifier=/work/main/results/rehearsal/peg_P_second/classifier/classifier.pt
+- num_demos=20
+- server=tcp://127.0.0.1:5613
+- server_keys={server_public:/work/main/results/rehearsal/peg_P_second/keys/server.key,client_secret:/work/main/results/rehearsal/peg_P_second/keys/policy-pc.key_secret}
+- task.episode_length=150
+- out=/work/main/results/rehearsal/peg_P_second/demos.safetensors
