@@ -211,6 +211,7 @@ def test_training_through_a_server_gives_the_embedded_run_history(serve, tmp_pat
     served robot ends the training episode there (the embedded run evaluates on its own copy)."""
     import csv
 
+    from pakt_rl.seeds import run_seed
     from pakt_rl.training.trainer import TIMING_FIELDS, Trainer
     from tests.rl.helpers import TINY, train_config
 
@@ -237,7 +238,8 @@ def test_training_through_a_server_gives_the_embedded_run_history(serve, tmp_pat
     trainer.run()
     rows = list(csv.DictReader((tmp_path / "evaluated" / "progress.csv").open()))
     assert [(r["env_step"], r["episode"], r["eval_success_rate"] != "") for r in rows] == [("30", "1", True)]
-    assert seeds == [0, 1]  # episode 0, then episode 1 after the evaluation
+    # episode 0, then episode 1 after the evaluation (resets from the run's seed tree)
+    assert seeds == [run_seed(trainer.cfg.seed, "training", 0, k) for k in (0, 1)]
     assert len(trainer.buffers.online) == 40
 
 
@@ -320,6 +322,7 @@ def test_demonstrations_survive_a_server_killed_mid_recording():
 
     from pakt_env.bench.server_process import free_loopback_address
     from pakt_rl.data.demos import DemonstrationsInterrupted, record_demos
+    from pakt_rl.seeds import run_seed
 
     address = free_loopback_address()
     kwargs = dict(task="peg", controller="pakt", obs_mode="state", server=address)
@@ -350,4 +353,4 @@ def test_demonstrations_survive_a_server_killed_mid_recording():
     assert len(demos["episodes"]) == 3 and demos["episodes"][:finished] == partial["episodes"]
     n = len(partial["transitions"])
     assert torch.equal(demos["transitions"]["action"][:n], partial["transitions"]["action"])
-    assert demos["episodes"][finished]["seed"] == 2  # the dropped attempt's seed, tried again
+    assert demos["episodes"][finished]["seed"] == run_seed(0, "demonstrations", 2)  # the dropped attempt's, again
