@@ -72,3 +72,51 @@ def test_classifier_initialization_is_seeded():
     sa, sb, sc = a.state_dict(), b.state_dict(), c.state_dict()
     assert all(torch.equal(sa[k], sb[k]) for k in sa)
     assert not all(torch.equal(sa[k], sc[k]) for k in sa)
+
+
+def test_a_saved_classifiers_verdicts_are_the_rewards_in_the_buffer(tmp_path, monkeypatch):
+    """classifier=FILE end to end: the file's classifier (threshold and all) decides each step's
+    reward, and what lands in the online buffer is exactly its verdict on that step's wrist
+    images, recomputed here from the frames by the classifier loaded again from the file."""
+    import numpy as np
+    import torch
+
+    from pakt_env.envs import PaktEnv
+    from pakt_env.envs.pakt_env import CAMERAS
+    from pakt_rl.agent.classifier import ClassifierReward, load_classifier, save_classifier
+    from pakt_rl.training.trainer import Trainer
+    from tests.rl.helpers import TINY, train_config
+
+    size = 32
+    model = SuccessClassifier(size, seed=3)
+    env = PaktEnv("peg", obs_mode="pixels", image_size=size)  # a threshold inside its scores: both verdicts occur
+    scores = []
+    obs, _ = env.reset(seed=0)
+    for _ in range(30):
+        obs, *_ = env.step(np.random.default_rng(len(scores)).uniform(-1, 1, 6).astype(np.float32))
+        with torch.no_grad():
+            images = torch.from_numpy(np.stack([obs[c] for c in CAMERAS]))[None]
+            scores.append(float(torch.sigmoid(model(images))))
+    env.close()
+    path = save_classifier(model, tmp_path / "classifier.pt", {"threshold": float(np.median(scores))})
+    seen = []  # (the step's wrist images, the verdict the reward gave)
+    verdict = ClassifierReward.__call__
+
+    def recording(self, obs):
+        said = verdict(self, obs)
+        seen.append((np.stack([obs[c] for c in CAMERAS]), said))
+        return said
+
+    monkeypatch.setattr(ClassifierReward, "__call__", recording)
+    trainer = Trainer(train_config(tmp_path / "run", **{**TINY, "max_env_steps": 60, "num_demos": 1},
+                                   classifier=str(path), interventions=False))
+    trainer.run()
+    trainer.close()
+    online = trainer.buffers.online[:]
+    said = [s for _, s in seen[-len(online):]]  # the training steps (the demonstration's came first)
+    assert online["reward"].tolist() == [float(s) for s in said]
+    again, meta = load_classifier(path)
+    with torch.no_grad():
+        frames = torch.from_numpy(np.stack([f for f, _ in seen[-len(online):]]))
+        recomputed = (torch.sigmoid(again(frames)).squeeze(-1) > meta["threshold"]).tolist()
+    assert recomputed == said
