@@ -14,19 +14,7 @@ from numba import njit
 from pakt_env.control.lie import exp3, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.linalg import mm
-from pakt_env.control.packing import (
-    MOTION_A,
-    MOTION_P,
-    MOTION_R,
-    MOTION_SIZE,
-    MOTION_V,
-    matrix3,
-    packed,
-    packed_fields,
-    part,
-    scalar,
-    spans,
-)
+from pakt_env.control.packing import MOTION_SIZE, motion, packed, packed_fields, part, scalar, spans
 from pakt_env.errors import ConfigError
 from pakt_env.robot.params import as_vector
 
@@ -49,9 +37,9 @@ INVERSE_MASS, DAMPING, STIFFNESS, DT, VEL_MIN, VEL_MAX, PARAMS_SIZE = spans(6, 6
 @njit(cache=True)
 def admittance_step(state, params, wrench, p_ee, R_ee):
     """:func:`_admittance_step` on the packed ``state`` and ``params`` of an :class:`Admittance`."""
-    _admittance_step(part(state, MOTION_P), matrix3(state, MOTION_R), part(state, MOTION_V), part(state, MOTION_A),
-                     wrench, p_ee, R_ee, part(params, INVERSE_MASS), part(params, DAMPING), part(params, STIFFNESS),
-                     scalar(params, DT), part(params, VEL_MIN), part(params, VEL_MAX))
+    p, R, v, a = motion(state)
+    _admittance_step(p, R, v, a, wrench, p_ee, R_ee, part(params, INVERSE_MASS), part(params, DAMPING),
+                     part(params, STIFFNESS), scalar(params, DT), part(params, VEL_MIN), part(params, VEL_MAX))
 
 
 class Admittance:
@@ -71,8 +59,7 @@ class Admittance:
             INVERSE_MASS: 1.0 / self.mass, DAMPING: self.damping, STIFFNESS: self.stiffness, DT: self.dt,
             VEL_MIN: limits.vel_min, VEL_MAX: limits.vel_max}, params_storage, "admittance parameters")
         self.state = packed(np.zeros(STATE_SIZE), state_storage, "admittance state")
-        self.p, self.R = part(self.state, MOTION_P), matrix3(self.state, MOTION_R)
-        self.v, self.a = part(self.state, MOTION_V), part(self.state, MOTION_A)
+        self.p, self.R, self.v, self.a = motion(self.state)
         self.R[:, :] = np.eye(3)
 
     def reset(self, p: np.ndarray, R: np.ndarray) -> None:

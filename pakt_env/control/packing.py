@@ -42,6 +42,12 @@ def scalar(a, span):
 MOTION_P, MOTION_R, MOTION_V, MOTION_A, MOTION_SIZE = spans(3, 9, 6, 6)
 
 
+@register_jitable
+def motion(a):
+    """The views ``(p, R, v, acc)`` of a packed motion state (the :data:`MOTION_P` ... layout)."""
+    return part(a, MOTION_P), matrix3(a, MOTION_R), part(a, MOTION_V), part(a, MOTION_A)
+
+
 def packed(values, into: np.ndarray | None, name: str) -> np.ndarray:
     """``values`` (flattened to 1-D float) copied into ``into`` (checked for size), or into a new array."""
     values = np.asarray(values, dtype=float).ravel()

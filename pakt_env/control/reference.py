@@ -16,19 +16,7 @@ from numba import njit
 from pakt_env.control.lie import exp3, pose_error
 from pakt_env.control.limits import MotionLimits
 from pakt_env.control.linalg import mm
-from pakt_env.control.packing import (
-    MOTION_A,
-    MOTION_P,
-    MOTION_R,
-    MOTION_SIZE,
-    MOTION_V,
-    matrix3,
-    packed,
-    packed_fields,
-    part,
-    scalar,
-    spans,
-)
+from pakt_env.control.packing import MOTION_SIZE, motion, packed, packed_fields, part, scalar, spans
 from pakt_env.errors import ConfigError
 
 # Indices into the saturation counters: ticks on which any axis hit the bound.
@@ -73,9 +61,10 @@ BANDWIDTH, DT, VEL_MIN, VEL_MAX, ACC_MIN, ACC_MAX, JERK_MAX, PARAMS_SIZE = spans
 @njit(cache=True)
 def reference_step(state, params, p_d, R_d, v_d, a_d, sat):
     """:func:`_reference_step` on the packed ``state`` and ``params`` of a :class:`ReferenceGenerator`."""
-    _reference_step(part(state, MOTION_P), matrix3(state, MOTION_R), part(state, MOTION_V), part(state, MOTION_A),
-                    p_d, R_d, v_d, a_d, scalar(params, BANDWIDTH), scalar(params, DT), part(params, VEL_MIN),
-                    part(params, VEL_MAX), part(params, ACC_MIN), part(params, ACC_MAX), part(params, JERK_MAX), sat)
+    p, R, v, a = motion(state)
+    _reference_step(p, R, v, a, p_d, R_d, v_d, a_d, scalar(params, BANDWIDTH), scalar(params, DT),
+                    part(params, VEL_MIN), part(params, VEL_MAX), part(params, ACC_MIN), part(params, ACC_MAX),
+                    part(params, JERK_MAX), sat)
 
 
 class ReferenceGenerator:
@@ -98,8 +87,7 @@ class ReferenceGenerator:
             ACC_MIN: limits.acc_min, ACC_MAX: limits.acc_max, JERK_MAX: limits.jerk_max}, params_storage,
             "reference parameters")
         self.state = packed(np.zeros(STATE_SIZE), state_storage, "reference state")
-        self.p, self.R = part(self.state, MOTION_P), matrix3(self.state, MOTION_R)
-        self.v, self.a = part(self.state, MOTION_V), part(self.state, MOTION_A)
+        self.p, self.R, self.v, self.a = motion(self.state)
         self.R[:, :] = np.eye(3)
         self.saturation = np.zeros(3, dtype=np.int64) if saturation_storage is None else saturation_storage
         self.saturation[:] = 0

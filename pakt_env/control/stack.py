@@ -42,7 +42,7 @@ from pakt_env.control.limits import MotionLimits
 from pakt_env.control.observer import STATE_SIZE as OBSERVER_STATE_SIZE
 from pakt_env.control.observer import WRENCH as OBSERVER_WRENCH
 from pakt_env.control.observer import MomentumObserver, observer_step
-from pakt_env.control.packing import MOTION_A, MOTION_P, MOTION_R, MOTION_V, matrix3, packed_fields, part, scalar, spans
+from pakt_env.control.packing import MOTION_P, MOTION_R, MOTION_V, matrix3, motion, packed_fields, part, scalar, spans
 from pakt_env.control.params import ControllerParams
 from pakt_env.control.reference import PARAMS_SIZE as REFERENCE_PARAMS_SIZE
 from pakt_env.control.reference import STATE_SIZE as REFERENCE_STATE_SIZE
@@ -94,8 +94,7 @@ def _stack_tick(chain, dyn, q, dq, tau_m, flags, state, params):
     if flags[MODE] == GUIDE:
         admittance = part(state, ADMITTANCE)
         admittance_step(admittance, part(params, ADMITTANCE_PARAMS), part(observer, OBSERVER_WRENCH), p, R)
-        p_d, R_d = part(admittance, MOTION_P), matrix3(admittance, MOTION_R)
-        v_d, a_d = part(admittance, MOTION_V), part(admittance, MOTION_A)
+        p_d, R_d, v_d, a_d = motion(admittance)
         if flags[HAS_WORKSPACE]:
             wall = np.zeros(6, dtype=np.bool_)
             if clip_to_box(p_d, R_d, part(params, WORKSPACE_PARAMS), wall):
@@ -113,8 +112,7 @@ def _stack_tick(chain, dyn, q, dq, tau_m, flags, state, params):
     if flags[HAS_REFERENCE]:
         reference_step(reference, part(params, REFERENCE_PARAMS), p_d, R_d, v_d, a_d,
                        flags[SATURATION:SATURATION + 3])
-        p_d, R_d = part(reference, MOTION_P), matrix3(reference, MOTION_R)
-        v_d, a_d = part(reference, MOTION_V), part(reference, MOTION_A)
+        p_d, R_d, v_d, a_d = motion(reference)
     command = part(state, COMMAND)
     command[:] = controller_torque(flags[LAW], part(state, CONTROLLER), part(params, CONTROLLER_PARAMS), q, dq, p, R,
                                    J, Jdot, C, Lam, JM_inv, twist, p_d, R_d, v_d, a_d)
