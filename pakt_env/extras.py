@@ -11,9 +11,14 @@ from pakt_env.errors import ConfigError
 BENCH_EXTRA = ("matplotlib", "scipy")
 
 
+def missing_modules(names) -> list[str]:
+    """Those of the module ``names`` that are not installed (what an extra's checks name)."""
+    return [name for name in names if find_spec(name) is None]
+
+
 def require_bench_extra(prog: str) -> None:
     """Raise :class:`~pakt_env.errors.ConfigError` naming the missing modules of the ``bench`` extra."""
-    missing = [name for name in BENCH_EXTRA if find_spec(name) is None]
+    missing = missing_modules(BENCH_EXTRA)
     if missing:
         raise ConfigError(f"{prog} needs the 'bench' extra for its figures ({', '.join(missing)} not installed): "
                           "pip install 'pakt[bench]'")

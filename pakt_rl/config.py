@@ -11,9 +11,8 @@ types and their checks. The CLIs build it from their composed config
 # ruff: noqa: E402
 from __future__ import annotations
 
-from importlib.util import find_spec
-
 from pakt_env.errors import ConfigError
+from pakt_env.extras import missing_modules
 from pakt_rl.extra import require_rl_extra
 
 require_rl_extra()  # before the imports below: a missing extra is named in one line
@@ -67,7 +66,7 @@ def check_logger(kind: str) -> None:
     if kind not in LOGGERS:
         raise ConfigError(f"unknown logger {kind!r}; valid: {', '.join(LOGGERS)}")
     module = LOGGER_MODULES.get(kind)
-    if module is not None and find_spec(module) is None:
+    if module is not None and missing_modules([module]):
         raise ConfigError(f"logger={kind} needs the '{kind}' extra ({module} not installed): "
                           f"pip install 'pakt[{kind}]'")
 

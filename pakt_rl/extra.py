@@ -2,14 +2,14 @@
 the control server). The training modules check for it when imported, so that a missing piece
 is named in one line; the demonstration file format and the LeRobot exporter need none of it."""
 
-from importlib.util import find_spec
+from pakt_env.extras import missing_modules
 
 RL_EXTRA = ("torch", "torchrl", "tensordict", "hydra", "safetensors", "tensorboard", "tqdm")
 
 
 def require_rl_extra() -> None:
     """Raise ``ImportError`` naming the missing modules of the ``rl`` extra, if any."""
-    missing = [name for name in RL_EXTRA if find_spec(name) is None]
+    missing = missing_modules(RL_EXTRA)
     if missing:
         raise ImportError(f"pakt_rl training needs the 'rl' extra ({', '.join(missing)} not installed): "
                           "pip install 'pakt[rl]'")

@@ -71,6 +71,6 @@ def test_wandb_offline_keeps_the_run_on_this_machine(tmp_path, monkeypatch):
 def test_an_unknown_logger_or_one_whose_extra_is_missing_is_refused_by_name(monkeypatch):
     with pytest.raises(ConfigError, match="unknown logger 'tensorbord'; valid: tensorboard, csv"):
         check_logger("tensorbord")
-    monkeypatch.setattr("pakt_rl.config.find_spec", lambda name: None)
+    monkeypatch.setattr("pakt_env.extras.find_spec", lambda name: None)
     with pytest.raises(ConfigError, match=r"logger=wandb needs the 'wandb' extra .* pip install 'pakt\[wandb\]'"):
         check_logger("wandb")
