@@ -48,8 +48,9 @@ def collect_dataset(task: str, n_pos: int, n_neg: int, seed: int, image_size: in
     guide = GuideMode(env)
     episode = 0
     while len(images) < rollout_fraction * (n_pos + n_neg):
-        op = KinestheticOperator(guide, seed=run_seed(seed, "classifier", episode))
-        guide.reset(seed=run_seed(seed, "classifier", episode))
+        episode_seed = run_seed(seed, "classifier", episode)  # the operator's noise and the reset
+        op = KinestheticOperator(guide, seed=episode_seed)
+        guide.reset(seed=episode_seed)
         op.engage(guide)
         held = 0
         for _ in range(env.task.episode_length):
